@@ -1,0 +1,5 @@
+import sys
+
+from botlab.cli import main
+
+sys.exit(main())

@@ -1,0 +1,66 @@
+"""Channel names of the two MBot generations (COMPAT.md, Channels), as profiles.
+
+F24 is the default; W20 is picked when a log carries its names (ODOMETRY,
+MBOT_MOTOR_COMMAND). Code never spells a channel name: it asks a profile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable
+
+
+@dataclass(frozen=True)
+class ChannelProfile:
+    name: str
+    lidar: str = "LIDAR"
+    odometry: str = "MBOT_ODOMETRY"
+    odometry_reset: str = "MBOT_ODOMETRY_RESET"
+    drive_command: str = "MBOT_VEL_CMD"
+    encoders: str = "MBOT_ENCODERS"
+    imu: str = "MBOT_IMU"
+    timesync: str = "MBOT_TIMESYNC"
+    slam_pose: str = "SLAM_POSE"
+    slam_map: str = "SLAM_MAP"
+    slam_particles: str = "SLAM_PARTICLES"
+    slam_status: str = "SLAM_STATUS"
+    controller_path: str = "CONTROLLER_PATH"
+    exploration_status: str = "EXPLORATION_STATUS"
+    true_pose: str = "TRUE_POSE"
+    system_reset: str = "MBOT_SYSTEM_RESET"
+    path_request: str = "PATH_REQUEST"
+    motor_pwm_cmd: str = "MBOT_MOTOR_PWM_CMD"
+    motor_vel_cmd: str = "MBOT_MOTOR_VEL_CMD"
+    motor_vel: str = "MBOT_MOTOR_VEL"
+    motor_pwm: str = "MBOT_MOTOR_PWM"
+    body_vel: str = "MBOT_VEL"
+
+
+F24 = ChannelProfile(name="F24")
+W20 = ChannelProfile(
+    name="W20",
+    odometry="ODOMETRY",
+    odometry_reset="RESET_ODOMETRY",
+    drive_command="MBOT_MOTOR_COMMAND",
+    path_request="BOTGUI_GOAL",
+)
+PROFILES = {"F24": F24, "W20": W20}
+
+# Channels that only one generation uses: their presence in a log decides the profile.
+_W20_ONLY = {"ODOMETRY", "MBOT_MOTOR_COMMAND", "RESET_ODOMETRY"}
+_F24_ONLY = {"MBOT_ODOMETRY", "MBOT_VEL_CMD", "MBOT_ODOMETRY_RESET", "SLAM_STATUS", "MBOT_SYSTEM_RESET"}
+
+
+def detect_profile(channels: Iterable[str]) -> ChannelProfile:
+    """The profile whose generation-specific channels the given channel names use (F24 on a tie)."""
+    names = set(channels)
+    return W20 if len(names & _W20_ONLY) > len(names & _F24_ONLY) else F24
+
+
+def get_profile(name: str) -> ChannelProfile:
+    try:
+        return PROFILES[name.upper()]
+    except KeyError:
+        from botlab.errors import BotlabError
+
+        raise BotlabError(f"unknown channel profile {name!r}; choose one of {', '.join(PROFILES)}") from None

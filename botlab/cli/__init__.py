@@ -1,0 +1,84 @@
+"""`botlab <command>`: one CLI for every job.
+
+Each command lives in its own module under botlab.cli with two functions,
+`add_arguments(parser)` and `run(args) -> int`, and a module docstring whose first
+line is the help text. Command modules import heavy packages (numba kernels) only
+inside `run`, so that `botlab --help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from botlab import __version__
+from botlab.errors import BotlabError
+
+# command name -> module under botlab.cli
+COMMANDS = {
+    "demo": "demo",
+    "log": "log",
+    "map": "map",
+    "replay": "replay",
+    "rms": "rms",
+    "slam": "slam",
+    "bridge": "bridge",
+    "sim": "sim",
+    "calibrate": "calibrate",
+    "control": "control",
+    "plan": "plan",
+    "explore": "explore",
+    "launch": "launch",
+    "bench": "bench",
+}
+
+
+def _load(module: str):
+    try:
+        return importlib.import_module(f"botlab.cli.{module}")
+    except ModuleNotFoundError as exc:
+        if exc.name == f"botlab.cli.{module}":
+            return None  # command not built yet
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="botlab",
+        description="The MBot autonomy stack: bridge, SLAM, control, exploration, replay and evaluation on LCM.",
+    )
+    parser.add_argument("--version", action="version", version=f"botlab {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="<command>")
+    for name, module_name in COMMANDS.items():
+        module = _load(module_name)
+        if module is None:
+            continue
+        doc = (module.__doc__ or name).strip().splitlines()[0]
+        cmd = sub.add_parser(name, help=doc, description=module.__doc__,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.add_arguments(cmd)
+        cmd.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except BotlabError as exc:
+        print(f"botlab {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"botlab {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

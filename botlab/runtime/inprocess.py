@@ -1,0 +1,88 @@
+"""All nodes in one process on `memq://`, driven by a simulated clock: deterministic, faster than real time.
+
+Messages go through real LCM encoding (so what works here works on the robot), and
+every published message is dispatched before time advances. The clock is whatever
+the caller steps: usually the simulator node, which stamps sensor messages with it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+import lcm
+
+from botlab.msgs import registry
+from botlab.runtime.node import Node
+
+
+class InProcessBus:
+    """The bus every node in the process shares: publish encodes onto memq."""
+
+    def __init__(self, lc: lcm.LCM):
+        self._lc = lc
+
+    def publish(self, channel: str, msg: Any) -> None:
+        self._lc.publish(channel, msg.encode())
+
+
+class InProcessRuntime:
+    """Wire nodes together on one memq LCM; `advance_to(utime)` moves simulated time."""
+
+    def __init__(self, url: str = "memq://"):
+        self.lc = lcm.LCM(url)
+        self.bus = InProcessBus(self.lc)
+        self.nodes: list[Node] = []
+        self.utime = 0
+        self.dropped = 0  # events that would not decode
+        self._next_tick: dict[int, int] = {}
+
+    def add(self, node: Node) -> Node:
+        """Subscribe `node`'s handlers; returns it, for chaining."""
+        for channel, handler in node.subscriptions().items():
+            self.lc.subscribe(channel, self._dispatcher(handler))
+        self.nodes.append(node)
+        self._next_tick[id(node)] = self.utime
+        return node
+
+    def add_all(self, nodes: Iterable[Node]) -> None:
+        for node in nodes:
+            self.add(node)
+
+    def _dispatcher(self, handler):
+        def dispatch(_channel: str, data: bytes) -> None:
+            try:
+                msg = registry.decode(data)
+            except ValueError:
+                msg = None
+            if msg is None:
+                self.dropped += 1
+                return
+            handler(msg)
+
+        return dispatch
+
+    def drain(self) -> int:
+        """Dispatch every queued message (including ones published while dispatching)."""
+        handled = 0
+        while self.lc.handle_timeout(0) > 0:
+            handled += 1
+        return handled
+
+    def advance_to(self, utime: int) -> None:
+        """Move the clock to `utime`, calling each node's on_time at its tick period on the way."""
+        self.drain()
+        while True:
+            due = min((self._next_tick[id(n)], i) for i, n in enumerate(self.nodes)) if self.nodes else None
+            if due is None or due[0] > utime:
+                break
+            node = self.nodes[due[1]]
+            self.utime = max(self.utime, due[0])
+            node.on_time(self.utime)
+            self._next_tick[id(node)] = due[0] + max(1, node.tick_us)
+            self.drain()
+        self.utime = utime
+
+    def shutdown(self) -> None:
+        for node in self.nodes:
+            node.shutdown()
+        self.drain()

@@ -1,0 +1,62 @@
+"""The node contract: a process's logic without sockets or clocks.
+
+A node declares which channels it wants (`subscriptions`), gets decoded messages
+in its handlers, and publishes through the `bus` it was given. Time reaches it only
+through message utimes and `on_time(utime)` calls from the runtime (simulated time
+in tests and the demo, the wall clock on the robot), so replay, fast simulation and
+the robot behave alike.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Protocol
+
+
+class Bus(Protocol):
+    """Where a node publishes: an LCM instance in a runtime, a list in a test, a log in replay."""
+
+    def publish(self, channel: str, msg: Any) -> None: ...
+
+
+Handler = Callable[[Any], None]
+
+
+class Node:
+    """Base class for botlab processes (bridge, slam, controller, explorer, simulator)."""
+
+    name = "node"
+
+    def __init__(self, bus: Bus):
+        self.bus = bus
+
+    def subscriptions(self) -> dict[str, Handler]:
+        """Channel name -> handler taking the decoded message."""
+        return {}
+
+    def on_time(self, utime: int) -> None:
+        """Called by the runtime as time passes (at least every `tick_us`): timers, watchdogs."""
+
+    tick_us = 10_000
+
+    def shutdown(self) -> None:
+        """Called once when the runtime stops: leave hardware safe (motors to zero)."""
+
+
+class RecordingBus:
+    """A bus that keeps what was published, in order: for tests and for replay."""
+
+    def __init__(self) -> None:
+        self.messages: list[tuple[str, Any]] = []
+
+    def publish(self, channel: str, msg: Any) -> None:
+        self.messages.append((channel, msg))
+
+    def take(self) -> list[tuple[str, Any]]:
+        out, self.messages = self.messages, []
+        return out
+
+    def last(self, channel: str) -> Any:
+        for ch, msg in reversed(self.messages):
+            if ch == channel:
+                return msg
+        return None

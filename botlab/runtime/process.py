@@ -1,0 +1,84 @@
+"""One node in its own OS process on a real LCM URL (udpm:// on the robot), timed by the wall clock.
+
+This is the only place that reads the wall clock for a node: `on_time` gets the
+current time in microseconds, and SIGTERM / Ctrl-C end the loop after the node's
+`shutdown` has run (so the bridge can command the motors to zero).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from typing import Any, Callable
+
+import lcm
+
+from botlab.msgs import registry
+from botlab.runtime.node import Node
+
+DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+def lcm_url(url: str | None = None) -> str:
+    """The URL given, else $LCM_DEFAULT_URL, else the robots' one-host multicast URL."""
+    return url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_URL
+
+
+class LcmBus:
+    def __init__(self, lc: lcm.LCM):
+        self._lc = lc
+
+    def publish(self, channel: str, msg: Any) -> None:
+        self._lc.publish(channel, msg.encode())
+
+
+def wall_utime() -> int:
+    return time.time_ns() // 1000
+
+
+def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
+             until: Callable[[], bool] | None = None) -> Node:
+    """Build the node on a bus, serve its subscriptions until SIGTERM/SIGINT (or `until()`), shut down."""
+    lc = lcm.LCM(lcm_url(url))
+    bus = LcmBus(lc)
+    node = make_node(bus)
+    stats = {"dropped": 0}
+
+    def dispatcher(handler):
+        def dispatch(_channel: str, data: bytes) -> None:
+            try:
+                msg = registry.decode(data)
+            except ValueError:
+                msg = None
+            if msg is None:
+                stats["dropped"] += 1
+                return
+            handler(msg)
+
+        return dispatch
+
+    for channel, handler in node.subscriptions().items():
+        lc.subscribe(channel, dispatcher(handler))
+
+    stopping = {"flag": False}
+
+    def stop(_signum, _frame):
+        stopping["flag"] = True
+
+    old = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        next_tick = wall_utime()
+        while not stopping["flag"] and not (until and until()):
+            now = wall_utime()
+            wait_ms = max(0, (next_tick - now) // 1000)
+            lc.handle_timeout(int(min(wait_ms, 50)))
+            now = wall_utime()
+            if now >= next_tick:
+                node.on_time(now)
+                next_tick = now + node.tick_us
+    finally:
+        node.shutdown()
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return node

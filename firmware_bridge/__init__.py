@@ -1,0 +1,1 @@
+"""The serial bridge to the MBot control board: framing, wheel control, odometry."""
