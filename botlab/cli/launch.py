@@ -1,0 +1,85 @@
+"""Launch the whole stack as supervised processes: `botlab launch robot` or `botlab launch sim`.
+
+Each node (bridge, slam, control, explore; plus the simulator for `sim`) runs in its
+own process on LCM. A crashed process is restarted with back-off and the restart is
+logged; Ctrl-C or SIGTERM stops everything within 3 s, with a zero drive command sent
+before the bridge stops (the bridge zeroes the motors as it exits).
+
+examples:
+  botlab launch robot --port /dev/mbot_lcm --record logs/run.log
+  botlab launch robot --nodes bridge,slam
+  botlab launch sim --world maze --speed 2 --duration 60
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import tempfile
+import time
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("target", choices=["robot", "sim"], help="a real MBot, or the simulator over a pty")
+    parser.add_argument("--nodes", default="bridge,slam,control,explore",
+                        help="comma-separated nodes to run (default: all)")
+    parser.add_argument("--port", default="/dev/mbot_lcm", help="control board serial port (robot)")
+    parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or udpm ttl=0)")
+    parser.add_argument("--profile", default="F24", help="channel profile F24 or W20")
+    parser.add_argument("--config", default=None, help="TOML parameter file passed to every node")
+    parser.add_argument("--record", nargs="?", const="auto", default=None,
+                        help="record every channel with lcm-logger (default file logs/launch-<time>.log)")
+    parser.add_argument("--world", default="maze", help="simulator world (sim)")
+    parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
+    parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+
+
+def run(args: argparse.Namespace) -> int:
+    from botlab.launch.stack import StackConfig, robot_stack, sim_stack
+    from botlab.launch.supervisor import Supervisor
+    from botlab.runtime.process import lcm_url
+
+    record = None
+    if args.record == "auto":
+        record = Path("logs") / time.strftime("launch-%Y%m%d-%H%M%S.log")
+    elif args.record:
+        record = Path(args.record)
+    cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
+                      port=args.port, profile=args.profile, config=args.config, record=record,
+                      world=args.world, speed=args.speed, seed=args.seed)
+    with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
+        specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
+        supervisor = Supervisor(specs)
+        stop = {"now": False}
+
+        def request_stop(_signum, _frame):
+            stop["now"] = True
+
+        old = {s: signal.signal(s, request_stop) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            supervisor.start()
+            t_end = None if args.duration is None else time.monotonic() + args.duration
+            while not stop["now"] and (t_end is None or time.monotonic() < t_end):
+                supervisor.poll()
+                time.sleep(supervisor.params.poll_s)
+        finally:
+            supervisor.stop(before_each_rank=_zero_drive_before_bridge(cfg))
+            for s, h in old.items():
+                signal.signal(s, h)
+    return 0
+
+
+def _zero_drive_before_bridge(cfg):
+    """Publish a zero drive command just before the bridge is asked to stop."""
+    from botlab.launch.stack import RANK
+
+    def hook(rank: int) -> None:
+        if rank != RANK["bridge"] or "bridge" not in cfg.nodes:
+            return
+        from botlab.launch.zero_drive import publish_zero_drive
+
+        publish_zero_drive(cfg.lcm_url, cfg.profile)
+
+    return hook

@@ -1,0 +1,86 @@
+"""Which processes make up the stack, on a real MBot or against the simulator.
+
+Each node runs as `python -m botlab <command>` in its own process on the same LCM
+URL. Stop ranks: the planners first (no new paths), then the controller, then (after
+the supervisor has published a zero drive command) the bridge, which commands the
+motors to zero as it exits; SLAM, the simulator and the recorder last.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import sysconfig
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from botlab.launch.supervisor import ProcessSpec
+
+NODES = ("bridge", "slam", "control", "explore")
+RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+
+
+@dataclass
+class StackConfig:
+    lcm_url: str
+    nodes: tuple[str, ...] = NODES
+    port: str = "/dev/mbot_lcm"  # the control board's serial device
+    profile: str = "F24"
+    config: str | None = None  # TOML parameter file given to every node
+    record: Path | None = None  # record every channel to this log
+    world: str = "maze"  # simulator only
+    speed: float = 1.0  # simulator only
+    seed: int = 0  # simulator only
+    extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
+
+
+def _botlab(*args: str) -> list[str]:
+    return [sys.executable, "-m", "botlab", *args]
+
+
+def lcm_logger() -> str | None:
+    """The lcm-logger shipped with the lcm wheel (next to this Python), else one on PATH."""
+    return shutil.which("lcm-logger", path=sysconfig.get_path("scripts")) or shutil.which("lcm-logger")
+
+
+def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
+    common = ["--lcm-url", cfg.lcm_url]
+    if cfg.config:
+        common += ["--config", cfg.config]
+    argv = {
+        "bridge": _botlab("bridge", "--port", port, "--profile", cfg.profile, *common),
+        "slam": _botlab("slam", "--profile", cfg.profile, *common),
+        "control": _botlab("control", "--profile", cfg.profile, *common),
+        "explore": _botlab("explore", "--profile", cfg.profile, *common),
+    }
+    unknown = set(cfg.nodes) - set(argv)
+    if unknown:
+        from botlab.errors import BotlabError
+
+        raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from {', '.join(NODES)}")
+    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES if n in cfg.nodes]
+    if cfg.record is not None:
+        logger = lcm_logger()
+        if logger is None:
+            from botlab.errors import BotlabError
+
+            raise BotlabError("lcm-logger not found: install the lcm wheel (pip install lcm)")
+        cfg.record.parent.mkdir(parents=True, exist_ok=True)
+        specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
+    return specs
+
+
+def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
+    """The nodes on a real MBot; the lidar arrives on LIDAR from the robot's own driver."""
+    return node_specs(cfg, cfg.port)
+
+
+def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
+    """The simulator (a virtual board behind a pty, lidar, ground truth) plus the same nodes."""
+    sim = ProcessSpec(
+        "sim",
+        _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
+                "--pty-link", str(pty_link), "--lcm-url", cfg.lcm_url),
+        RANK["sim"],
+    )
+    return [sim, *node_specs(cfg, str(pty_link))]

@@ -1,0 +1,150 @@
+"""Run a set of processes, restart the ones that crash (with backoff), stop them all in order.
+
+`botlab launch` is a small process supervisor: each node of the stack is its own OS
+process. A child that exits while the stack runs is restarted after a back-off that
+doubles with each quick crash (and resets once a child has stayed up), and every
+restart is logged. Stopping goes in the order given by `stop_order` (the drivers of
+the motors last, after a zero drive command), SIGTERM first, SIGKILL at the deadline.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence, TextIO
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One supervised process: a name for the logs, its argv, and when to stop it (lower first)."""
+
+    name: str
+    argv: Sequence[str]
+    stop_rank: int = 0
+    restart: bool = True
+    env: dict[str, str] | None = None
+
+
+@dataclass
+class SupervisorParams:
+    backoff_initial_s: float = 0.5  # wait before the first restart
+    backoff_max_s: float = 8.0  # back-off doubles per quick crash up to this
+    stable_after_s: float = 10.0  # a child up this long resets its back-off
+    stop_timeout_s: float = 2.5  # SIGTERM to SIGKILL, within the 3 s stop budget
+    poll_s: float = 0.05
+
+
+@dataclass
+class _Child:
+    spec: ProcessSpec
+    proc: subprocess.Popen | None = None
+    started_at: float = 0.0
+    restarts: int = 0
+    backoff_s: float = 0.0
+    restart_at: float | None = None
+    exits: list[int] = field(default_factory=list)
+
+
+class Supervisor:
+    """Start, watch and stop a stack of processes."""
+
+    def __init__(self, specs: Sequence[ProcessSpec], params: SupervisorParams | None = None,
+                 log: TextIO | None = None, clock: Callable[[], float] = time.monotonic):
+        names = [s.name for s in specs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"process names must be unique: {names}")
+        self.params = params or SupervisorParams()
+        self.children = {s.name: _Child(s, backoff_s=self.params.backoff_initial_s) for s in specs}
+        self._log = log or sys.stderr
+        self._clock = clock
+        self._running = False
+
+    def log(self, text: str) -> None:
+        print(f"[launch] {text}", file=self._log, flush=True)
+
+    def _spawn(self, child: _Child) -> None:
+        env = dict(os.environ)
+        if child.spec.env:
+            env.update(child.spec.env)
+        # Own process group, so that Ctrl-C in the terminal reaches the supervisor only
+        # and the stop order below is kept.
+        child.proc = subprocess.Popen(list(child.spec.argv), env=env, start_new_session=True)
+        child.started_at = self._clock()
+        child.restart_at = None
+
+    def start(self) -> None:
+        self._running = True
+        for child in self.children.values():
+            self._spawn(child)
+            self.log(f"started {child.spec.name} (pid {child.proc.pid}): {' '.join(child.spec.argv)}")
+
+    def poll(self) -> None:
+        """Notice exits and restart children whose back-off has passed."""
+        now = self._clock()
+        for child in self.children.values():
+            if child.proc is not None and child.proc.poll() is not None:
+                code = child.proc.returncode
+                child.exits.append(code)
+                child.proc = None
+                if not self._running or not child.spec.restart:
+                    self.log(f"{child.spec.name} exited with code {code}")
+                    continue
+                if now - child.started_at >= self.params.stable_after_s:
+                    child.backoff_s = self.params.backoff_initial_s
+                child.restart_at = now + child.backoff_s
+                self.log(f"{child.spec.name} exited with code {code}; restarting in {child.backoff_s:.1f} s")
+                child.backoff_s = min(child.backoff_s * 2, self.params.backoff_max_s)
+            elif child.proc is None and child.restart_at is not None and now >= child.restart_at and self._running:
+                child.restarts += 1
+                self._spawn(child)
+                self.log(f"restarted {child.spec.name} (pid {child.proc.pid}, restart {child.restarts})")
+
+    def alive(self) -> dict[str, bool]:
+        return {name: c.proc is not None and c.proc.poll() is None for name, c in self.children.items()}
+
+    def pid(self, name: str) -> int | None:
+        proc = self.children[name].proc
+        return proc.pid if proc is not None else None
+
+    def stop(self, before_each_rank: Callable[[int], None] | None = None) -> float:
+        """Stop every child, rank by rank; returns the seconds it took."""
+        self._running = False
+        t0 = self._clock()
+        deadline = t0 + self.params.stop_timeout_s
+        ranks = sorted({c.spec.stop_rank for c in self.children.values()})
+        for rank in ranks:
+            if before_each_rank:
+                before_each_rank(rank)
+            group = [c for c in self.children.values() if c.spec.stop_rank == rank and c.proc is not None]
+            for child in group:
+                _signal(child.proc, signal.SIGTERM)
+            # Each rank gets its share of the time left, so later ranks are reached too.
+            share = (deadline - self._clock()) / max(1, len([r for r in ranks if r >= rank]))
+            self._wait(group, self._clock() + max(0.2, share))
+        for child in self.children.values():
+            if child.proc is not None and child.proc.poll() is None:
+                self.log(f"{child.spec.name} ignored SIGTERM; killing it")
+                _signal(child.proc, signal.SIGKILL)
+        for child in self.children.values():
+            if child.proc is not None:
+                child.proc.wait()
+                child.exits.append(child.proc.returncode)
+                child.proc = None
+        took = self._clock() - t0
+        self.log(f"stopped in {took:.2f} s")
+        return took
+
+    def _wait(self, group: list[_Child], until: float) -> None:
+        while self._clock() < until and any(c.proc.poll() is None for c in group):
+            time.sleep(0.02)
+
+
+def _signal(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:
+        pass
