@@ -1,0 +1,263 @@
+"""SlamCore: one object that turns scans + odometry into poses and a map, in any slam_mode.
+
+Per scan (FULL_SLAM): the odometry at the scan's utime gives the motion since the last
+filter update (action model, only past the minimum motion thresholds); the particles are
+scored against the likelihood field of the map so far, the estimate is the weighted mean
+of the best 10 %, the particles are resampled, and the scan is traced into the map from the
+estimate. Every ray is corrected for the motion during the scan ("moving laser scan"):
+its origin is the odometry pose at the ray's time relative to the odometry pose at the
+scan's utime, applied on top of the pose estimate at the scan's utime.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from botlab.maps import OccupancyGrid
+from botlab.slam.action_model import ActionModel
+from botlab.slam.mapping import Mapper
+from botlab.slam.odometry_buffer import PoseBuffer
+from botlab.slam.params import SlamMode, SlamParams
+from botlab.slam.particles import Particles
+from botlab.slam.scan import Scan
+from botlab.slam.sensor_model import LikelihoodField
+
+_STAT_KEYS = (
+    "scans_received", "scans_processed", "scans_skipped_few_rays", "scans_out_of_order",
+    "scans_without_odometry", "scans_without_reference", "scans_odometry_extrapolated",
+    "rays_dropped", "rays_used_mapping", "rays_used_sensor", "filter_updates", "resamples",
+    "particles_injected", "map_updates",
+)
+
+
+class SlamCore:
+    def __init__(self, params: SlamParams | None = None, mode: SlamMode = SlamMode.FULL_SLAM,
+                 map_grid: OccupancyGrid | None = None, initial_pose=(0.0, 0.0, 0.0), seed: int = 0):
+        self.params = params if params is not None else SlamParams()
+        self.params.validate()
+        self.rng = np.random.default_rng(seed)
+        self.field = LikelihoodField(self.params)
+        self.mapper = Mapper(self.params)
+        self.action = ActionModel(self.params)
+        self._particles = Particles(self.params.num_particles)
+        self.stats: dict[str, int] = {k: 0 for k in _STAT_KEYS}
+        self.mode = SlamMode(mode)
+        self._grid = self._fresh_grid() if map_grid is None else map_grid.copy()
+        self.field.rebuild(self._grid)
+        self._map_has_data = map_grid is not None
+        self._reset_pose(initial_pose)
+        self._last_utime: int | None = None
+        self.last_scores: np.ndarray | None = None
+        self.w_slow = 0.0
+        self.w_fast = 0.0
+
+    # ------------------------------------------------------------------ state
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self._pose
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        return self._grid
+
+    @property
+    def particles(self) -> Particles:
+        return self._particles
+
+    def _fresh_grid(self) -> OccupancyGrid:
+        p = self.params
+        return OccupancyGrid.empty(p.map_width_m, p.map_height_m, p.meters_per_cell, p.map_origin_x, p.map_origin_y)
+
+    def _reset_pose(self, pose) -> None:
+        self._pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+        self._particles.set_all(self._pose, self.rng, self.params.initial_spread_xy, self.params.initial_spread_theta)
+        self.action.reset()
+        self.w_slow = self.w_fast = 0.0
+
+    def set_mode(self, mode: SlamMode, map_grid: OccupancyGrid | None = None, retain_pose: bool = True) -> None:
+        """Switch mode at run time (MBOT_SYSTEM_RESET). A given map replaces ours; retain_pose=False
+        restarts at (0, 0, 0), and in a mapping mode without a given map also restarts the map."""
+        self.mode = SlamMode(mode)
+        if map_grid is not None:
+            self._grid = map_grid.copy()
+            self._map_has_data = True
+            self.field.rebuild(self._grid)
+        elif not retain_pose and self.mode in (SlamMode.FULL_SLAM, SlamMode.MAPPING_ONLY):
+            self._grid = self._fresh_grid()
+            self._map_has_data = False
+            self.field.rebuild(self._grid)
+        if not retain_pose:
+            self._reset_pose((0.0, 0.0, 0.0))
+        else:
+            self.action.reset()  # the next odometry sample starts a new increment
+            self._particles.set_all(self._pose)
+
+    def global_localization(self, grid: OccupancyGrid | None = None) -> None:
+        """Spread the particles uniformly over the free cells of `grid` (or ours), random headings."""
+        if grid is not None:
+            self._grid = grid.copy()
+            self._map_has_data = True
+            self.field.rebuild(self._grid)
+        n = len(self._particles)
+        self._sample_free(np.arange(n))
+        self._particles.weight[:] = 1.0 / n
+        self.action.reset()
+        self._pose = self._particles.estimate(1.0)
+
+    def _sample_free(self, idx: np.ndarray) -> None:
+        free_y, free_x = np.nonzero(self._grid.cells < 0)
+        if free_x.size == 0:
+            return
+        pick = self.rng.integers(0, free_x.size, idx.size)
+        res = self._grid.meters_per_cell
+        p = self._particles
+        p.x[idx] = self._grid.origin_x + (free_x[pick] + self.rng.random(idx.size)) * res
+        p.y[idx] = self._grid.origin_y + (free_y[pick] + self.rng.random(idx.size)) * res
+        p.theta[idx] = self.rng.uniform(-math.pi, math.pi, idx.size)
+
+    # ------------------------------------------------------------------ per scan
+    def _ray_times(self, scan: Scan) -> np.ndarray:
+        p = self.params
+        t = scan.times
+        if p.synthetic_scan_duration_us > 0 and scan.num_rays > 1 and int(t.max() - t.min()) < 1000:
+            frac = np.linspace(0.0, 1.0, scan.num_rays)
+            d = float(p.synthetic_scan_duration_us)
+            start = scan.utime - d if p.synthetic_scan_ends_at_utime else scan.utime
+            return start + frac * d
+        return t.astype(np.float64)
+
+    def _scan_geometry(self, scan: Scan, odometry: PoseBuffer | None):
+        """Ray origins and end points in the frame of the robot at scan.utime (moving-laser corrected)."""
+        n = scan.num_rays
+        rx = np.zeros(n)
+        ry = np.zeros(n)
+        rt = np.zeros(n)
+        times = self._ray_times(scan)
+        if odometry is not None and len(odometry) and float(times.max() - times.min()) > 0.0:
+            ref = odometry.pose_at(scan.utime)
+            rays = odometry.pose_at(times)
+            c, s = math.cos(ref[2]), math.sin(ref[2])
+            dx = rays[:, 0] - ref[0]
+            dy = rays[:, 1] - ref[1]
+            rx = c * dx + s * dy
+            ry = -s * dx + c * dy
+            rt = rays[:, 2] - ref[2]
+        a = rt + scan.angles
+        ex = rx + scan.ranges * np.cos(a)
+        ey = ry + scan.ranges * np.sin(a)
+        return rx, ry, ex, ey
+
+    def _map_scan(self, pose, rx, ry, ex, ey, hit) -> None:
+        p = self.params
+        use = hit if not p.mark_free_on_max_range else np.ones_like(hit)
+        if not p.mark_free_on_max_range:
+            rx, ry, ex, ey = rx[use], ry[use], ex[use], ey[use]
+            hit = hit[use]
+        else:
+            # clear up to max_laser_distance along rays that reached it, without a hit
+            far = ~hit
+            if far.any():
+                scale = p.max_laser_distance / np.maximum(np.hypot(ex[far] - rx[far], ey[far] - ry[far]), 1e-9)
+                ex = ex.copy(); ey = ey.copy()
+                ex[far] = rx[far] + (ex[far] - rx[far]) * scale
+                ey[far] = ry[far] + (ey[far] - ry[far]) * scale
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        x0 = pose[0] + c * rx - s * ry
+        y0 = pose[1] + s * rx + c * ry
+        x1 = pose[0] + c * ex - s * ey
+        y1 = pose[1] + s * ex + c * ey
+        box = self.mapper.update(self._grid, x0, y0, x1, y1, hit)
+        self.field.update(self._grid, box)
+        self._map_has_data = True
+        self.stats["map_updates"] += 1
+        self.stats["rays_used_mapping"] += int(x0.size)
+
+    def _filter_update(self, ex, ey, hit) -> None:
+        """Action model, sensor model, estimate, injection and resampling (the robot has moved)."""
+        p = self.params
+        parts = self._particles
+        self.action.apply(parts.x, parts.y, parts.theta, self.rng)
+        self.stats["filter_updates"] += 1
+        if not self._map_has_data:
+            self._pose = parts.estimate(p.estimate_top_fraction)
+            return
+        sel = np.flatnonzero(hit)[:: p.ray_stride]
+        sx = np.ascontiguousarray(ex[sel])
+        sy = np.ascontiguousarray(ey[sel])
+        self.stats["rays_used_sensor"] += int(sel.size)
+        if sel.size == 0:
+            self._pose = parts.estimate(p.estimate_top_fraction)
+            return
+        scores = self.field.score(parts.x, parts.y, parts.theta, sx, sy)
+        self.last_scores = scores
+        log_w = np.log(np.maximum(parts.weight, 1e-300)) + p.beam_weight * scores
+        parts.set_log_weights(log_w)
+        self._pose = parts.estimate(p.estimate_top_fraction)
+        # augmented MCL: compare short- and long-term averages of the per-ray likelihood
+        w_avg = float(np.mean(np.exp(scores / sel.size)))
+        if self.w_slow == 0.0:
+            self.w_slow = self.w_fast = w_avg
+        else:
+            self.w_slow += p.alpha_slow * (w_avg - self.w_slow)
+            self.w_fast += p.alpha_fast * (w_avg - self.w_fast)
+        if parts.effective_size() < p.resample_neff_ratio * len(parts):
+            parts.resample(self.rng)
+            self.stats["resamples"] += 1
+        if self.mode == SlamMode.LOCALIZATION_ONLY and self.w_slow > 0.0:
+            frac = min(max(0.0, 1.0 - self.w_fast / self.w_slow), p.max_injection_fraction)
+            k = int(frac * len(parts))
+            if k > 0:
+                idx = self.rng.choice(len(parts), k, replace=False)
+                self._sample_free(idx)
+                parts.weight[:] = 1.0 / len(parts)
+                self.stats["particles_injected"] += k
+
+    def update(self, scan: Scan, odometry: PoseBuffer | None, reference: PoseBuffer | None = None):
+        """Process one scan; returns the pose estimate (x, y, theta) at scan.utime."""
+        st = self.stats
+        st["scans_received"] += 1
+        st["rays_dropped"] += scan.num_dropped
+        if scan.num_rays < self.params.min_rays_per_scan:
+            st["scans_skipped_few_rays"] += 1
+            return self._pose
+        if self._last_utime is not None and scan.utime <= self._last_utime:
+            st["scans_out_of_order"] += 1
+            return self._pose
+        self._last_utime = scan.utime
+        have_odom = odometry is not None and len(odometry) > 0
+        if not have_odom:
+            st["scans_without_odometry"] += 1
+        elif not odometry.covers(int(scan.times.min()), max(int(scan.times.max()), scan.utime)):
+            st["scans_odometry_extrapolated"] += 1
+        rx, ry, ex, ey = self._scan_geometry(scan, odometry if have_odom else None)
+        hit = scan.ranges < self.params.max_laser_distance
+        mode = self.mode
+
+        if mode == SlamMode.MAPPING_ONLY:
+            if reference is None or not len(reference):
+                st["scans_without_reference"] += 1
+                return self._pose
+            ref = reference.pose_at(scan.utime)
+            self._pose = (float(ref[0]), float(ref[1]), float(ref[2]))
+            self._map_scan(self._pose, rx, ry, ex, ey, hit)
+            st["scans_processed"] += 1
+            return self._pose
+
+        moved = have_odom and self.action.update(odometry.pose_at(scan.utime))
+        if mode == SlamMode.ACTION_ONLY:
+            if moved:
+                parts = self._particles
+                self.action.apply(parts.x, parts.y, parts.theta, self.rng)
+                self._pose = self.action.apply_mean(self._pose)
+                st["filter_updates"] += 1
+            st["scans_processed"] += 1
+            return self._pose
+
+        if moved:
+            self._filter_update(ex, ey, hit)
+        if mode == SlamMode.FULL_SLAM:
+            self._map_scan(self._pose, rx, ry, ex, ey, hit)
+        st["scans_processed"] += 1
+        return self._pose

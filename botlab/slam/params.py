@@ -1,0 +1,111 @@
+"""SLAM parameters (one dataclass, TOML section [slam]) and the slam_mode values of COMPAT.md.
+
+Defaults are the original botlab's where it had one (k1, k2, hit/miss odds, 5 m
+maximum laser distance, 0.1 m minimum ray, 10 m x 10 m map at 0.05 m); the rest
+were chosen on the 2017 sweep logs and are documented beside each field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+
+class SlamMode(IntEnum):
+    """slam_mode values on the wire (mbot_slam_reset_t, slam_status_t)."""
+
+    MAPPING_ONLY = 0
+    ACTION_ONLY = 1
+    LOCALIZATION_ONLY = 2
+    FULL_SLAM = 3
+
+
+@dataclass
+class SlamParams:
+    # --- particle filter ---
+    num_particles: int = 1000
+    """Particles in the filter (the original ran 200-1000; this one does 1000 in well under 2 ms)."""
+    estimate_top_fraction: float = 0.1
+    """The pose estimate is the weighted mean of this fraction of the best particles (report, II.D)."""
+    resample_neff_ratio: float = 1.0
+    """Resample after a sensor update when N_eff / N is below this (1.0 = always, as the original)."""
+    initial_spread_xy: float = 0.0
+    """Std dev (m) of the particles around the initial pose (0: all at the initial pose, as the original)."""
+    initial_spread_theta: float = 0.0
+    """Std dev (rad) of the particles' heading around the initial pose."""
+
+    # --- action model (Algorithm 1) ---
+    k1: float = 0.005
+    """Rotation noise: r1/r2 std = sqrt(k1 * |r|)."""
+    k2: float = 0.025
+    """Translation noise: tr std = sqrt(k2 * |tr|)."""
+    min_translation: float = 0.0025
+    """Odometry translation (m) since the last filter update below which the filter does not update."""
+    min_rotation: float = 0.005
+    """Odometry rotation (rad) since the last filter update below which the filter does not update."""
+    min_std_xy: float = 0.0
+    """Floor on the translation std (m) whenever the robot moved (0 = pure Algorithm 1)."""
+    min_std_theta: float = 0.0
+    """Floor on each rotation std (rad) whenever the robot moved (0 = pure Algorithm 1)."""
+
+    # --- sensor model (likelihood field) ---
+    sensor_sigma: float = 0.05
+    """Std dev (m) of a ray end point about the nearest occupied cell."""
+    sensor_max_distance: float = 0.15
+    """Distances to the nearest obstacle are clipped here (m): the likelihood floor of an outlier ray."""
+    beam_weight: float = 0.1
+    """Log-likelihood of a scan = beam_weight * sum over rays (rays are correlated; 1.0 is overconfident)."""
+    occupied_threshold: int = 0
+    """A cell whose log-odds exceeds this is an obstacle for the likelihood field."""
+    ray_stride: int = 1
+    """Score every ray_stride-th valid ray of a scan (1 = every ray)."""
+    interpolate_likelihood: bool = False
+    """Bilinear interpolation of the likelihood table (smoother scores, ~2x slower)."""
+
+    # --- particle injection (augmented MCL, localization on a given map) ---
+    alpha_slow: float = 0.05
+    """Rate of the long-term average of the per-ray likelihood."""
+    alpha_fast: float = 0.5
+    """Rate of the short-term average of the per-ray likelihood."""
+    max_injection_fraction: float = 0.25
+    """At most this fraction of particles is replaced by random free-space poses per update."""
+
+    # --- mapping ---
+    hit_odds: int = 3
+    """Log-odds added to a ray's end cell."""
+    miss_odds: int = 1
+    """Log-odds removed from each cell a ray passes through."""
+    max_laser_distance: float = 5.0
+    """Rays at or beyond this are not used for mapping or scoring (the original skips them too)."""
+    mark_free_on_max_range: bool = False
+    """If True, rays beyond max_laser_distance clear cells up to it (no hit); the original skips them."""
+    min_ray_range: float = 0.1
+    """Rays shorter than this (m) hit the robot itself and are dropped."""
+    min_rays_per_scan: int = 100
+    """Scans with fewer valid rays are skipped and counted (the original rejected <= 100 raw rays;
+    the 2017 Sweep logs carry ~208 rays, F24 rplidar scans ~270 after the driver's every-3rd-ray)."""
+    map_width_m: float = 10.0
+    map_height_m: float = 10.0
+    meters_per_cell: float = 0.05
+    map_origin_x: float = -5.0
+    map_origin_y: float = -5.0
+
+    # --- moving laser scan ---
+    synthetic_scan_duration_us: int = 0
+    """When > 0 and a scan's ray times span under 1 ms (the 2017 logs stamp every ray alike),
+    spread its rays evenly over this duration for the moving-laser correction."""
+    synthetic_scan_ends_at_utime: bool = True
+    """With synthetic ray times: the scan's utime is its last ray (True) or its first (False)."""
+
+    def validate(self) -> None:
+        """Raise ValueError on values no algorithm can use."""
+        if self.num_particles < 1:
+            raise ValueError("num_particles must be >= 1")
+        if self.ray_stride < 1:
+            raise ValueError("ray_stride must be >= 1")
+        if not 0.0 < self.estimate_top_fraction <= 1.0:
+            raise ValueError("estimate_top_fraction must be in (0, 1]")
+        if self.meters_per_cell <= 0 or self.map_width_m <= 0 or self.map_height_m <= 0:
+            raise ValueError("map size and resolution must be positive")
+        if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
+            raise ValueError("sensor_sigma and sensor_max_distance must be positive")
