@@ -2,6 +2,8 @@
 
 A pose is (x, y, theta) in meters and radians. Functions accept scalars or NumPy
 arrays (broadcast element-wise), so the same code serves one pose and a trajectory.
+A trajectory is passed as its columns, (xs, ys, thetas), not as an (n, 3) array:
+`compose(a, (p[:, 0], p[:, 1], p[:, 2]))`.
 """
 
 from __future__ import annotations
@@ -20,8 +22,16 @@ class Pose2D(NamedTuple):
 
 
 def wrap_angle(angle):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % TWO_PI - np.pi if np.ndim(angle) else (float(angle) + np.pi) % TWO_PI - np.pi
+    """Angle(s) wrapped to [-pi, pi).
+
+    The modulo can round up to exactly 2*pi for angles a hair below -pi (e.g. -pi - 1 ulp),
+    which would give +pi; those are mapped to -pi so the half-open range really holds.
+    """
+    if np.ndim(angle):
+        wrapped = (np.asarray(angle, dtype=np.float64) + np.pi) % TWO_PI - np.pi
+        return np.where(wrapped >= np.pi, -np.pi, wrapped)
+    wrapped = (float(angle) + np.pi) % TWO_PI - np.pi
+    return -np.pi if wrapped >= np.pi else wrapped
 
 
 def angle_diff(a, b):
