@@ -1,0 +1,21 @@
+"""Evaluating pose estimates against ground truth: trajectories from logs, clocks, RMS."""
+
+from botlab.evaluation.clocks import ClockChoice, estimate_offset, place_on_scans
+from botlab.evaluation.metrics import PoseErrors, align_first_pose, pose_errors
+from botlab.evaluation.rms import RmsReport, evaluate_log, evaluate_tracks
+from botlab.evaluation.trajectory import PoseTrack, ScanTimes, read_tracks
+
+__all__ = [
+    "ClockChoice",
+    "PoseErrors",
+    "PoseTrack",
+    "RmsReport",
+    "ScanTimes",
+    "align_first_pose",
+    "estimate_offset",
+    "evaluate_log",
+    "evaluate_tracks",
+    "place_on_scans",
+    "pose_errors",
+    "read_tracks",
+]
