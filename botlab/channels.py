@@ -6,7 +6,7 @@ MBOT_MOTOR_COMMAND). Code never spells a channel name: it asks a profile.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Iterable
 
 
@@ -35,6 +35,17 @@ class ChannelProfile:
     motor_pwm: str = "MBOT_MOTOR_PWM"
     body_vel: str = "MBOT_VEL"
 
+    def roles(self) -> dict[str, str]:
+        """Role -> channel name, for every role of this profile."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
+
+    def role_of(self, channel: str) -> str | None:
+        """The role a channel name plays in this profile ('odometry' for ODOMETRY in W20), or None."""
+        for role, name in self.roles().items():
+            if name == channel:
+                return role
+        return None
+
 
 F24 = ChannelProfile(name="F24")
 W20 = ChannelProfile(
@@ -55,6 +66,14 @@ def detect_profile(channels: Iterable[str]) -> ChannelProfile:
     """The profile whose generation-specific channels the given channel names use (F24 on a tie)."""
     names = set(channels)
     return W20 if len(names & _W20_ONLY) > len(names & _F24_ONLY) else F24
+
+
+def explain_profile(channels: Iterable[str]) -> tuple[ChannelProfile, list[str]]:
+    """detect_profile, plus the generation-specific channel names that decided it (sorted)."""
+    names = set(channels)
+    profile = detect_profile(names)
+    evidence = names & (_W20_ONLY if profile is W20 else _F24_ONLY)
+    return profile, sorted(evidence)
 
 
 def get_profile(name: str) -> ChannelProfile:

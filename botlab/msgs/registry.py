@@ -59,3 +59,49 @@ def type_named(name: str) -> type:
 def all_types() -> dict[bytes, type]:
     _load()
     return dict(_BY_FINGERPRINT)
+
+
+def type_name(cls: type) -> str:
+    """Package-qualified name of a message class: 'mbot_lcm_msgs.pose2D_t'."""
+    return f"{cls.__module__.rsplit('.', 2)[-2]}.{cls.__name__}"
+
+
+def aliases(cls: type) -> list[str]:
+    """Qualified names of every type with cls's fingerprint (pose2D_t, odometry_t, pose_xyt_t...), cls first."""
+    _load()
+    fingerprint = cls._get_packed_fingerprint()
+    names = {type_name(other) for other in _BY_NAME.values() if other._get_packed_fingerprint() == fingerprint}
+    first = type_name(cls)
+    return [first] + sorted(names - {first})
+
+
+def describe(channel: str, data: bytes) -> str:
+    """What an event carries, for people: the short type name, 'lcm-internal', or 'unknown <fingerprint>'."""
+    if channel in LCM_INTERNAL_CHANNELS:
+        return "lcm-internal"
+    cls = type_for(data)
+    if cls is None:
+        return f"unknown {bytes(data[:8]).hex()}" if len(data) >= 8 else "unknown (shorter than a fingerprint)"
+    return short_name(cls)
+
+
+def short_name(cls: type) -> str:
+    """The bare type name, package-qualified only when both packages have a type of that name (mbot_imu_t)."""
+    _load()
+    same = [other for name, other in _BY_NAME.items() if "." in name and other.__name__ == cls.__name__]
+    return cls.__name__ if len(same) <= 1 else type_name(cls)
+
+
+def channel_types(events) -> dict[str, str]:
+    """The type of each channel of an event stream ((channel, ..., data) items such as LogEvents).
+
+    A channel that carries more than one type gets the names joined with ' | '.
+    """
+    seen: dict[str, dict[bytes, str]] = {}
+    for event in events:
+        channel, data = event.channel, event.data
+        by_fp = seen.setdefault(channel, {})
+        fingerprint = bytes(data[:8])
+        if fingerprint not in by_fp:
+            by_fp[fingerprint] = describe(channel, data)
+    return {channel: " | ".join(dict.fromkeys(names.values())) for channel, names in seen.items()}

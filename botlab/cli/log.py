@@ -1,0 +1,175 @@
+"""Inspect and export LCM logs: `botlab log info LOG`, `botlab log export LOG --channel C`.
+
+info lists the log's duration and, per channel, the message type (by fingerprint,
+whatever the channel), count, rate, mean size and undecodable events, and the
+channel profile (W20 / F24) the channel names imply. export writes one CSV row per
+event of a channel: the logger timestamp and the message fields, flattened.
+A truncated or corrupt log prints what was read and where it broke, and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import json
+import os
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="log_command", metavar="<subcommand>", required=True)
+    info = sub.add_parser("info", help="duration and per-channel type, count, rate and size of a log",
+                          description="Duration and per-channel type, count, rate, size and undecodable events.")
+    info.add_argument("log", help="an lcm-logger .log file")
+    info.add_argument("--json", action="store_true", help="print the inventory as JSON")
+    export = sub.add_parser("export", help="one channel of a log as CSV",
+                            description="One CSV row per event of CHANNEL: eventnum, logger timestamp (us), "
+                                        "then the message's fields (nested as a.b, fixed arrays as a[i], "
+                                        "variable-length arrays as a JSON list).")
+    export.add_argument("log", help="an lcm-logger .log file")
+    export.add_argument("--channel", "-c", required=True, help="channel to export, e.g. ODOMETRY")
+    export.add_argument("-o", "--output", default="-", help="CSV file to write (default: standard output)")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.log_command == "info":
+        return _info(args)
+    return _export(args)
+
+
+def _when(us: int | None) -> str:
+    if us is None:
+        return "-"
+    return dt.datetime.fromtimestamp(us / 1e6, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+
+
+def _check_file(path: str) -> None:
+    from botlab.errors import BotlabError
+
+    if not os.path.exists(path):
+        raise BotlabError(f"{path}: no such log file")
+    if not os.path.isfile(path):
+        raise BotlabError(f"{path}: not a regular file")
+
+
+def _info(args: argparse.Namespace) -> int:
+    from botlab.logs.inventory import inventory
+
+    _check_file(args.log)
+    inv = inventory(args.log)
+    if args.json:
+        print(json.dumps(_as_json(inv), indent=2))
+    else:
+        _print_table(inv)
+    if inv.error is not None:
+        print(f"botlab log: error: {inv.error}", file=sys.stderr)
+        return inv.error.exit_code
+    return 0
+
+
+def _as_json(inv) -> dict:
+    return {
+        "path": inv.path, "bytes": inv.file_bytes, "events": inv.events, "start_us": inv.start, "end_us": inv.end,
+        "duration_s": inv.duration_s, "profile": inv.profile.name, "profile_evidence": inv.profile_evidence,
+        "channels": {
+            c.channel: {"type": c.type_name, "count": c.count, "rate_hz": c.rate_hz, "mean_bytes": c.mean_bytes,
+                        "undecodable": c.undecodable, "unknown": c.unknown,
+                        "role": inv.profile.role_of(c.channel)}
+            for c in inv.channels.values()
+        },
+        "error": None if inv.error is None else {"events_read": inv.error.events_read, "offset": inv.error.offset,
+                                                 "reason": inv.error.reason},
+    }
+
+
+def _print_table(inv) -> None:
+    from botlab.msgs import registry
+
+    print(f"log       {inv.path}")
+    print(f"size      {inv.file_bytes:,} bytes, {inv.events:,} events" +
+          (" (read before the break)" if inv.error else ""))
+    print(f"start     {_when(inv.start)}  (logger clock)")
+    print(f"duration  {inv.duration_s:.2f} s")
+    evidence = ", ".join(inv.profile_evidence) or "no generation-specific channel; default"
+    print(f"profile   {inv.profile.name}  ({evidence})")
+    print()
+    if not inv.channels:
+        print("(no events)")
+        return
+    header = ("channel", "type", "count", "rate Hz", "mean B", "undecodable", "role")
+    rows = []
+    for c in inv.channels.values():
+        rate = f"{c.rate_hz:.1f}" if c.rate_hz is not None else "-"
+        bad = c.undecodable + c.unknown
+        role = "lcm-internal" if c.type_name == "lcm-internal" else (inv.profile.role_of(c.channel) or "")
+        rows.append((c.channel, c.type_name, str(c.count), rate, f"{c.mean_bytes:.0f}", str(bad), role))
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
+    right = {2, 3, 4, 5}
+    for row in [header] + rows:
+        print("  ".join(v.rjust(w) if i in right else v.ljust(w) for i, (v, w) in enumerate(zip(row, widths))).rstrip())
+    shared = []
+    for c in inv.channels.values():
+        try:
+            cls = registry.type_named(c.type_name)
+        except KeyError:
+            continue
+        names = registry.aliases(cls)
+        if len(names) > 1 and names not in shared:
+            shared.append(names)
+    for names in shared:
+        print(f"note: {' = '.join(n.split('.')[-1] for n in names)} (one fingerprint: the same bytes)")
+
+
+def _export(args: argparse.Namespace) -> int:
+    from botlab.errors import BotlabError
+    from botlab.logs import LogFormatError, iter_messages
+    from botlab.logs.flatten import flatten
+    from botlab.logs.reader import read_events
+
+    _check_file(args.log)
+    messages = iter_messages(args.log, channels=[args.channel])
+    out = sys.stdout if args.output == "-" else None
+    writer = None
+    rows = other_type = 0
+    first_type = None
+    error: LogFormatError | None = None
+    try:
+        try:
+            for event, msg in messages:
+                if first_type is None:
+                    first_type = type(msg)
+                    if out is None:
+                        out = open(args.output, "w", newline="")
+                    columns = ["eventnum", "timestamp"] + list(flatten(msg))
+                    writer = csv.DictWriter(out, fieldnames=columns, extrasaction="ignore", restval="")
+                    writer.writeheader()
+                elif type(msg) is not first_type:
+                    other_type += 1
+                    continue
+                writer.writerow({"eventnum": event.eventnum, "timestamp": event.timestamp, **flatten(msg)})
+                rows += 1
+        except LogFormatError as exc:
+            error = exc
+    finally:
+        if out is not None and out is not sys.stdout:
+            out.close()
+        elif out is sys.stdout:
+            sys.stdout.flush()
+    where = "standard output" if args.output == "-" else args.output
+    if first_type is None and error is None:
+        if messages.unknown or messages.undecodable or messages.internal:
+            raise BotlabError(f"{args.log}: channel {args.channel} has no decodable message "
+                              f"({sum(messages.unknown.values())} unknown fingerprint, "
+                              f"{sum(messages.undecodable.values())} undecodable, "
+                              f"{sum(messages.internal.values())} LCM-internal)")
+        channels = sorted({e.channel for e in read_events(args.log)})
+        raise BotlabError(f"{args.log}: no channel {args.channel!r}; the log has {', '.join(channels) or 'no events'}")
+    skipped = messages.skipped + other_type
+    note = f", {skipped} event(s) skipped (unknown, undecodable or another type)" if skipped else ""
+    print(f"botlab log export: {rows} row(s) of {args.channel} ({first_type.__name__ if first_type else '-'}) "
+          f"to {where}{note}", file=sys.stderr)
+    if error is not None:
+        print(f"botlab log: error: {error}; the {rows} row(s) before it were written", file=sys.stderr)
+        return error.exit_code
+    return 0
