@@ -1,0 +1,242 @@
+"""A* path planning on an obstacle distance grid: optimal under a path-length + obstacle-proximity cost, then pruned.
+
+Cost of a path: its length in meters, where each meter travelled inside a cell closer
+than `max_distance_with_cost` to an obstacle costs 1 + weight * ((max - d) / (max - r)) ** exponent
+(r the robot radius). Cells within the robot radius are forbidden. The optimal cell
+path is pruned by line-of-sight shortcuts that stay safe and keep the clearance of the
+path they replace, so way-points do not cluster; each pose heads along the path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from botlab.planning import search_kernels as kern
+from botlab.planning.distances import DistanceGrid
+from botlab.planning.params import PlannerParams
+
+SQRT2 = math.sqrt(2.0)
+SAFETY_EPS = 1e-6  # meters: distances are float32, radii are decimal; d <= r + eps is unsafe
+
+# no-path reasons
+START_OUTSIDE = "start is outside the map"
+GOAL_OUTSIDE = "goal is outside the map"
+START_BLOCKED = "start is blocked (within the robot radius of an obstacle, or not known free)"
+GOAL_BLOCKED = "goal is blocked (within the robot radius of an obstacle, or not known free)"
+UNREACHABLE = "goal is unreachable from the start"
+NOT_FINITE = "start or goal is not a finite position"
+
+
+@dataclass(eq=False)
+class PlanResult:
+    """A planned path (poses (n, 3): x, y, theta) or, when `ok` is False, the reason there is none."""
+
+    ok: bool
+    poses: np.ndarray
+    reason: str = ""
+    cost: float = math.inf
+    cells: np.ndarray = field(default_factory=lambda: np.empty((0, 2), np.int64))
+    expanded: int = 0
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    def to_message(self, utime: int = 0, msg_type=None):
+        """path2D_t (or `msg_type`, e.g. the W20 robot_path_t); a failed plan sends its start pose only."""
+        if msg_type is None:
+            from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as msg_type
+        from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
+
+        msg = msg_type()
+        msg.utime = int(utime)
+        poses = []
+        pose_type = pose2D_t
+        slots = getattr(msg_type, "__typenames__", [])
+        if len(slots) >= 3 and "pose_xyt_t" in slots[2]:
+            from botlab.msgs.mbot_classic.pose_xyt_t import pose_xyt_t as pose_type
+        for x, y, t in self.poses:
+            p = pose_type()
+            p.utime = int(utime)
+            p.x, p.y, p.theta = float(x), float(y), float(t)
+            poses.append(p)
+        msg.path = poses
+        msg.path_length = len(poses)
+        return msg
+
+
+def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
+    """float64 cost of one meter of travel in each cell; +inf where forbidden (within the robot radius)."""
+    d = np.asarray(distances, dtype=np.float64)
+    r = params.robot_radius
+    dmax = params.max_distance_with_cost
+    out = np.ones(d.shape, np.float64)
+    span = dmax - r
+    if span > 0 and params.obstacle_cost_weight > 0:
+        near = d < dmax
+        frac = np.clip((dmax - d[near]) / span, 0.0, 1.0)
+        out[near] += params.obstacle_cost_weight * frac ** params.distance_cost_exponent
+    out[d <= r + SAFETY_EPS] = np.inf
+    return out
+
+
+class Planner:
+    """Holds one map's distances and cost grid (set once, like the original setMap) and plans on it."""
+
+    def __init__(self, grid_or_distances, params: PlannerParams | None = None):
+        self.params = params or PlannerParams()
+        dg = grid_or_distances if isinstance(grid_or_distances, DistanceGrid) else DistanceGrid.from_grid(grid_or_distances)
+        self.dgrid = dg
+        self.width, self.height = dg.width, dg.height
+        self.mpc = dg.meters_per_cell
+        self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
+        self.cost_flat = (cost_per_meter(dg.distances, self.params) * self.mpc).ravel()
+        n = self.width * self.height
+        self._g = np.empty(n, np.float64)
+        self._parent = np.empty(n, np.int64)
+        self._pos = np.empty(n, np.int64)
+        self._keys = np.empty(n, np.float64)
+        self._ties = np.empty(n, np.float64)
+        self._items = np.empty(n, np.int64)
+        self._stamp = np.zeros(n, np.int64)
+        self._gen = 0
+        # connected regions of safe cells (8-connected, like the search): different regions -> unreachable at once
+        import cv2
+
+        safe = (self.cost_flat < np.inf).reshape(self.height, self.width).astype(np.uint8)
+        _, labels = cv2.connectedComponents(safe, connectivity=8, ltype=cv2.CV_32S)
+        self.region_flat = labels.ravel()
+        self.safe_threshold = self.params.robot_radius + SAFETY_EPS
+
+    # --- queries ---------------------------------------------------------------------------
+    def is_safe_cell(self, cx: int, cy: int) -> bool:
+        return self.dgrid.in_bounds(cx, cy) and self.dist_flat[cy * self.width + cx] > self.safe_threshold
+
+    def is_safe_xy(self, x: float, y: float) -> bool:
+        cx, cy = self.dgrid.world_to_cell(x, y)
+        return self.is_safe_cell(cx, cy)
+
+    def path_is_safe(self, poses) -> bool:
+        """Every segment of the path (cells touched between consecutive poses) is outside the robot radius."""
+        poses = np.asarray(poses, dtype=np.float64)
+        if len(poses) == 0:
+            return False
+        cells = [self.dgrid.world_to_cell(x, y) for x, y in poses[:, :2]]
+        for cx, cy in cells:
+            if not self.dgrid.in_bounds(cx, cy):
+                return False
+        for (ax, ay), (bx, by) in zip(cells[:-1], cells[1:]):
+            if kern.line_min_distance(self.dist_flat, self.width, ax, ay, bx, by) <= self.safe_threshold:
+                return False
+        if len(cells) == 1:
+            return self.is_safe_cell(*cells[0])
+        return True
+
+    def path_cost(self, cells) -> float:
+        """Cost of a cell path under this planner's cost (diagonal steps sqrt 2): for checks and comparisons."""
+        return cell_path_cost(self.cost_flat, self.width, cells, SQRT2)
+
+    # --- planning --------------------------------------------------------------------------
+    def plan(self, start_xy, goal_xy, goal_theta: float | None = None, prune: bool = True) -> PlanResult:
+        sx, sy = float(start_xy[0]), float(start_xy[1])
+        gx, gy = float(goal_xy[0]), float(goal_xy[1])
+        start_pose = np.array([[sx, sy, 0.0]])
+        if not all(math.isfinite(v) for v in (sx, sy, gx, gy)):
+            return PlanResult(False, start_pose if math.isfinite(sx) and math.isfinite(sy) else np.empty((0, 3)), NOT_FINITE)
+        scx, scy = self.dgrid.world_to_cell(sx, sy)
+        gcx, gcy = self.dgrid.world_to_cell(gx, gy)
+        if not self.dgrid.in_bounds(scx, scy):
+            return PlanResult(False, start_pose, START_OUTSIDE)
+        if not self.dgrid.in_bounds(gcx, gcy):
+            return PlanResult(False, start_pose, GOAL_OUTSIDE)
+        if not self.is_safe_cell(scx, scy):
+            return PlanResult(False, start_pose, START_BLOCKED)
+        if not self.is_safe_cell(gcx, gcy):
+            return PlanResult(False, start_pose, GOAL_BLOCKED)
+        start = scy * self.width + scx
+        goal = gcy * self.width + gcx
+        if self.region_flat[start] != self.region_flat[goal]:
+            return PlanResult(False, start_pose, UNREACHABLE)
+        self._gen += 1
+        cost, expanded = kern.astar(self.cost_flat, self.width, self.height, start, goal, SQRT2, self.mpc,
+                                    self._g, self._parent, self._pos, self._stamp, self._gen,
+                                    self._keys, self._ties, self._items)
+        if not math.isfinite(cost):
+            return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
+        flat = kern.trace_back(self._parent, goal)
+        cells = np.stack([flat % self.width, flat // self.width], axis=1)
+        return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
+                          float(cost), cells, expanded)
+
+    def poses_from_cells(self, cells: np.ndarray, start_xy, goal_xy, goal_theta=None, prune: bool = True) -> np.ndarray:
+        """Way-points (pruned cell centres, the exact start and goal at the ends) with headings along the path."""
+        cx = np.ascontiguousarray(cells[:, 0], dtype=np.int64)
+        cy = np.ascontiguousarray(cells[:, 1], dtype=np.int64)
+        if prune and len(cells) > 2:
+            keep = kern.prune_path(cx, cy, self.dist_flat, self.width, self.safe_threshold,
+                                   self.params.prune_clearance_tolerance * self.mpc, self.params.prune_clearance,
+                                   self.params.min_waypoint_spacing / self.mpc)
+        else:
+            keep = np.arange(len(cells))
+        wx, wy = self.dgrid.cell_to_world(cx[keep], cy[keep])
+        xy = np.stack([np.atleast_1d(wx), np.atleast_1d(wy)], axis=1)
+        xy[0] = start_xy
+        if len(xy) == 1:
+            xy = np.vstack([xy, [goal_xy]])
+        else:
+            xy[-1] = goal_xy
+        return with_headings(xy, goal_theta)
+
+
+def with_headings(xy: np.ndarray, goal_theta: float | None = None) -> np.ndarray:
+    """(n, 3) poses: each heads toward the next way-point; the last keeps the last heading (or goal_theta)."""
+    n = len(xy)
+    poses = np.zeros((n, 3))
+    poses[:, :2] = xy
+    if n >= 2:
+        d = np.diff(xy, axis=0)
+        headings = np.arctan2(d[:, 1], d[:, 0])
+        # a zero-length segment (start and goal in one spot) keeps the previous heading
+        for i in range(len(headings)):
+            if d[i, 0] == 0 and d[i, 1] == 0:
+                headings[i] = headings[i - 1] if i > 0 else 0.0
+        poses[:-1, 2] = headings
+        poses[-1, 2] = headings[-1]
+    if goal_theta is not None and math.isfinite(goal_theta):
+        poses[-1, 2] = goal_theta
+    return poses
+
+
+def cell_path_cost(cost_flat: np.ndarray, width: int, cells, diag_factor: float) -> float:
+    """Sum of the costs of entering each cell after the first (x diag_factor on diagonal steps); inf if not 8-connected."""
+    cells = np.asarray(cells, dtype=np.int64)
+    if len(cells) < 2:
+        return 0.0
+    steps = np.abs(np.diff(cells, axis=0))
+    if (steps.max(axis=1) != 1).any():
+        return math.inf
+    enter = cost_flat[cells[1:, 1] * width + cells[1:, 0]].astype(np.float64)
+    factor = np.where(steps.sum(axis=1) == 2, diag_factor, 1.0)
+    return float(np.sum(enter * factor))
+
+
+def warm_up() -> float:
+    """Compile (or load from the numba cache) the search kernels on a tiny map; returns the seconds it took."""
+    import time
+
+    from botlab.planning.distances import DistanceGrid as _DG
+
+    t0 = time.perf_counter()
+    d = np.full((8, 8), 1.0, np.float32)
+    d[0, :] = 0.0
+    planner = Planner(_DG(d, 0.0, 0.0, 0.1), PlannerParams(robot_radius=0.05, max_distance_with_cost=0.5))
+    planner.plan((0.15, 0.55), (0.65, 0.75))
+    return time.perf_counter() - t0
+
+
+def plan_path(grid_or_distances, start_xy, goal_xy, params: PlannerParams | None = None,
+              goal_theta: float | None = None) -> PlanResult:
+    """One plan on a map (OccupancyGrid or DistanceGrid); build a Planner to plan many times on one map."""
+    return Planner(grid_or_distances, params).plan(start_xy, goal_xy, goal_theta)

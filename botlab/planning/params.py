@@ -1,0 +1,62 @@
+"""Planner, frontier and explorer parameters: dataclasses with the original botlab's defaults where known.
+
+The original (botlab MotionPlanner::setParams) uses minDistanceToObstacle = robotRadius,
+maxDistanceWithCost = 10 * minDistanceToObstacle and distanceCostExponent = 1; its
+A* test plans for a robot radius of 0.1 m. Load from TOML with
+botlab.config.load_section(PlannerParams, path, "planner").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    robot_radius: float = 0.1
+    """Cells whose obstacle distance is <= this (meters) are forbidden (original astar_test: 0.1 m)."""
+    max_distance_with_cost: float = 1.0
+    """Cells closer than this to an obstacle cost extra (original: 10 x the minimum distance)."""
+    distance_cost_exponent: float = 1.0
+    """Shape of the extra cost: ((max - d) / (max - radius)) ** exponent (original exponent: 1)."""
+    obstacle_cost_weight: float = 1.0
+    """Extra cost per meter travelled at the edge of the forbidden zone, as a multiple of one meter:
+    a meter right next to the robot radius costs 1 + weight meters, a meter beyond max_distance_with_cost costs 1."""
+    prune_clearance: float = 0.15
+    """A pruning shortcut keeps at least this clearance (m), or the clearance of the path it replaces where that is less."""
+    prune_clearance_tolerance: float = 0.75
+    """... minus this many cells (a straight line crosses cells beside a diagonal step)."""
+    min_waypoint_spacing: float = 0.15
+    """Way-points closer than this (m) to a neighbour are dropped when the segment replacing them is safe."""
+
+
+@dataclass(frozen=True)
+class FrontierParams:
+    min_frontier_cells: int = 6
+    """Frontier regions with fewer cells are dropped (original minFrontierLength 0.1 m ~ a few cells)."""
+    connectivity: int = 8
+    """Neighbourhood for grouping frontier cells into regions (4 or 8)."""
+    target_search_radius: float = 0.3
+    """When no cell of a region is safe, look this far (m) around it for a safe, reachable target."""
+
+
+@dataclass(frozen=True)
+class ExplorerParams:
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    frontiers: FrontierParams = field(default_factory=FrontierParams)
+    goal_tolerance: float = 0.05
+    """A goal counts as reached within this distance (m); returning home must end within 5 cm."""
+    frontier_reached_distance: float = 0.15
+    """A frontier goal counts as reached (and is dropped) within this distance (m)."""
+    replan_period_us: int = 1_000_000
+    """How often the current path is re-checked against the newest map (us of message time)."""
+    stuck_timeout_us: int = 30_000_000
+    """Fail when the robot has made no progress toward its goal for this long."""
+    progress_distance: float = 0.05
+    """Moving this much closer to the goal counts as progress."""
+    max_plan_failures: int = 30
+    """Fail after this many consecutive plans that found nothing to do while frontiers remain."""
+    initial_wait_us: int = 500_000
+    """Stay INITIALIZING at least this long after the first map and pose (lets the map fill in)."""
+    team_number: int = 0
+    """Sent in the W20 exploration_status_t."""
