@@ -1,0 +1,233 @@
+"""Follow CONTROLLER_PATH with RTR or regulated pure pursuit; drive the square or the maze tour.
+
+  botlab control [--controller auto|pp|rtr]       run the controller node on LCM
+  botlab control square --size 1 --loops 4       publish the drive-square path on LCM
+  botlab control square --sim                    drive it in the simulator with each controller
+  botlab control maze --sim                      RTR vs pure pursuit on a winding maze route
+
+Simulated runs feed the ground-truth pose (TRUE_POSE) to the controller, print
+completion time, cross-track error against the ideal path, final pose error and
+wall clearance, and write a PNG per run (path and trajectory, commanded v and w).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+ROBOT_RADIUS = 0.1  # m, the MBot's footprint, for the clearance check
+MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route (the issue's figure)
+MAX_CROSS_TRACK_RMS = 0.05  # m
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--controller", choices=("auto", "pp", "rtr"), default=None,
+                        help="controller for every path (default from the config: auto = pure pursuit "
+                             "for paths of more than two poses, RTR otherwise)")
+    parser.add_argument("--config", help="TOML file with a [controller] table (ControllerParams)")
+    parser.add_argument("--profile", default="F24", help="channel profile, F24 or W20 (default F24)")
+    parser.add_argument("--pose-channel", help="global pose channel (default SLAM_POSE)")
+    parser.add_argument("--url", help="LCM URL (default $LCM_DEFAULT_URL or the robots' multicast URL)")
+    sub = parser.add_subparsers(dest="action", metavar="<action>")
+
+    def sim_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--sim", action="store_true", help="run in-process in the simulator instead of publishing")
+        p.add_argument("--run-controller", "-c", dest="sim_controller", default="both",
+                       choices=("both", "pp", "rtr"), help="controller(s) to run with --sim (default both)")
+        p.add_argument("--backend", default="auto", choices=("auto", "bridge", "direct", "kinematic"),
+                       help="simulated robot: bridge (simulator + firmware bridge), direct (simulator, "
+                            "ideal wheels), kinematic (a unicycle, no walls); auto = the first available")
+        p.add_argument("--out", default="control_out", help="directory for the PNGs (default control_out)")
+        p.add_argument("--timeout", type=float, default=300.0, help="simulated seconds before giving up")
+
+    sq = sub.add_parser("square", help="the drive-square checkpoint",
+                        description="Publish (or, with --sim, drive) a square path, counter-clockwise, "
+                                    "starting and ending at --start.")
+    sq.add_argument("--size", type=float, default=1.0, help="side in meters (default 1)")
+    sq.add_argument("--loops", type=int, default=4, help="times around (default 4)")
+    sq.add_argument("--start", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "THETA"),
+                    help="first corner and heading (default 0 0 0)")
+    sim_options(sq)
+    mz = sub.add_parser("maze", help="RTR vs pure pursuit on a winding route through the maze world",
+                        description="A route through the corridors of maps/maze.world from its start to "
+                                    "its far dead end: --route cells (a waypoint per 0.8 m corridor cell), "
+                                    "turns (only where it turns) or astar (botlab.planning's A* path).")
+    mz.add_argument("--route", choices=("cells", "turns", "astar"), default="cells",
+                    help="which waypoints (default cells)")
+    sim_options(mz)
+
+
+def _params(args):
+    from botlab.config import load_section, override
+    from botlab.control.params import ControllerParams
+
+    params = load_section(ControllerParams, args.config, "controller")
+    return override(params, controller=args.controller, pose_channel=args.pose_channel)
+
+
+def _publish(args, ref) -> int:
+    import lcm
+
+    from botlab.channels import get_profile
+    from botlab.control.path import to_message
+    from botlab.runtime.process import lcm_url, wall_utime
+
+    profile = get_profile(args.profile)
+    url = lcm_url(args.url)
+    lc = lcm.LCM(url)
+    lc.publish(profile.controller_path, to_message(ref[:, 0], ref[:, 1], ref[:, 2], wall_utime()).encode())
+    print(f"published a {len(ref)}-pose path ({_length(ref):.2f} m) on {profile.controller_path} ({url})")
+    return 0
+
+
+def _length(ref) -> float:
+    import numpy as np
+
+    return float(np.hypot(*np.diff(ref[:, :2], axis=0).T).sum()) if len(ref) > 1 else 0.0
+
+
+def _backend(requested: str) -> str:
+    if requested != "auto":
+        return requested
+    try:
+        from botlab.sim import SimulatorNode  # noqa: F401
+    except ImportError:
+        return "kinematic"
+    try:
+        from firmware_bridge import BridgeNode  # noqa: F401
+    except ImportError:
+        return "direct"
+    return "bridge"
+
+
+def _run_sim(args, ref, label: str, world, start=None) -> list:
+    from pathlib import Path
+
+    from botlab.channels import get_profile
+    from botlab.control.plots import plot_runs
+    from botlab.control.simrun import run_path
+
+    backend = _backend(args.backend)
+    if world is None and backend != "kinematic":
+        from botlab.sim import load_world
+
+        world = load_world("empty")
+    kinds = ("rtr", "pp") if args.sim_controller == "both" else (args.sim_controller,)
+    params = _params(args)
+    profile = get_profile(args.profile)
+    results = []
+    for kind in kinds:
+        print(f"driving {label} with {kind} on the {backend} robot ...", file=sys.stderr)
+        r = run_path(ref, kind, backend=backend, world=world, start=start, params=params, profile=profile,
+                     timeout=args.timeout, label=label)
+        png = plot_runs([r], Path(args.out) / f"{label}_{kind}.png")
+        r.extra["png"] = str(png)
+        results.append(r)
+    if len(results) > 1:
+        results[0].extra["compare_png"] = str(plot_runs(results, Path(args.out) / f"{label}_compare.png"))
+    _print_table(results, label, ref)
+    return results
+
+
+def _print_table(results, label, ref) -> None:
+    print(f"{label}: {len(ref)} poses, {_length(ref):.2f} m; pose fed to the controller: TRUE_POSE; "
+          f"robot: {results[0].backend}")
+    print(f"{'controller':<12} {'time s':>8} {'xtrack RMS cm':>14} {'xtrack max cm':>14} "
+          f"{'final pos cm':>13} {'final hdg deg':>14} {'min clear m':>12}")
+    import math
+
+    for r in results:
+        t = "timeout" if r.completion_time is None else f"{r.completion_time:.2f}"
+        clear = "-" if math.isnan(r.min_clearance) else f"{r.min_clearance:.3f}"
+        print(f"{r.controller:<12} {t:>8} {100 * r.cross_track_rms:>14.2f} {100 * r.cross_track_max:>14.2f} "
+              f"{100 * r.final_position_error:>13.2f} {math.degrees(r.final_heading_error):>14.2f} {clear:>12}")
+    for r in results:
+        print(f"plot: {r.extra['png']}")
+    if "compare_png" in results[0].extra:
+        print(f"plot: {results[0].extra['compare_png']}")
+
+
+def _maze_route(route: str, world):
+    import numpy as np
+
+    from botlab.control.routes import MAZE_TOUR_XY, maze_tour, with_headings
+
+    if route != "astar":
+        return maze_tour(turns_only=route == "turns")
+    from botlab.errors import BotlabError
+
+    try:
+        from botlab.planning import plan_path
+    except ImportError:
+        raise BotlabError("--route astar needs botlab.planning.plan_path, which is not available; "
+                          "use --route cells") from None
+    from botlab.control.astar_route import plan_route
+
+    poses = plan_route(plan_path, world, MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])
+    return with_headings(np.asarray(poses)[:, :2])
+
+
+def run(args: argparse.Namespace) -> int:
+    from botlab.errors import BotlabError
+
+    if args.action is None:
+        return _run_node(args)
+    if args.action == "square":
+        if args.size <= 0 or args.loops < 1:
+            raise BotlabError("--size must be positive and --loops at least 1")
+        from botlab.control.routes import square
+
+        ref = square(args.size, args.loops, tuple(args.start))
+        if not args.sim:
+            return _publish(args, ref)
+        _run_sim(args, ref, "square", None)
+        return 0
+    # maze
+    from botlab.sim import load_world
+
+    world = load_world("maze")
+    ref = _maze_route(args.route, world)
+    if not args.sim:
+        return _publish(args, ref)
+    results = _run_sim(args, ref, f"maze_{args.route}", world, start=tuple(world.start))
+    return _maze_verdict(results)
+
+
+def _maze_verdict(results) -> int:
+    by = {r.controller: r for r in results}
+    ok = True
+    for r in results:
+        if r.completion_time is None:
+            print(f"FAIL: {r.controller} did not complete")
+            ok = False
+        elif not r.min_clearance > ROBOT_RADIUS:
+            print(f"FAIL: {r.controller} came within {r.min_clearance:.3f} m of a wall (robot radius {ROBOT_RADIUS})")
+            ok = False
+    if "pp" in by and by["pp"].completion_time is not None:
+        pp = by["pp"]
+        if pp.cross_track_rms >= MAX_CROSS_TRACK_RMS:
+            print(f"FAIL: pure pursuit cross-track RMS {pp.cross_track_rms:.3f} m >= {MAX_CROSS_TRACK_RMS}")
+            ok = False
+        if "rtr" in by and by["rtr"].completion_time is not None:
+            speedup = by["rtr"].completion_time / pp.completion_time
+            verdict = "ok" if speedup >= MIN_SPEEDUP else "FAIL"
+            print(f"{verdict}: pure pursuit is {speedup:.2f}x faster than RTR (wanted >= {MIN_SPEEDUP})")
+            ok = ok and speedup >= MIN_SPEEDUP
+    if ok:
+        print(f"ok: every run completed with clearance above the robot radius ({ROBOT_RADIUS} m)")
+    return 0 if ok else 1
+
+
+def _run_node(args) -> int:
+    from botlab.channels import get_profile
+    from botlab.control.node import ControllerNode
+    from botlab.runtime.process import lcm_url, run_node
+
+    params = _params(args)
+    profile = get_profile(args.profile)
+    url = lcm_url(args.url)
+    print(f"controller ({params.controller}) following {profile.controller_path}, pose from "
+          f"{params.pose_channel or profile.slam_pose} + {profile.odometry}, commands on "
+          f"{profile.drive_command} ({url}); Ctrl-C stops", file=sys.stderr)
+    run_node(lambda bus: ControllerNode(bus, params, profile), url)
+    return 0
