@@ -115,6 +115,8 @@ def write_map(grid: OccupancyGrid, path: str | os.PathLike) -> None:
         with open(tmp, "w", encoding="ascii", newline="\n") as f:
             f.write(format_map(grid))
         os.replace(tmp, path)
+    except OSError as exc:
+        raise MapFormatError(path, f"cannot write: {exc.strerror or exc}") from None
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
