@@ -154,16 +154,9 @@ def _maze_route(route: str, world):
 
     if route != "astar":
         return maze_tour(turns_only=route == "turns")
-    from botlab.errors import BotlabError
-
-    try:
-        from botlab.planning import plan_path
-    except ImportError:
-        raise BotlabError("--route astar needs botlab.planning.plan_path, which is not available; "
-                          "use --route cells") from None
     from botlab.control.astar_route import plan_route
 
-    poses = plan_route(plan_path, world, MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])
+    poses = plan_route(world, MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])
     return with_headings(np.asarray(poses)[:, :2])
 
 

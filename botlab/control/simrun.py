@@ -118,24 +118,23 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
         rt.add(UnicycleSimNode(rt.bus, start=start, profile=profile))
         return
     try:
-        from botlab import sim
+        from botlab.sim.node import SimulatorNode
+        from botlab.sim.params import SimParams
     except ImportError as exc:
-        raise BotlabError(f"backend {backend!r} needs botlab.sim, which is not available ({exc}); "
+        raise BotlabError(f"backend {backend!r} needs botlab.sim's SimulatorNode, which is not available ({exc}); "
                           "use --backend kinematic") from None
-    sim_params = sim.SimulatorParams() if hasattr(sim, "SimulatorParams") else None
-    if sim_params is not None and dataclasses.is_dataclass(sim_params):
-        changes = {}
-        names = {f.name for f in dataclasses.fields(sim_params)}
-        if "direct_drive" in names:
-            changes["direct_drive"] = backend == "direct"
-        if "start" in names and start is not None:
-            changes["start"] = tuple(start)
-        sim_params = dataclasses.replace(sim_params, **changes)
-    node = sim.SimulatorNode(rt.bus, world, sim_params, seed)
+    from botlab.geometry import Pose2D
+
+    world = dataclasses.replace(world, start=Pose2D(*(float(v) for v in start)))
+    sim_params = dataclasses.replace(SimParams(), lidar_enabled=False)  # the pose is TRUE_POSE: no scans needed
+    node = SimulatorNode(rt.bus, world, sim_params, seed, profile=profile, direct_drive=backend == "direct")
     rt.add(node)
     if backend == "bridge":
-        from firmware_bridge import BridgeNode
-
+        try:
+            from firmware_bridge.node import BridgeNode
+        except ImportError as exc:
+            raise BotlabError(f"backend 'bridge' needs firmware_bridge's BridgeNode ({exc}); "
+                              "use --backend direct") from None
         rt.add(BridgeNode(rt.bus, node.board, None, profile))
 
 
@@ -178,7 +177,7 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     segments = None if world is None else np.asarray(world.segments, dtype=np.float64)
     clearance = None
     if world is not None and poses.size:
-        clearance = np.array([world.distance_to_walls(x, y) for x, y in poses[:, 1:3]], dtype=np.float64).ravel()
+        clearance = np.asarray(world.distance_to_walls(poses[:, 1], poses[:, 2]), dtype=np.float64).ravel()
     return RunResult(
         label=label, controller=ctrl.controller.name if ctrl.controller else controller, backend=backend,
         ref=ref, times=(poses[:, 0] - t0) * 1e-6, poses=poses[:, 1:4],
