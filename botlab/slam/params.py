@@ -49,9 +49,9 @@ class SlamParams:
     """Floor on each rotation std (rad) whenever the robot moved (0 = pure Algorithm 1)."""
 
     # --- sensor model (likelihood field) ---
-    sensor_sigma: float = 0.05
+    sensor_sigma: float = 0.1
     """Std dev (m) of a ray end point about the nearest occupied cell."""
-    sensor_max_distance: float = 0.15
+    sensor_max_distance: float = 0.3
     """Distances to the nearest obstacle are clipped here (m): the likelihood floor of an outlier ray."""
     beam_weight: float = 0.1
     """Log-likelihood of a scan = beam_weight * sum over rays (rays are correlated; 1.0 is overconfident)."""
@@ -91,7 +91,7 @@ class SlamParams:
     map_origin_y: float = -5.0
 
     # --- moving laser scan ---
-    synthetic_scan_duration_us: int = 0
+    synthetic_scan_duration_us: int = 100_000
     """When > 0 and a scan's ray times span under 1 ms (the 2017 logs stamp every ray alike),
     spread its rays evenly over this duration for the moving-laser correction."""
     synthetic_scan_ends_at_utime: bool = True

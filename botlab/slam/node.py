@@ -1,0 +1,399 @@
+"""SlamNode: SlamCore on LCM channels (LIDAR + odometry in; SLAM_POSE, SLAM_MAP, SLAM_PARTICLES, SLAM_STATUS out).
+
+- A scan waits until odometry (or, in mapping-only mode, the reference pose channel)
+  covers its last ray, so the core can correct the rays for the robot's motion; it is
+  processed anyway once a newer scan is `max_scan_wait_us` younger (no odometry).
+- SLAM_POSE is published for every scan, carrying the scan's utime, and at odometry
+  rate in between: the odometry since that scan composed onto its correction (so
+  SLAM_POSE utimes are not monotonic when a scan waited for odometry).
+- SLAM_MAP about once a second of message time, SLAM_PARTICLES (a subsample) per scan,
+  SLAM_STATUS once a second and on every mode change.
+- MBOT_SYSTEM_RESET (mbot_slam_reset_t) switches the mode at run time; localization
+  loads `slam_map_location`.
+- Bad input (malformed or out-of-order scans, non-finite or out-of-order odometry, an
+  unknown mode, a map that does not load) is dropped and counted in `stats`, never raised.
+"""
+
+from __future__ import annotations
+
+import logging
+import struct
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from botlab.channels import F24, ChannelProfile
+from botlab.errors import BotlabError
+from botlab.geometry import compose, relative
+from botlab.maps import OccupancyGrid
+from botlab.msgs.mbot_lcm_msgs import particles_t, pose2D_t, slam_status_t
+from botlab.runtime.node import Bus, Handler, Node
+from botlab.slam.core import SlamCore
+from botlab.slam.odometry_buffer import PoseBuffer
+from botlab.slam.params import SlamMode, SlamParams
+from botlab.slam.scan import Scan, ScanError
+
+_log = logging.getLogger(__name__)
+
+MODE_NAMES = {
+    "full": SlamMode.FULL_SLAM,
+    "mapping": SlamMode.MAPPING_ONLY,
+    "localization": SlamMode.LOCALIZATION_ONLY,
+    "action": SlamMode.ACTION_ONLY,
+}
+
+
+def parse_mode(name: str | int | SlamMode) -> SlamMode:
+    """A SlamMode from a CLI name (full, mapping, localization, action) or a slam_mode value."""
+    if isinstance(name, str) and name.lower() in MODE_NAMES:
+        return MODE_NAMES[name.lower()]
+    try:
+        return SlamMode(int(name))
+    except (ValueError, TypeError):
+        raise BotlabError(f"unknown SLAM mode {name!r}; choose one of {', '.join(MODE_NAMES)}") from None
+
+
+@dataclass
+class SlamNodeParams:
+    """How the node talks to the bus (TOML section [slam_node]); the algorithm's are SlamParams."""
+
+    map_period_us: int = 1_000_000
+    """SLAM_MAP (and SLAM_STATUS) at most this often, in message time."""
+    particles_published: int = 200
+    """Size of the SLAM_PARTICLES subsample (every k-th particle); 0 publishes none."""
+    publish_odometry_poses: bool = True
+    """Publish SLAM_POSE at odometry rate between scans (odometry composed onto the last correction)."""
+    max_scan_wait_us: int = 500_000
+    """A scan waiting for odometry covering it is processed anyway once a scan this much newer arrives."""
+    reference_offset_us: int = 0
+    """Added to the reference channel's utimes (mapping-only): puts TRUE_POSE (laptop clock) on the robot's."""
+    lidar_direction: str = "auto"
+    """auto: from each scan's thetas order, else the profile (W20 clockwise, F24 counter-clockwise); cw; ccw."""
+    global_localization: bool = False
+    """In localization mode, start with the particles spread over the map's free space."""
+
+
+def thetas_clockwise(thetas) -> bool | None:
+    """True when the thetas mostly decrease (W20/2017 Sweep), False when they increase, None when unclear."""
+    t = np.asarray(thetas, dtype=np.float64)
+    if t.size < 3:
+        return None
+    d = np.diff(t[np.isfinite(t)])
+    up, down = int(np.count_nonzero(d > 0)), int(np.count_nonzero(d < 0))
+    if down > 2 * up:
+        return True
+    if up > 2 * down:
+        return False
+    return None
+
+
+_PARTICLE_DTYPE = np.dtype([
+    ("utime", ">i8"), ("x", ">f4"), ("y", ">f4"), ("theta", ">f4"),
+    ("parent_utime", ">i8"), ("parent_x", ">f4"), ("parent_y", ">f4"), ("parent_theta", ">f4"),
+    ("weight", ">f8"),
+])
+_PARTICLES_HEAD = struct.Struct(">qi")
+
+
+class ParticleCloud:
+    """A SLAM_PARTICLES message built from arrays: encodes to particles_t bytes without per-particle objects."""
+
+    def __init__(self, utime: int, x, y, theta, weight):
+        self.utime = int(utime)
+        self.x, self.y, self.theta, self.weight = (np.array(a, dtype=np.float64) for a in (x, y, theta, weight))
+        self.num_particles = int(self.x.size)
+
+    def encode(self) -> bytes:
+        rec = np.empty(self.num_particles, dtype=_PARTICLE_DTYPE)
+        rec["utime"] = rec["parent_utime"] = self.utime
+        rec["x"] = rec["parent_x"] = self.x
+        rec["y"] = rec["parent_y"] = self.y
+        rec["theta"] = rec["parent_theta"] = self.theta
+        rec["weight"] = self.weight
+        return particles_t._get_packed_fingerprint() + _PARTICLES_HEAD.pack(self.utime, self.num_particles) + rec.tobytes()
+
+    def to_message(self) -> particles_t:
+        return particles_t.decode(self.encode())
+
+
+class GridMessage:
+    """A SLAM_MAP message from an OccupancyGrid snapshot: occupancy_grid_t bytes sliced from the array."""
+
+    def __init__(self, grid: OccupancyGrid, utime: int):
+        self.utime = int(utime)
+        self._bytes = grid.to_bytes(self.utime)
+        self.origin_x, self.origin_y, self.meters_per_cell = grid.origin_x, grid.origin_y, grid.meters_per_cell
+        self.width, self.height = grid.width, grid.height
+        self.num_cells = grid.width * grid.height
+
+    @property
+    def cells(self) -> np.ndarray:
+        return np.frombuffer(self._bytes, dtype=np.int8, offset=len(self._bytes) - self.num_cells)
+
+    def encode(self) -> bytes:
+        return self._bytes
+
+    def grid(self) -> OccupancyGrid:
+        return OccupancyGrid.from_bytes(self._bytes)
+
+
+def _pose_msg(utime: int, pose) -> pose2D_t:
+    msg = pose2D_t()
+    msg.utime = int(utime)
+    msg.x, msg.y, msg.theta = float(pose[0]), float(pose[1]), float(pose[2])
+    return msg
+
+
+_NODE_STATS = (
+    "scans_received", "scans_malformed", "scans_out_of_order", "scans_processed", "scans_forced_without_cover",
+    "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid",
+    "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
+    "poses_published", "odometry_poses_published", "maps_published", "particles_published", "status_published",
+)
+
+
+class SlamNode(Node):
+    """SLAM as a node: SlamNode(bus, params, profile, mode, map_grid) (see the module docstring)."""
+
+    name = "slam"
+
+    def __init__(
+        self,
+        bus: Bus,
+        params: SlamParams | None = None,
+        profile: ChannelProfile = F24,
+        mode: SlamMode | str | int = SlamMode.FULL_SLAM,
+        map_grid: OccupancyGrid | None = None,
+        *,
+        node_params: SlamNodeParams | None = None,
+        reference_channel: str | None = None,
+        map_path: str = "",
+        initial_pose=(0.0, 0.0, 0.0),
+        seed: int = 0,
+    ):
+        super().__init__(bus)
+        self.params = params if params is not None else SlamParams()
+        self.profile = profile
+        self.node_params = node_params if node_params is not None else SlamNodeParams()
+        if self.node_params.lidar_direction not in ("auto", "cw", "ccw"):
+            raise BotlabError(f"lidar_direction must be auto, cw or ccw, not {self.node_params.lidar_direction!r}")
+        mode = parse_mode(mode)
+        if mode == SlamMode.LOCALIZATION_ONLY and map_grid is None:
+            raise BotlabError("localization mode needs a map: give one with --map FILE.map")
+        self.reference_channel = reference_channel or profile.true_pose
+        outputs = {profile.slam_pose, profile.slam_map, profile.slam_particles, profile.slam_status}
+        if self.reference_channel in outputs:
+            raise BotlabError(f"the reference pose channel cannot be {self.reference_channel}: this node publishes it")
+        self.core = SlamCore(self.params, mode, map_grid, initial_pose, seed)
+        if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
+            self.core.global_localization()
+        self.map_path = map_path
+        self.odometry = PoseBuffer()
+        self.reference = PoseBuffer()
+        self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
+        self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
+        self._pending: deque[Scan] = deque()
+        self._last_scan_utime: int | None = None
+        self._correction: tuple[int, tuple, tuple | None] | None = None  # (scan utime, SLAM pose, odometry pose)
+        self._last_map_utime: int | None = None
+        self._status_due = True
+        self.scan_poses: list[tuple[int, float, float, float]] = []  # (scan utime, x, y, theta), for replay/rms
+
+    # ----------------------------------------------------------------- wiring
+    def subscriptions(self) -> dict[str, Handler]:
+        return {
+            self.profile.lidar: self.on_lidar,
+            self.profile.odometry: self.on_odometry,
+            self.profile.system_reset: self.on_reset,
+            self.reference_channel: self.on_reference,
+        }
+
+    @property
+    def mode(self) -> SlamMode:
+        return self.core.mode
+
+    def counters(self) -> dict[str, int]:
+        """The node's counters and the core's (prefixed core_), e.g. for a replay summary."""
+        out = dict(self.stats)
+        out["odometry_out_of_order"] += self.odometry.dropped_out_of_order
+        out["odometry_invalid"] += self.odometry.dropped_invalid
+        out["reference_dropped"] += self.reference.dropped_out_of_order + self.reference.dropped_invalid
+        out.update({f"core_{k}": v for k, v in self.core.stats.items()})
+        return out
+
+    # ----------------------------------------------------------------- inputs
+    def _clockwise(self, msg) -> bool:
+        choice = self.node_params.lidar_direction
+        if choice != "auto":
+            return choice == "cw"
+        seen = thetas_clockwise(msg.thetas)
+        if seen is None:
+            seen = self.lidar_clockwise if self.lidar_clockwise is not None else self.profile.name == "W20"
+        return seen
+
+    def on_lidar(self, msg: Any) -> None:
+        self.stats["scans_received"] += 1
+        try:
+            clockwise = self._clockwise(msg)
+            scan = Scan.from_lidar(msg, clockwise, self.params.min_ray_range, np.inf)
+        except (ScanError, ValueError, TypeError, AttributeError) as exc:
+            self.stats["scans_malformed"] += 1
+            if self.stats["scans_malformed"] == 1:
+                _log.warning("dropping malformed lidar scan: %s", exc)
+            return
+        self.lidar_clockwise = clockwise
+        if self._last_scan_utime is not None and scan.utime <= self._last_scan_utime:
+            self.stats["scans_out_of_order"] += 1
+            return
+        self._last_scan_utime = scan.utime
+        self._pending.append(scan)
+        self._process_ready()
+
+    def on_odometry(self, msg: Any) -> None:
+        self.stats["odometry_received"] += 1
+        try:
+            utime, x, y, theta = int(msg.utime), float(msg.x), float(msg.y), float(msg.theta)
+        except (AttributeError, TypeError, ValueError):
+            self.stats["odometry_invalid"] += 1
+            return
+        last = self.odometry.last_time
+        if last is not None and utime == last:
+            self.stats["odometry_duplicates"] += 1  # the classic firmware publishes each pose twice
+            return
+        if not self.odometry.append(utime, x, y, theta):
+            return
+        if self._pending:
+            self._process_ready()
+        self._publish_odometry_pose(utime, (x, y, theta))
+
+    def on_reference(self, msg: Any) -> None:
+        self.stats["reference_received"] += 1
+        try:
+            utime = int(msg.utime) + int(self.node_params.reference_offset_us)
+            self.reference.append(utime, float(msg.x), float(msg.y), float(msg.theta))
+        except (AttributeError, TypeError, ValueError):
+            self.stats["reference_dropped"] += 1
+            return
+        if self._pending and self.core.mode == SlamMode.MAPPING_ONLY:
+            self._process_ready()
+
+    def on_reset(self, msg: Any) -> None:
+        """MBOT_SYSTEM_RESET: switch slam_mode; localization loads slam_map_location; retain_pose."""
+        self.stats["resets_received"] += 1
+        try:
+            mode = SlamMode(int(msg.slam_mode))
+            retain = bool(msg.retain_pose)
+            location = str(msg.slam_map_location or "")
+            utime = int(msg.utime)
+        except (AttributeError, TypeError, ValueError):
+            self.stats["resets_invalid"] += 1
+            _log.warning("ignoring MBOT_SYSTEM_RESET with an unknown slam_mode")
+            return
+        grid = None
+        if location:
+            from botlab.maps import read_map
+
+            try:
+                grid = read_map(location)
+            except (BotlabError, OSError, ValueError) as exc:
+                self.stats["map_load_errors"] += 1
+                _log.warning("MBOT_SYSTEM_RESET: cannot load %s: %s", location, exc)
+        if mode == SlamMode.LOCALIZATION_ONLY and grid is None and not self.core._map_has_data:
+            self.stats["resets_invalid"] += 1
+            _log.warning("ignoring MBOT_SYSTEM_RESET to localization: no map to localize on")
+            return
+        self.flush()  # scans taken before the switch are processed in the old mode
+        self.core.set_mode(mode, grid, retain)
+        if grid is not None:
+            self.map_path = location
+        if not retain:
+            self._correction = None
+        self._last_map_utime = None  # publish the (new) map with the next scan
+        self._publish_status(utime)
+
+    # ----------------------------------------------------------------- processing
+    def _scan_end(self, scan: Scan) -> int:
+        return max(int(scan.times.max()), scan.utime) if scan.num_rays else scan.utime
+
+    def _covered(self, scan: Scan) -> bool:
+        end = self._scan_end(scan)
+        if self.core.mode == SlamMode.MAPPING_ONLY:
+            ref_ok = self.reference.last_time is not None and self.reference.last_time >= scan.utime
+            odo_ok = self.odometry.last_time is None or self.odometry.last_time >= end
+            return ref_ok and odo_ok
+        return self.odometry.last_time is not None and self.odometry.last_time >= end
+
+    def _process_ready(self) -> None:
+        while self._pending:
+            scan = self._pending[0]
+            if not self._covered(scan):
+                newest = self._pending[-1].utime
+                if newest - scan.utime < self.node_params.max_scan_wait_us:
+                    return
+                self.stats["scans_forced_without_cover"] += 1
+            self._pending.popleft()
+            self._process(scan)
+
+    def flush(self) -> None:
+        """Process every waiting scan now (end of a replay, a mode switch)."""
+        while self._pending:
+            scan = self._pending.popleft()
+            if not self._covered(scan):
+                self.stats["scans_forced_without_cover"] += 1
+            self._process(scan)
+
+    def _process(self, scan: Scan) -> None:
+        core = self.core
+        processed_before = core.stats.get("scans_processed", 0)
+        pose = core.update(scan, self.odometry if len(self.odometry) else None,
+                           self.reference if len(self.reference) else None)
+        if core.stats.get("scans_processed", 0) == processed_before:
+            return  # skipped by the core (too few rays, no reference): counted there
+        self.stats["scans_processed"] += 1
+        pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+        odo = tuple(self.odometry.pose_at(scan.utime)) if len(self.odometry) else None
+        self._correction = (scan.utime, pose, odo)
+        self.scan_poses.append((scan.utime, *pose))
+        self.bus.publish(self.profile.slam_pose, _pose_msg(scan.utime, pose))
+        self.stats["poses_published"] += 1
+        self._publish_particles(scan.utime)
+        if self._last_map_utime is None or scan.utime - self._last_map_utime >= self.node_params.map_period_us:
+            self._last_map_utime = scan.utime
+            self.bus.publish(self.profile.slam_map, GridMessage(core.grid, scan.utime))
+            self.stats["maps_published"] += 1
+            self._status_due = True
+        if self._status_due:
+            self._publish_status(scan.utime)
+
+    def _publish_odometry_pose(self, utime: int, odom) -> None:
+        if not self.node_params.publish_odometry_poses or self._correction is None:
+            return
+        scan_utime, pose, odo_at_scan = self._correction
+        if odo_at_scan is None or utime <= scan_utime:
+            return
+        self.bus.publish(self.profile.slam_pose, _pose_msg(utime, compose(pose, relative(odo_at_scan, odom))))
+        self.stats["odometry_poses_published"] += 1
+
+    def _publish_particles(self, utime: int) -> None:
+        k = self.node_params.particles_published
+        if k <= 0:
+            return
+        p = self.core.particles
+        n = len(p.x)
+        idx = np.linspace(0, n - 1, min(k, n)).astype(np.int64) if n > k else np.arange(n)
+        self.bus.publish(self.profile.slam_particles, ParticleCloud(utime, p.x[idx], p.y[idx], p.theta[idx], p.weight[idx]))
+        self.stats["particles_published"] += 1
+
+    def _publish_status(self, utime: int) -> None:
+        msg = slam_status_t()
+        msg.utime = int(utime)
+        msg.slam_mode = int(self.core.mode)
+        msg.map_path = self.map_path
+        self.bus.publish(self.profile.slam_status, msg)
+        self.stats["status_published"] += 1
+        self._status_due = False
+
+    def shutdown(self) -> None:
+        self.flush()

@@ -1,0 +1,234 @@
+"""Each SLAM kernel against a slow, obviously-correct Python reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from botlab.slam.mapping_kernels import bresenham_cells, update_map
+from botlab.slam.params import SlamParams
+from botlab.slam.resampling_kernels import apply_rtr, low_variance_indices
+from botlab.slam.sensor_kernels import score_particles, score_particles_bilinear
+from botlab.slam.sensor_model import LikelihoodField
+from botlab.maps import OccupancyGrid
+
+
+def ref_bresenham(x0, y0, x1, y1):
+    """Textbook Bresenham (all octants) via the symmetric integer error form."""
+    cells = []
+    dx, dy = abs(x1 - x0), abs(y1 - y0)
+    sx, sy = (1 if x1 > x0 else -1), (1 if y1 > y0 else -1)
+    x, y = x0, y0
+    if dx >= dy:
+        err = dx / 2.0
+        while x != x1:
+            cells.append((x, y))
+            err -= dy
+            if err < 0:
+                y += sy
+                err += dx
+            x += sx
+    else:
+        err = dy / 2.0
+        while y != y1:
+            cells.append((x, y))
+            err -= dx
+            if err < 0:
+                x += sx
+                err += dy
+            y += sy
+    cells.append((x1, y1))
+    return cells
+
+
+def test_bresenham_matches_reference_shape_and_ends():
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        x0, y0, x1, y1 = (int(v) for v in rng.integers(-40, 40, 4))
+        got = [tuple(c) for c in bresenham_cells(x0, y0, x1, y1)]
+        ref = ref_bresenham(x0, y0, x1, y1)
+        assert got[0] == (x0, y0) and got[-1] == (x1, y1)
+        assert len(got) == len(ref) == max(abs(x1 - x0), abs(y1 - y0)) + 1
+        steps = np.abs(np.diff(np.array(got), axis=0)) if len(got) > 1 else np.zeros((0, 2))
+        assert (steps <= 1).all() and (steps.sum(axis=1) >= 1).all()  # 8-connected, no repeats
+        # every cell lies within half a cell (in the minor axis) of the ideal line
+        for (x, y) in got:
+            num = abs((y1 - y0) * x - (x1 - x0) * y + x1 * y0 - y1 * x0)
+            den = max(abs(x1 - x0), abs(y1 - y0)) or 1
+            assert num / den <= 0.5 + 1e-9
+        # and it agrees with the textbook form cell for cell except at exact ties
+        diff = sum(a != b for a, b in zip(got, ref))
+        assert diff <= len(got) // 2
+
+
+def test_bresenham_exact_small_cases():
+    assert [tuple(c) for c in bresenham_cells(0, 0, 3, 0)] == [(0, 0), (1, 0), (2, 0), (3, 0)]
+    assert [tuple(c) for c in bresenham_cells(0, 0, 0, -2)] == [(0, 0), (0, -1), (0, -2)]
+    assert [tuple(c) for c in bresenham_cells(0, 0, 2, 2)] == [(0, 0), (1, 1), (2, 2)]
+    assert [tuple(c) for c in bresenham_cells(5, 5, 5, 5)] == [(5, 5)]
+
+
+def ref_update_map(cells, ox, oy, res, x0, y0, x1, y1, hit, hit_odds, miss_odds):
+    out = cells.astype(np.int32)
+    h, w = cells.shape
+    for k in range(len(x0)):
+        a = (int((x0[k] - ox) / res), int((y0[k] - oy) / res))
+        b = (int((x1[k] - ox) / res), int((y1[k] - oy) / res))
+        line = [tuple(c) for c in bresenham_cells(a[0], a[1], b[0], b[1])]
+        for (cx, cy) in line[:-1]:
+            if 0 <= cx < w and 0 <= cy < h:
+                out[cy, cx] = max(-127, min(127, out[cy, cx] - miss_odds))
+        cx, cy = line[-1]
+        if 0 <= cx < w and 0 <= cy < h:
+            d = hit_odds if hit[k] else -miss_odds
+            out[cy, cx] = max(-127, min(127, out[cy, cx] + d))
+    return out.astype(np.int8)
+
+
+def test_update_map_matches_reference_and_clamps():
+    rng = np.random.default_rng(2)
+    cells = rng.integers(-127, 128, (40, 50)).astype(np.int8)
+    cells[0, :5] = 126
+    cells[1, :5] = -126
+    res, ox, oy = 0.05, -1.0, -1.0
+    n = 400
+    x0 = rng.uniform(-1.2, 1.6, n)
+    y0 = rng.uniform(-1.2, 1.2, n)
+    x1 = x0 + rng.normal(0, 0.8, n)
+    y1 = y0 + rng.normal(0, 0.8, n)
+    hit = rng.random(n) < 0.8
+    ref = ref_update_map(cells, ox, oy, res, x0, y0, x1, y1, hit, 3, 1)
+    got = cells.copy()
+    box = np.array([2**31 - 1, 2**31 - 1, -1, -1], dtype=np.int64)
+    update_map(got, ox, oy, 1 / res, x0, y0, x1, y1, hit, 3, 1, 0, box)
+    assert np.array_equal(got, ref)
+    assert got.min() >= -127 and got.max() <= 127
+    flipped = np.argwhere((cells > 0) != (got > 0))
+    assert flipped.size
+    assert box[0] <= flipped[:, 1].min() and box[2] >= flipped[:, 1].max()
+    assert box[1] <= flipped[:, 0].min() and box[3] >= flipped[:, 0].max()
+
+
+def ref_table(cells, res, sigma, dmax, thr):
+    occ = np.argwhere(cells > thr)
+    h, w = cells.shape
+    out = np.empty((h, w))
+    for y in range(h):
+        for x in range(w):
+            d = np.sqrt(((occ - (y, x)) ** 2).sum(axis=1)).min() * res if occ.size else np.inf
+            d = min(d, dmax)
+            out[y, x] = -0.5 * (d / sigma) ** 2
+    return out
+
+
+def test_likelihood_table_matches_brute_force_and_incremental_update():
+    p = SlamParams(sensor_sigma=0.05, sensor_max_distance=0.2)
+    rng = np.random.default_rng(3)
+    cells = np.where(rng.random((30, 36)) < 0.03, 50, -20).astype(np.int8)
+    grid = OccupancyGrid(cells.copy(), -0.9, -0.75, 0.05)
+    field = LikelihoodField(p)
+    field.rebuild(grid)
+    np.testing.assert_allclose(field.table, ref_table(cells, 0.05, 0.05, 0.2, 0), atol=1e-4)
+    # change a few cells, update incrementally, compare with the brute force again
+    grid.cells[10:12, 5] = 60
+    ys, xs = np.nonzero(grid.cells > 0)
+    grid.cells[ys[0], xs[0]] = -60
+    changed = np.argwhere((cells > 0) != (grid.cells > 0))
+    box = (changed[:, 1].min(), changed[:, 0].min(), changed[:, 1].max(), changed[:, 0].max())
+    field.update(grid, box)
+    np.testing.assert_allclose(field.table, ref_table(grid.cells, 0.05, 0.05, 0.2, 0), atol=1e-4)
+
+
+def ref_scores(px, py, pt, ex, ey, table, ox, oy, res, floor):
+    out = np.zeros(px.size)
+    h, w = table.shape
+    for i in range(px.size):
+        for j in range(ex.size):
+            wx = px[i] + math.cos(pt[i]) * ex[j] - math.sin(pt[i]) * ey[j]
+            wy = py[i] + math.sin(pt[i]) * ex[j] + math.cos(pt[i]) * ey[j]
+            fx, fy = (wx - ox) / res, (wy - oy) / res
+            out[i] += table[int(math.floor(fy)), int(math.floor(fx))] if 0 <= fx < w and 0 <= fy < h else floor
+    return out
+
+
+def ref_scores_bilinear(px, py, pt, ex, ey, table, ox, oy, res, floor):
+    out = np.zeros(px.size)
+    h, w = table.shape
+    for i in range(px.size):
+        for j in range(ex.size):
+            wx = px[i] + math.cos(pt[i]) * ex[j] - math.sin(pt[i]) * ey[j]
+            wy = py[i] + math.sin(pt[i]) * ex[j] + math.cos(pt[i]) * ey[j]
+            fx, fy = (wx - ox) / res - 0.5, (wy - oy) / res - 0.5
+            if 0 <= fx < w - 1 and 0 <= fy < h - 1:
+                ix, iy = int(fx), int(fy)
+                ax, ay = fx - ix, fy - iy
+                out[i] += (table[iy, ix] * (1 - ax) * (1 - ay) + table[iy, ix + 1] * ax * (1 - ay)
+                           + table[iy + 1, ix] * (1 - ax) * ay + table[iy + 1, ix + 1] * ax * ay)
+            else:
+                out[i] += floor
+    return out
+
+
+@pytest.mark.parametrize("kernel,ref", [(score_particles, ref_scores), (score_particles_bilinear, ref_scores_bilinear)])
+def test_particle_scores_match_reference(kernel, ref):
+    rng = np.random.default_rng(4)
+    table = -rng.random((40, 30)).astype(np.float32) * 4.5
+    n, m = 64, 50
+    px, py = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+    pt = rng.uniform(-np.pi, np.pi, n)
+    ang = rng.uniform(-np.pi, np.pi, m)
+    r = rng.uniform(0.1, 1.5, m)
+    ex, ey = r * np.cos(ang), r * np.sin(ang)
+    out = np.empty(n)
+    kernel(px, py, pt, ex, ey, table, -0.75, -1.0, 1 / 0.05, -4.5, out)
+    np.testing.assert_allclose(out, ref(px, py, pt, ex, ey, table.astype(np.float64), -0.75, -1.0, 0.05, -4.5),
+                               rtol=1e-4, atol=1e-3)
+
+
+def test_low_variance_expected_counts():
+    rng = np.random.default_rng(5)
+    n = 50
+    w = rng.random(n) ** 3
+    w /= w.sum()
+    counts = np.zeros(n)
+    trials = 4000
+    for _ in range(trials):
+        idx = low_variance_indices(w, rng.random())
+        c = np.bincount(idx, minlength=n)
+        # low variance: every particle is drawn floor or ceil of n * w_i times
+        assert np.all(c >= np.floor(n * w) - 1e-9) and np.all(c <= np.ceil(n * w) + 1e-9)
+        assert idx.size == n and np.all(np.diff(idx) >= 0)
+        counts += c
+    # expected count of each particle is n * w_i (unbiased)
+    np.testing.assert_allclose(counts / trials, n * w, atol=0.05)
+
+
+def test_low_variance_degenerate_weights():
+    w = np.zeros(10)
+    w[7] = 1.0
+    assert np.all(low_variance_indices(w, 0.3) == 7)
+    w = np.full(10, 0.1)
+    assert sorted(low_variance_indices(w, 0.999)) == list(range(10))
+
+
+def test_apply_rtr_matches_reference():
+    rng = np.random.default_rng(6)
+    n = 100
+    x, y, t = rng.normal(size=n), rng.normal(size=n), rng.uniform(-3, 3, n)
+    noise = rng.standard_normal((3, n))
+    args = (0.3, -0.2, 2.9, 0.05, 0.1, 0.02)
+    ex, ey, et = x.copy(), y.copy(), t.copy()
+    for i in range(n):
+        r1 = args[0] + args[3] * noise[0, i]
+        tr = args[1] + args[4] * noise[1, i]
+        r2 = args[2] + args[5] * noise[2, i]
+        ex[i] += tr * math.cos(t[i] + r1)
+        ey[i] += tr * math.sin(t[i] + r1)
+        et[i] = math.atan2(math.sin(t[i] + r1 + r2), math.cos(t[i] + r1 + r2))
+    apply_rtr(x, y, t, noise, *args)
+    np.testing.assert_allclose(x, ex, atol=1e-12)
+    np.testing.assert_allclose(y, ey, atol=1e-12)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (t - et))), 0, atol=1e-9)
+    assert np.all((t >= -np.pi) & (t < np.pi))
