@@ -1,0 +1,306 @@
+"""BridgeNode: the control board's serial stream <-> LCM, with the wheel controller and odometry.
+
+Per encoder frame (the board's rate) it measures wheel speeds, updates odometry
+(with gyrodometry from the IMU frames since the last one), runs one control step
+for the current drive command, writes one PWM frame (topic MBOT_MOTOR_PWM_CMD) and
+publishes encoders, wheel speeds, duties and odometry. Safety: the motors go to
+zero when no drive command arrived for `command_timeout_s`, when the port is lost
+(and again on reconnect) and at shutdown; MBOT_TIMESYNC goes to the board every
+`timesync_period_s`. Time: `on_time` (the runtime's clock) for the watchdog and
+timesync; the board's frame utimes for control steps and published stamps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from botlab.channels import F24, ChannelProfile
+from botlab.geometry import wrap_angle
+from botlab.runtime.node import Node
+from firmware_bridge import payloads, topics as T
+from firmware_bridge.framing import FrameDecoder, encode_frame
+from firmware_bridge.odometry import Odometry
+from firmware_bridge.params import BridgeParams
+from firmware_bridge.port import PortLink
+from firmware_bridge.wheel_control import WheelController, wheels_to_body
+
+MODE_STOP = "stop"
+MODE_BODY = "body"  # MBOT_VEL_CMD: body velocity through the cascade
+MODE_WHEELS = "wheels"  # MBOT_MOTOR_VEL_CMD: wheel speeds, wheel loops only
+MODE_RAW = "raw"  # MBOT_MOTOR_PWM_CMD passed through
+
+
+@dataclass
+class BridgeStats:
+    encoder_frames: int = 0
+    imu_frames: int = 0
+    other_frames: int = 0
+    pwm_frames_sent: int = 0
+    watchdog_stops: int = 0
+    bad_steps: int = 0  # encoder steps with an unusable delta_time (controller not run)
+    payload_errors: int = 0
+    reconnects: int = 0
+
+
+class BridgeNode(Node):
+    name = "bridge"
+    tick_us = 5_000
+
+    def __init__(self, bus, port: Any, params: BridgeParams | None = None, profile: ChannelProfile = F24):
+        super().__init__(bus)
+        self.params = params or BridgeParams()
+        self.profile = profile
+        self.w20 = profile.name.upper() == "W20"
+        self.link = port if isinstance(port, PortLink) else PortLink(port, self.params.baudrate)
+        self.decoder = FrameDecoder()
+        cal = self.params.calibration
+        self.controller = WheelController(self.params.control, self.params.geometry, cal)
+        self.odometry = Odometry(self.params.geometry, self.params.odometry)
+        self.stats = BridgeStats()
+        self.now = 0  # runtime clock, us
+        self.mode = MODE_STOP
+        self.command = (0.0, 0.0)  # (vx, wz), wheel speeds or duties, by mode
+        self.command_time: int | None = None
+        self.duties = (0.0, 0.0)
+        self._next_timesync = 0
+        self._next_reconnect = 0
+        self._last_encoder_utime: int | None = None
+        self._gyro_rates: list[float] = []
+        self._yaw_last: float | None = None
+        self._yaw_at_step: float | None = None
+        self._was_connected = self.link.connected
+        if self._was_connected:
+            self._on_connect()
+
+    # ------------------------------------------------------------------ LCM side
+    def subscriptions(self):
+        p = self.profile
+        return {
+            p.drive_command: self._on_drive,
+            p.motor_vel_cmd: self._on_wheel_speeds,
+            p.motor_pwm_cmd: self._on_pwm,
+            p.odometry_reset: self._on_odometry_reset,
+        }
+
+    def _set_command(self, mode: str, a: float, b: float) -> None:
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return  # a NaN command is dropped, the watchdog keeps counting
+        if mode != self.mode:
+            self.controller.reset()
+        self.mode = mode
+        self.command = (float(a), float(b))
+        self.command_time = self.now
+
+    def _on_drive(self, msg) -> None:
+        if hasattr(msg, "trans_v"):  # W20 mbot_motor_command_t
+            self._set_command(MODE_BODY, msg.trans_v, msg.angular_v)
+        else:
+            self._set_command(MODE_BODY, msg.vx, msg.wz)
+
+    def _on_wheel_speeds(self, msg) -> None:
+        self._set_command(MODE_WHEELS, msg.velocity[0], msg.velocity[1])
+
+    def _on_pwm(self, msg) -> None:
+        lim = self.params.control.max_duty
+        self._set_command(MODE_RAW, max(-lim, min(lim, msg.pwm[0])), max(-lim, min(lim, msg.pwm[1])))
+        self._write_pwm(self.command)  # raw mode: pass through at once, and again every encoder frame
+
+    def _on_odometry_reset(self, msg) -> None:
+        self.odometry.reset(msg.x, msg.y, msg.theta)
+        pose = payloads.pose2D_t()
+        pose.utime, pose.x, pose.y, pose.theta = self.now, float(msg.x), float(msg.y), float(msg.theta)
+        self._write(T.MBOT_ODOMETRY_RESET, payloads.pack(T.MBOT_ODOMETRY_RESET, pose))
+
+    # ------------------------------------------------------------------ time
+    def command_fresh(self) -> bool:
+        if self.command_time is None or self.mode == MODE_STOP:
+            return False
+        return self.now - self.command_time < self.params.command_timeout_s * 1e6
+
+    def on_time(self, utime: int) -> None:
+        self.now = utime
+        if not self.link.connected:
+            if self._was_connected:
+                self._on_disconnect()
+            if utime >= self._next_reconnect:
+                self._next_reconnect = utime + int(self.params.reconnect_period_s * 1e6)
+                if self.link.try_open():
+                    self.stats.reconnects += 1
+                    self._on_connect()
+            if not self.link.connected:
+                return
+        if self.mode != MODE_STOP and not self.command_fresh():
+            self._stop()
+        if utime >= self._next_timesync:
+            self._next_timesync = utime + int(self.params.timesync_period_s * 1e6)
+            self._write(T.MBOT_TIMESYNC, payloads.timesync(utime))
+        data = self.link.read()
+        if data is None:
+            self._on_disconnect()
+            return
+        if data:
+            for frame in self.decoder.feed(data):
+                self._on_frame(frame.topic, frame.payload)
+
+    def _stop(self) -> None:
+        """Watchdog: no fresh command. Motors to zero now, not at the next encoder frame."""
+        self.stats.watchdog_stops += 1
+        self.mode = MODE_STOP
+        self.command = (0.0, 0.0)
+        self.controller.reset()
+        self._write_pwm((0.0, 0.0))
+
+    def _on_connect(self) -> None:
+        self._was_connected = True
+        self.decoder = FrameDecoder()
+        self._last_encoder_utime = None
+        self.controller.reset()
+        self._write_pwm((0.0, 0.0))
+        self._write(T.MBOT_TIMESYNC, payloads.timesync(self.now))
+        self._next_timesync = self.now + int(self.params.timesync_period_s * 1e6)
+
+    def _on_disconnect(self) -> None:
+        self._was_connected = False
+        self.decoder.flush()
+        self.mode = MODE_STOP
+        self.command = (0.0, 0.0)
+        self.controller.reset()
+        self._next_reconnect = self.now + int(self.params.reconnect_period_s * 1e6)
+
+    def shutdown(self) -> None:
+        """Motors to zero, then close the port (run_node calls this on SIGINT/SIGTERM and at exit)."""
+        self.mode = MODE_STOP
+        for _ in range(3):
+            self._write_pwm((0.0, 0.0))
+        port = self.link.port
+        if port is not None and hasattr(port, "flush"):
+            try:
+                port.flush()
+            except Exception:  # noqa: BLE001 - the port may already be gone
+                pass
+        self.link.close()
+
+    # ------------------------------------------------------------------ board side
+    def _write(self, topic: int, payload: bytes) -> bool:
+        return self.link.write(encode_frame(topic, payload))
+
+    def _write_pwm(self, duties: tuple[float, float]) -> None:
+        pol = self.params.calibration.motor_polarity
+        self.duties = (float(duties[0]), float(duties[1]))
+        if self._write(T.MBOT_MOTOR_PWM_CMD, payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1])):
+            self.stats.pwm_frames_sent += 1
+
+    def _on_frame(self, topic: int, payload: bytes) -> None:
+        try:
+            msg = payloads.unpack(topic, payload)
+        except payloads.PayloadError:
+            self.stats.payload_errors += 1
+            return
+        if topic == T.MBOT_ENCODERS:
+            self.stats.encoder_frames += 1
+            self._on_encoders(msg)
+        elif topic == T.MBOT_IMU:
+            self.stats.imu_frames += 1
+            self._on_imu(msg)
+        elif topic == T.MBOT_ODOMETRY and self.params.publish_board_odometry:
+            self.bus.publish(self.profile.odometry, msg)
+        elif topic == T.MBOT_ANALOG_IN:
+            self.bus.publish(T.CHANNELS[T.MBOT_ANALOG_IN], msg)
+        else:
+            self.stats.other_frames += 1
+
+    def _on_imu(self, msg) -> None:
+        self._gyro_rates.append(float(msg.gyro[2]))
+        self._yaw_last = float(msg.angles_rpy[2])
+        if self.w20:
+            from botlab.msgs.mbot_classic import mbot_imu_t
+
+            out = mbot_imu_t()
+            out.utime, out.gyro, out.accel, out.mag = msg.utime, list(msg.gyro), list(msg.accel), list(msg.mag)
+            out.tb_angles, out.temp = list(msg.angles_rpy), msg.temp
+            self.bus.publish(self.profile.imu, out)
+        else:
+            self.bus.publish(self.profile.imu, msg)
+
+    def _gyro_heading_change(self, dt: float) -> float:
+        """The gyro's heading change over the last encoder step (NaN when no IMU frame arrived)."""
+        if self.params.odometry.gyro_source == "yaw":
+            if self._yaw_last is None:
+                return math.nan
+            prev, self._yaw_at_step = self._yaw_at_step, self._yaw_last
+            return math.nan if prev is None else wrap_angle(self._yaw_last - prev)
+        rates, self._gyro_rates = self._gyro_rates, []
+        return math.nan if not rates else sum(rates) / len(rates) * dt
+
+    def _on_encoders(self, msg) -> None:
+        p = self.params
+        epol = p.calibration.encoder_polarity
+        dl, dr = epol[0] * msg.delta_ticks[T.LEFT], epol[1] * msg.delta_ticks[T.RIGHT]
+        dt = msg.delta_time * 1e-6
+        if not 0.0 < dt <= p.max_step_s and self._last_encoder_utime is not None:
+            dt = (msg.utime - self._last_encoder_utime) * 1e-6
+        self._last_encoder_utime = msg.utime
+        good = 0.0 < dt <= p.max_step_s
+        rad = p.geometry.radians_per_tick
+        wl, wr = (dl * rad / dt, dr * rad / dt) if good else (0.0, 0.0)
+        x, y, theta = self.odometry.update(dl, dr, dt if good else 0.0, self._gyro_heading_change(dt if good else 0.0))
+        if not good:
+            self.stats.bad_steps += 1
+        # Control: one step per encoder frame.
+        if self.mode != MODE_STOP and not self.command_fresh():
+            self._stop()
+        if self.mode == MODE_STOP or not good:
+            duties = (0.0, 0.0) if self.mode != MODE_RAW else self.command
+            cmd_speeds = (0.0, 0.0)
+        elif self.mode == MODE_RAW:
+            duties, cmd_speeds = self.command, (0.0, 0.0)
+        elif self.mode == MODE_WHEELS:
+            c = self.controller.step_wheels(self.command[0], self.command[1], wl, wr, dt)
+            duties, cmd_speeds = (c.duty_left, c.duty_right), (c.speed_cmd_left, c.speed_cmd_right)
+        else:
+            c = self.controller.step_body(self.command[0], self.command[1], wl, wr, dt)
+            duties, cmd_speeds = (c.duty_left, c.duty_right), (c.speed_cmd_left, c.speed_cmd_right)
+        self._write_pwm(duties)
+        self._publish_state(msg, (dl, dr), (wl, wr), cmd_speeds, (x, y, theta))
+
+    def _publish_state(self, enc, dticks, speeds, cmd_speeds, pose) -> None:
+        utime = enc.utime
+        prof = self.profile
+        if self.w20:
+            from botlab.msgs.mbot_classic import mbot_encoder_t, mbot_wheel_ctrl_t, odometry_t
+
+            e = mbot_encoder_t()
+            epol = self.params.calibration.encoder_polarity
+            e.utime = utime
+            e.leftticks, e.rightticks = int(epol[0] * enc.ticks[0]), int(epol[1] * enc.ticks[1])
+            e.left_delta, e.right_delta = (max(-32768, min(32767, int(d))) for d in dticks)
+            self.bus.publish(prof.encoders, e)
+            r = self.params.geometry.wheel_radius
+            w = mbot_wheel_ctrl_t()
+            w.utime = utime
+            w.left_motor_pwm, w.right_motor_pwm = self.duties
+            w.left_motor_vel_cmd, w.right_motor_vel_cmd = cmd_speeds[0] * r, cmd_speeds[1] * r
+            w.left_motor_vel, w.right_motor_vel = speeds[0] * r, speeds[1] * r
+            self.bus.publish("MBOT_WHEEL_CTRL", w)
+            o = odometry_t()
+            o.utime, o.x, o.y, o.theta = utime, *pose
+            self.bus.publish(prof.odometry, o)
+            return
+        from botlab.msgs.mbot_lcm_msgs import mbot_motor_pwm_t, mbot_motor_vel_t, pose2D_t, twist2D_t
+
+        self.bus.publish(prof.encoders, enc)
+        v = mbot_motor_vel_t()
+        v.utime, v.velocity = utime, [speeds[0], speeds[1], 0.0]
+        self.bus.publish(prof.motor_vel, v)
+        m = mbot_motor_pwm_t()
+        m.utime, m.pwm = utime, [self.duties[0], self.duties[1], 0.0]
+        self.bus.publish(prof.motor_pwm, m)
+        vx, wz = wheels_to_body(speeds[0], speeds[1], self.params.geometry)
+        b = twist2D_t()
+        b.utime, b.vx, b.vy, b.wz = utime, vx, 0.0, wz
+        self.bus.publish(prof.body_vel, b)
+        o = pose2D_t()
+        o.utime, o.x, o.y, o.theta = utime, *pose
+        self.bus.publish(prof.odometry, o)

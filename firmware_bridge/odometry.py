@@ -1,0 +1,31 @@
+"""Streaming odometry with gyrodometry: one update per encoder frame, resettable to a pose."""
+
+from __future__ import annotations
+
+import math
+
+from firmware_bridge.odometry_kernels import odometry_step
+from firmware_bridge.params import OdometryParams, RobotGeometry
+
+
+class Odometry:
+    def __init__(self, geometry: RobotGeometry, params: OdometryParams):
+        self.geometry = geometry
+        self.params = params
+        self.x = self.y = self.theta = 0.0
+        self.steps = 0
+        self.gyro_steps = 0  # steps where the gyro's heading change was used
+
+    def reset(self, x: float = 0.0, y: float = 0.0, theta: float = 0.0) -> None:
+        self.x, self.y, self.theta = float(x), float(y), float(theta)
+
+    def update(self, dticks_left: float, dticks_right: float, dt: float, dtheta_gyro: float = math.nan):
+        """Advance by one encoder step (ticks, + forward); returns (x, y, theta)."""
+        mpt = self.geometry.meters_per_tick
+        p = self.params
+        self.x, self.y, self.theta, used = odometry_step(
+            self.x, self.y, self.theta, dticks_left * mpt, dticks_right * mpt, float(dtheta_gyro),
+            self.geometry.wheel_base, p.gyro_threshold_rad_s * max(dt, 0.0), p.gyrodometry)
+        self.steps += 1
+        self.gyro_steps += int(used)
+        return self.x, self.y, self.theta

@@ -1,0 +1,98 @@
+"""Bridge parameters as dataclasses with documented defaults (load with botlab.config.load_section).
+
+TOML layout (every table optional):
+
+    [bridge]                 # BridgeParams scalars
+    [bridge.geometry]        # RobotGeometry
+    [bridge.control]         # WheelControlParams; [bridge.control.left] etc. are PidGains
+    [bridge.odometry]        # OdometryParams
+    [calibration]            # firmware_bridge.calibration.Calibration (written by `botlab calibrate`)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from firmware_bridge.calibration import Calibration
+
+
+@dataclass
+class RobotGeometry:
+    """MBot Classic constants (COMPAT.md): 78:1 gearbox x 48 counts = 3744 ticks per wheel turn."""
+
+    ticks_per_rev: float = 3744.0
+    wheel_radius: float = 0.04185  # m
+    wheel_base: float = 0.15572  # m, 2 x the half wheel base 0.07786
+
+    @property
+    def meters_per_tick(self) -> float:
+        return 2.0 * math.pi * self.wheel_radius / self.ticks_per_rev
+
+    @property
+    def radians_per_tick(self) -> float:
+        return 2.0 * math.pi / self.ticks_per_rev
+
+
+@dataclass
+class PidGains:
+    """One loop of the cascade. Defaults: the team report's Table I (P only, kp 0.09, Tf 2.1 loop periods)."""
+
+    kp: float = 0.09
+    ki: float = 0.0
+    kd: float = 0.0
+    tf_periods: float = 2.1  # derivative filter time constant, in loop periods (Tf = 2.1 * loop_period)
+    integrator_limit: float = 0.5  # |ki * integral| never exceeds this (anti wind-up), in output units
+
+
+@dataclass
+class WheelControlParams:
+    """The report's cascade: body loops (vx, wz) -> wheel speed targets -> low-pass -> wheel PID + feed-forward.
+
+    lowpass_cutoff_hz: the report used 0.25 Hz (time constant 0.64 s: a 2 pi rad/s step
+    needs about 2.5 s to come within 2 %, and a robot at 0.25 m/s travels about 0.6 m
+    before reaching speed, too sluggish for a path follower). The default 1.0 Hz
+    (time constant 0.16 s) settles within 2 % in about 0.62 s while the largest
+    acceleration it asks for, 2 pi rad/s / 0.16 s = 39 rad/s^2 (1.65 m/s^2 at the rim,
+    0.17 g), stays well below what makes a Classic slip or tip. 0 disables the filter.
+    """
+
+    left: PidGains = field(default_factory=PidGains)
+    right: PidGains = field(default_factory=PidGains)
+    vx: PidGains = field(default_factory=PidGains)
+    wz: PidGains = field(default_factory=PidGains)
+    lowpass_cutoff_hz: float = 1.0
+    feed_forward: bool = True  # duty = calibration(speed) + PID; False: duty = PID output alone
+    body_loops: bool = True  # the vx / wz loops of the cascade
+    max_duty: float = 1.0  # |duty| clamp
+    max_wheel_speed: float = 15.0  # rad/s: commands are clamped to what a Classic motor can do
+
+
+@dataclass
+class OdometryParams:
+    """Gyrodometry: use the gyro's heading change when it differs from the encoders' by more than a threshold.
+
+    gyro_threshold_rad_s is a rate (the per-step threshold is rate x step time, so it
+    does not depend on the encoder frame rate): 0.1 rad/s is far above encoder
+    quantisation noise at 50 Hz (one tick difference is 0.02 rad/s over a step) plus
+    gyro noise, and far below a slip. gyro_source: "rate" integrates gyro[2] over the
+    step; "yaw" differences the IMU's fused yaw angle (angles_rpy[2]).
+    """
+
+    gyrodometry: bool = True
+    gyro_threshold_rad_s: float = 0.1
+    gyro_source: str = "rate"
+
+
+@dataclass
+class BridgeParams:
+    geometry: RobotGeometry = field(default_factory=RobotGeometry)
+    control: WheelControlParams = field(default_factory=WheelControlParams)
+    odometry: OdometryParams = field(default_factory=OdometryParams)
+    calibration: Calibration = field(default_factory=Calibration)
+    command_timeout_s: float = 0.5  # motors to zero when no drive command for this long
+    timesync_period_s: float = 1.0  # MBOT_TIMESYNC to the board (the firmware stops after 1 s without)
+    reconnect_period_s: float = 0.5  # how often to try reopening a lost port
+    max_step_s: float = 0.25  # encoder steps longer than this (a stall) do not run the controller
+    baudrate: int = 115200
+    publish_board_odometry: bool = False  # the board's own MBOT_ODOMETRY frames are ignored unless True
