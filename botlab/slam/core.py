@@ -66,6 +66,11 @@ class SlamCore:
     def particles(self) -> Particles:
         return self._particles
 
+    @property
+    def has_map(self) -> bool:
+        """True once the map holds data (given, or at least one scan traced): scoring is meaningful."""
+        return self._map_has_data
+
     def _fresh_grid(self) -> OccupancyGrid:
         p = self.params
         return OccupancyGrid.empty(p.map_width_m, p.map_height_m, p.meters_per_cell, p.map_origin_x, p.map_origin_y)

@@ -1,0 +1,82 @@
+"""Full SLAM on the real 2017 sweep logs against OptiTrack ground truth (skipped without the data).
+
+The measure is the one the course staff's figures use (COMPAT.md, "Clocks in logs"): our
+pose estimated at each scan, placed at that scan's LIDAR logger timestamp, against
+TRUE_POSE interpolated there. Staff SLAM: 0.088 m / 0.172 rad; raw odometry 0.086 / 0.195.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import shared_path
+
+from botlab.geometry import angle_diff, interpolate_poses
+from botlab.logs import iter_messages
+from botlab.maps import read_map
+from botlab.slam.core import SlamCore
+from botlab.slam.odometry_buffer import PoseBuffer
+from botlab.slam.params import SlamParams
+from botlab.slam.scan import Scan
+
+STAFF_RMS = (0.088, 0.172)
+
+
+def replay(log, params=None, seed=0):
+    """SLAM over a W20 log: each scan waits until odometry covers its utime (the robot's bursts)."""
+    core = SlamCore(params or SlamParams(), seed=seed)
+    odo = PoseBuffer()
+    truth, est, pending = [], [], []
+    for ev, msg in iter_messages(log, channels={"LIDAR", "ODOMETRY", "TRUE_POSE"}):
+        if ev.channel == "ODOMETRY":
+            odo.append(msg.utime, msg.x, msg.y, msg.theta)
+        elif ev.channel == "TRUE_POSE":
+            truth.append((msg.utime, msg.x, msg.y, msg.theta))
+        else:
+            pending.append((ev.timestamp, Scan.from_lidar(msg, clockwise=True)))
+        while pending and odo.last_time is not None and odo.last_time >= pending[0][1].utime:
+            ts, scan = pending.pop(0)
+            est.append((ts, *core.update(scan, odo)))
+    for ts, scan in pending:
+        est.append((ts, *core.update(scan, odo)))
+    return core, np.array(est, dtype=np.float64), np.array(truth, dtype=np.float64)
+
+
+def rms_at(est, truth):
+    g = interpolate_poses(truth[:, 0], truth[:, 1:], est[:, 0])
+    d = np.hypot(est[:, 1] - g[:, 0], est[:, 2] - g[:, 1])
+    a = angle_diff(est[:, 3], g[:, 2])
+    return float(np.sqrt(np.mean(d**2))), float(np.sqrt(np.mean(a**2)))
+
+
+def map_agreement(ours, theirs):
+    """Share of cells known (log-odds != 0) in both maps whose occupied/free class agrees."""
+    a, b = ours.cells.astype(np.int16), theirs.cells.astype(np.int16)
+    both = (a != 0) & (b != 0)
+    return float(np.count_nonzero(((a > 0) == (b > 0)) & both) / max(np.count_nonzero(both), 1)), int(both.sum())
+
+
+@pytest.mark.slow
+def test_full_slam_beats_staff_on_drive_square():
+    log = shared_path("data", "botlab_logs", "sweep_drive_square_10mx10m_5cm.log")
+    core, est, truth = replay(log)
+    assert core.stats["scans_processed"] == len(est) > 100
+    pos, head = rms_at(est, truth)
+    print(f"SLAM RMS at LIDAR logger timestamps: {pos:.4f} m, {head:.4f} rad (staff {STAFF_RMS})")
+    assert pos < STAFF_RMS[0] and head < STAFF_RMS[1]
+    # the robot ends at rest: there the clocks do not matter, and SLAM is far closer than that
+    assert np.hypot(*(est[-1, 1:3] - truth[-1, 1:3])) < 0.06
+    assert abs(angle_diff(est[-1, 3], truth[-1, 3])) < 0.06
+
+
+@pytest.mark.slow
+def test_still_robot_does_not_drift_and_map_matches_staff():
+    log = shared_path("data", "botlab_logs", "sweep_convex_10mx10m_5cm.log")
+    staff = read_map(shared_path("data", "botlab_logs", "sweep_convex_10mx10m_5cm.map"))
+    core, est, _ = replay(log)
+    drift = np.hypot(est[:, 1] - est[0, 1], est[:, 2] - est[0, 2]).max()
+    assert drift < 0.01
+    agreement, cells = map_agreement(core.grid, staff)
+    print(f"drift {drift:.4f} m; map agreement {agreement:.4f} over {cells} cells")
+    assert cells > 3000 and agreement > 0.97
