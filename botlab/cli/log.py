@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           description="Duration and per-channel type, count, rate, size and undecodable events.")
     info.add_argument("log", help="an lcm-logger .log file")
     info.add_argument("--json", action="store_true", help="print the inventory as JSON")
+    info.add_argument("--no-decode", action="store_true",
+                      help="do not decode every body to count undecodable events (faster on huge logs)")
     export = sub.add_parser("export", help="one channel of a log as CSV",
                             description="One CSV row per event of CHANNEL: eventnum, logger timestamp (us), "
                                         "then the message's fields (nested as a.b, fixed arrays as a[i], "
@@ -57,7 +59,7 @@ def _info(args: argparse.Namespace) -> int:
     from botlab.logs.inventory import inventory
 
     _check_file(args.log)
-    inv = inventory(args.log)
+    inv = inventory(args.log, decode=not args.no_decode)
     if args.json:
         print(json.dumps(_as_json(inv), indent=2))
     else:

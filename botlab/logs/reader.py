@@ -57,6 +57,8 @@ def read_events(path: str | os.PathLike) -> Iterator[LogEvent]:
     except PermissionError:
         raise BotlabError(f"{path}: permission denied") from None
     unpack = HEADER.unpack_from
+    make = tuple.__new__  # LogEvent(...) without the NamedTuple __new__ wrapper: the loop's biggest cost
+    names: dict[bytes, str] = {}  # channel bytes -> str, decoded once per channel
     pos = 0
     count = 0
     try:
@@ -64,28 +66,35 @@ def read_events(path: str | os.PathLike) -> Iterator[LogEvent]:
             if size - pos < HEADER_SIZE:
                 raise LogFormatError(path, count, pos, f"truncated event header ({size - pos} of {HEADER_SIZE} bytes)")
             sync, eventnum, timestamp, channel_len, data_len = unpack(buf, pos)
-            if sync != SYNC_WORD:
-                raise LogFormatError(path, count, pos, f"bad sync word 0x{sync:08X} (expected 0x{SYNC_WORD:08X})")
-            if not 0 < channel_len <= MAX_CHANNEL_LENGTH or data_len < 0:
-                raise LogFormatError(
-                    path, count, pos, f"corrupt event header (channel length {channel_len}, data length {data_len})"
-                )
             start = pos + HEADER_SIZE
-            end = start + channel_len + data_len
-            if end > size:
-                raise LogFormatError(
-                    path, count, pos, f"truncated event {eventnum} ({end - pos} bytes needed, {size - pos} left)"
-                )
-            try:
-                channel = buf[start : start + channel_len].decode("utf-8")
-            except UnicodeDecodeError:
-                raise LogFormatError(path, count, pos, "channel name is not text") from None
-            yield LogEvent(eventnum, timestamp, channel, buf[start + channel_len : end])
+            mid = start + channel_len
+            end = mid + data_len
+            if sync != SYNC_WORD or not 0 < channel_len <= MAX_CHANNEL_LENGTH or data_len < 0 or end > size:
+                _raise_bad_header(path, count, pos, size, sync, eventnum, channel_len, data_len)
+            raw = buf[start:mid]
+            channel = names.get(raw)
+            if channel is None:
+                try:
+                    channel = names[raw] = raw.decode("utf-8")
+                except UnicodeDecodeError:
+                    raise LogFormatError(path, count, pos, "channel name is not text") from None
+            yield make(LogEvent, (eventnum, timestamp, channel, buf[mid:end]))
             count += 1
             pos = end
     finally:
         if isinstance(buf, mmap.mmap):
             buf.close()
+
+
+def _raise_bad_header(path, count: int, pos: int, size: int, sync: int, eventnum: int,
+                      channel_len: int, data_len: int) -> None:
+    if sync != SYNC_WORD:
+        raise LogFormatError(path, count, pos, f"bad sync word 0x{sync:08X} (expected 0x{SYNC_WORD:08X})")
+    if not 0 < channel_len <= MAX_CHANNEL_LENGTH or data_len < 0:
+        raise LogFormatError(path, count, pos,
+                             f"corrupt event header (channel length {channel_len}, data length {data_len})")
+    need = HEADER_SIZE + channel_len + data_len
+    raise LogFormatError(path, count, pos, f"truncated event {eventnum} ({need} bytes needed, {size - pos} left)")
 
 
 def log_channels(path: str | os.PathLike) -> set[str]:
