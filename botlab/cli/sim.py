@@ -1,0 +1,128 @@
+"""Simulate an MBot: a virtual control board on a pty for `botlab bridge`, lidar and TRUE_POSE on LCM.
+
+The board speaks the real serial framing (PWM and timesync in, encoders and IMU out),
+so `botlab bridge --port <printed pty path>` drives it as it would drive /dev/mbot_lcm.
+LIDAR and TRUE_POSE are published on LCM, every message stamped in simulated time, in
+real time or `--speed N` times faster. The first line on stdout is `pty: <path>`.
+
+examples:
+  botlab sim --world maze
+  botlab sim --world arena --speed 4 --seed 3 --lcm-url 'udpm://239.255.76.67:7667?ttl=0'
+  botlab sim --world empty --direct-drive     (no board: MBOT_VEL_CMD in, perfect MBOT_ODOMETRY out)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", default="maze",
+                        help="world name in maps/ (empty, arena, maze) or a .world file (default: maze)")
+    parser.add_argument("--speed", type=float, default=1.0,
+                        help="simulated seconds per wall second (default 1; 0 = as fast as possible)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (noise, slip) (default 0)")
+    parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
+    parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params)")
+    parser.add_argument("--profile", default="F24", help="channel names: F24 (default) or W20")
+    parser.add_argument("--link", default=None, help="also make this symlink to the pty (e.g. /tmp/mbot_sim)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
+    parser.add_argument("--slip-rate", type=float, default=None, help="wheel-slip events per second (default 0: off)")
+    parser.add_argument("--no-lidar", action="store_true", help="do not simulate the lidar")
+    parser.add_argument("--direct-drive", action="store_true",
+                        help="no board or pty: MBOT_VEL_CMD drives ideal wheels, perfect MBOT_ODOMETRY is published")
+    parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import lcm
+
+    from botlab.channels import get_profile
+    from botlab.config import load_section
+    from botlab.errors import BotlabError
+    from botlab.msgs import registry
+    from botlab.runtime.process import LcmBus, lcm_url
+    from botlab.sim.node import SimulatorNode
+    from botlab.sim.params import SimParams
+    from botlab.sim.pty_board import PtyBoard, run_simulator
+    from botlab.sim.world import load_world
+
+    if args.speed < 0:
+        raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
+    world = load_world(args.world)
+    profile = get_profile(args.profile)
+    params = load_section(SimParams, args.config, "sim")
+    if args.slip_rate is not None:
+        slip = dataclasses.replace(params.physics.slip, rate_hz=args.slip_rate)
+        params = dataclasses.replace(params, physics=dataclasses.replace(params.physics, slip=slip))
+    if args.no_lidar:
+        params = dataclasses.replace(params, lidar_enabled=False)
+    if args.speed > 1:
+        # the bridge sends timesync once a wall second: allow the same wall time in simulated time
+        board = dataclasses.replace(params.board, timesync_timeout_us=int(params.board.timesync_timeout_us * args.speed))
+        params = dataclasses.replace(params, board=board)
+
+    url = lcm_url(args.lcm_url)
+    try:
+        lc = lcm.LCM(url)
+    except Exception as exc:  # lcm raises a bare RuntimeError on a bad URL / no multicast route
+        raise BotlabError(f"cannot open LCM at {url}: {exc}; on one host try "
+                          "'udpm://239.255.76.67:7667?ttl=0' and a multicast route on lo") from None
+    node = SimulatorNode(LcmBus(lc), world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive)
+    for channel, handler in node.subscriptions().items():
+        def dispatch(_ch, data, handler=handler):
+            try:
+                msg = registry.decode(data)
+            except ValueError:
+                return
+            if msg is not None:
+                handler(msg)
+        lc.subscribe(channel, dispatch)
+
+    pty = None if args.direct_drive else PtyBoard(node.board, link=args.link)
+    if pty is not None:
+        print(f"pty: {pty.path}", flush=True)
+    else:
+        print("direct drive: no pty", flush=True)
+    print(f"botlab sim: world {world.name} ({world.source}), start {tuple(round(v, 3) for v in world.start)}, "
+          f"speed {args.speed:g}x, seed {args.seed}, LCM {url}", file=sys.stderr, flush=True)
+
+    end_us = None if args.duration is None else int(args.duration * 1e6)
+
+    def status(utime: int) -> str:
+        pose = node.physics.true_pose
+        c = node.board.counters
+        return (f"t={utime / 1e6:8.2f} s pose=({pose.x:+.2f}, {pose.y:+.2f}, {pose.theta:+.2f}) "
+                f"duty=({node.board.duty[0]:+.2f}, {node.board.duty[1]:+.2f}) pwm_cmds={c.pwm_commands} "
+                f"timesyncs={c.timesyncs} watchdog_stops={c.watchdog_stops} collisions={node.physics.collisions} "
+                f"scans={node.lidar.scans}")
+
+    import signal
+
+    stop = {"flag": False}
+
+    def on_signal(_signum, _frame):
+        stop["flag"] = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        final = run_simulator(node.on_time, node.tick_us, node.board.utime, args.speed, pty=pty,
+                              poll=lambda: _drain(lc),
+                              until=lambda t: stop["flag"] or (end_us is not None and t >= end_us),
+                              status_every_s=args.status, status=status)
+    finally:
+        node.shutdown()
+        if pty is not None:
+            pty.close()
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    print(status(final), file=sys.stderr, flush=True)
+    return 0
+
+
+def _drain(lc) -> None:
+    """Handle every LCM message already queued (direct-drive commands), without waiting."""
+    while lc.handle_timeout(0) > 0:
+        pass
