@@ -138,6 +138,7 @@ class ControllerNode(Node):
                 self.stale = True
                 self._stale_sent = self.now
                 self.v = self.w = 0.0
+                self._last_step = None  # the next step starts from standstill, not from a long dt
                 self._publish(self.now, 0.0, 0.0)
 
     def shutdown(self) -> None:

@@ -1,0 +1,73 @@
+"""Closed loop: the drive square in a kinematic sim, and RTR vs pure pursuit through the maze in botlab.sim."""
+
+from __future__ import annotations
+
+import pytest
+
+from botlab.control.routes import maze_tour, square
+from botlab.control.simrun import run_path
+
+
+@pytest.mark.parametrize("controller", ["rtr", "pp"])
+def test_square_four_loops_in_a_kinematic_sim_completes_with_small_error(controller):
+    r = run_path(square(1.0, 4), controller, backend="kinematic", label="square")
+    assert r.completion_time is not None and r.controller == controller
+    assert r.final_position_error < 0.03 and r.final_heading_error < 0.05
+    assert r.cross_track_rms < 0.02 and r.cross_track_max < 0.05
+
+
+def _sim_available():
+    try:
+        import botlab.sim.node  # noqa: F401
+    except ImportError:
+        pytest.skip("botlab.sim's SimulatorNode is not available")
+
+
+def _maze_pair(ref):
+    from botlab.sim import load_world
+
+    world = load_world("maze")
+    return [run_path(ref, c, backend="direct", world=world, start=tuple(world.start), label="maze")
+            for c in ("rtr", "pp")]
+
+
+def _check_maze(rtr, pp):
+    assert rtr.completion_time is not None and pp.completion_time is not None
+    assert rtr.completion_time >= 1.5 * pp.completion_time
+    assert pp.cross_track_rms < 0.05
+    assert rtr.min_clearance > 0.1 and pp.min_clearance > 0.1  # robot radius
+    assert pp.final_position_error < 0.03
+
+
+def test_maze_route_pure_pursuit_is_faster_than_rtr_without_collision():
+    _sim_available()
+    _check_maze(*_maze_pair(maze_tour()))
+
+
+def test_maze_astar_path_pure_pursuit_is_faster_than_rtr_without_collision():
+    _sim_available()
+    pytest.importorskip("botlab.planning")
+    from botlab.control.astar_route import plan_route
+    from botlab.control.routes import MAZE_TOUR_XY, with_headings
+    from botlab.sim import load_world
+
+    ref = with_headings(plan_route(load_world("maze"), MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])[:, :2])
+    _check_maze(*_maze_pair(ref))
+
+
+def test_cli_square_sim_prints_figures_and_writes_pngs(tmp_path, capsys):
+    from botlab.cli import main
+
+    rc = main(["control", "square", "--sim", "--loops", "1", "--backend", "kinematic", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0 and "xtrack RMS cm" in out and "rtr" in out and "pp" in out
+    for name in ("square_rtr.png", "square_pp.png", "square_compare.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_cli_rejects_bad_square_size(capsys):
+    from botlab.cli import main
+
+    assert main(["control", "square", "--size", "-1", "--sim"]) == 2
+    assert "--size" in capsys.readouterr().err
