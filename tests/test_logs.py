@@ -180,3 +180,37 @@ def test_random_bytes_raise_log_format_error(tmp_path: Path, data: bytes) -> Non
     expected, good_end = _reference_reader(data)
     assert events == expected
     assert (error is None) == (good_end == len(data))
+
+
+def test_flatten_columns_for_nested_fixed_and_variable_fields() -> None:
+    import json
+
+    from botlab.logs.flatten import flatten
+    from botlab.msgs.mbot_lcm_msgs.mbot_imu_t import mbot_imu_t
+    from botlab.msgs.mbot_lcm_msgs.mbot_slam_reset_t import mbot_slam_reset_t
+    from botlab.msgs.mbot_lcm_msgs.particle_t import particle_t
+    from botlab.msgs.mbot_lcm_msgs.particles_t import particles_t
+
+    imu = mbot_imu_t()
+    imu.utime, imu.gyro, imu.angles_quat = 7, [0.1, 0.2, 0.3], [1.0, 0.0, 0.0, 0.0]
+    cols = flatten(mbot_imu_t.decode(imu.encode()))
+    assert list(cols)[:4] == ["utime", "gyro[0]", "gyro[1]", "gyro[2]"]
+    assert cols["gyro[1]"] == 0.2  # float32 printed without float64 noise (0.200000003)
+    assert cols["angles_quat[0]"] == 1.0 and "angles_quat[3]" in cols and cols["temp"] == 0.0
+
+    reset = mbot_slam_reset_t()
+    reset.utime, reset.slam_mode, reset.slam_map_location, reset.retain_pose = 1, 3, "maps/a,b.map", True
+    assert flatten(reset) == {"utime": 1, "slam_mode": 3, "slam_map_location": "maps/a,b.map", "retain_pose": 1}
+
+    cloud = particles_t()
+    cloud.utime, cloud.num_particles = 5, 2
+    for i in range(2):
+        p = particle_t()
+        p.pose = _pose(i, float(i))
+        p.parent_pose = _pose(i, 0.0)
+        p.weight = 0.5
+        cloud.particles.append(p)
+    cols = flatten(particles_t.decode(cloud.encode()))
+    assert list(cols) == ["utime", "num_particles", "particles"]
+    particles = json.loads(cols["particles"])
+    assert particles[1]["pose"]["x"] == 1.0 and particles[1]["pose"]["y"] == -1.0 and particles[0]["weight"] == 0.5

@@ -11,6 +11,8 @@ import json
 import math
 from typing import Any, Iterator
 
+import numpy as np
+
 _PRIMITIVES = {"int8_t", "int16_t", "int32_t", "int64_t", "byte", "float", "double", "boolean", "string"}
 
 
@@ -18,21 +20,21 @@ def _plain(value: Any, typename: str) -> Any:
     if typename == "boolean":
         return int(bool(value))
     if typename == "float" and isinstance(value, float) and math.isfinite(value):
-        return float(f"{value:.9g}")  # float32 values without float64 noise digits
+        return float(str(np.float32(value)))  # shortest text that is the same float32: 0.2, not 0.200000003
     return value
 
 
-def _to_json(value: Any) -> Any:
-    """Message / array -> JSON-able value (structs become objects)."""
+def _to_json(value: Any, typename: str = "") -> Any:
+    """Message / array -> JSON-able value (structs become objects, float32 values shortest)."""
     if hasattr(value, "__slots__") and hasattr(value, "__typenames__"):
-        return {name: _to_json(getattr(value, name)) for name in value.__slots__}
+        return {name: _to_json(getattr(value, name), tn) for name, tn in zip(value.__slots__, value.__typenames__)}
     if isinstance(value, (list, tuple)):
-        return [_to_json(v) for v in value]
+        return [_to_json(v, typename) for v in value]
     if isinstance(value, bytes):
         return value.hex()
-    if isinstance(value, float):
-        return float(f"{value:.9g}") if math.isfinite(value) else str(value)
-    return value
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return _plain(value, typename)
 
 
 def _fixed_indices(dims: list[Any]) -> Iterator[tuple[int, ...]]:
@@ -66,5 +68,5 @@ def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
                 else:
                     out.update(flatten(item, label + "."))
         else:
-            out[column] = json.dumps(_to_json(value), separators=(",", ":"))
+            out[column] = json.dumps(_to_json(value, typename), separators=(",", ":"))
     return out

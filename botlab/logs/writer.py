@@ -29,6 +29,10 @@ class LogWriter:
         self._file.write(data)
         self.events_written += 1
 
+    def flush(self) -> None:
+        """Push buffered events to the file (a crash after this loses nothing written before)."""
+        self._file.flush()
+
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
