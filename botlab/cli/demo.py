@@ -1,0 +1,43 @@
+"""Explore the simulated maze with the whole stack (full SLAM, explorer, pure pursuit), return home, and report.
+
+Runs every node in one process on memq:// with simulated time (faster than real time,
+deterministic for a seed); no ground truth reaches the stack, it is used only to score.
+Writes the log (lcm-logplayer plays it, `botlab replay` replays it), the final map and
+a PNG of the map with the trajectory, the ground truth and the explorer's targets.
+
+examples:
+  botlab demo
+  botlab demo --seed 3 --out /tmp/demo
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", default="maze", help="simulator world (default: maze)")
+    parser.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
+    parser.add_argument("--out", type=Path, default=Path("logs"), help="output folder (default: logs/)")
+    parser.add_argument("--particles", type=int, default=None, help="SLAM particles")
+    parser.add_argument("--max-sim-s", type=float, default=None, help="give up after this much simulated time")
+    parser.add_argument("--direct-drive", action="store_true",
+                        help="ideal wheel speeds instead of the virtual board and the bridge")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run(args: argparse.Namespace) -> int:
+    from botlab.config import override
+    from botlab.demo import DemoParams, run_demo
+    from botlab.demo.run import print_progress
+
+    params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
+                      max_sim_s=args.max_sim_s, use_bridge=False if args.direct_drive else None)
+    result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    print(result.summary())
+    ok = result.completed and not result.collided
+    return 0 if ok else 1

@@ -1,0 +1,175 @@
+"""`botlab demo`: the whole stack in one process against the simulated maze, faster than real time.
+
+Simulator (virtual board, lidar, ground truth) -> firmware bridge (wheel PID, odometry)
+-> full SLAM (no ground truth used) -> explorer -> pure pursuit -> bridge. Every
+message goes through real LCM encoding on memq:// and is recorded into a log that
+lcm-logplayer plays and `botlab replay` replays. Deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from botlab.channels import F24
+from botlab.demo.monitor import STATE_NAMES, DemoMonitor
+from botlab.logs import LogWriter
+from botlab.runtime.inprocess import InProcessRuntime
+
+COMPLETED, FAILED = 3, 4
+
+
+@dataclass
+class DemoParams:
+    world: str = "maze"
+    seed: int = 0
+    max_sim_s: float = 600.0  # give up (FAILED) after this much simulated time
+    particles: int = 300  # SLAM particles
+    robot_radius: float = 0.1  # m: for the reachable area and the collision check
+    step_s: float = 0.05  # simulated time per runtime step (nodes tick inside it at their own rates)
+    settle_s: float = 1.0  # simulated time after the final state, so the log holds the stop
+    use_bridge: bool = True  # drive through the virtual board and the bridge (else ideal wheel speeds)
+
+
+@dataclass
+class DemoResult:
+    completed: bool
+    final_state: str
+    state_sequence: list[str]
+    sim_s: float
+    wall_s: float
+    mapped_fraction: float
+    home_error_m: float
+    slam_rms_m: float
+    slam_rms_rad: float
+    slam_max_m: float
+    min_clearance_m: float
+    robot_radius_m: float
+    scans: int
+    outputs: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def collided(self) -> bool:
+        return self.min_clearance_m <= self.robot_radius_m
+
+    def summary(self) -> str:
+        lines = [
+            f"exploration: {self.final_state} after {self.sim_s:.1f} s simulated, {self.wall_s:.1f} s wall "
+            f"({self.sim_s / max(self.wall_s, 1e-9):.1f}x real time)",
+            f"states: {' -> '.join(self.state_sequence)}",
+            f"reachable free area mapped: {100 * self.mapped_fraction:.1f} %",
+            f"return home error (ground truth): {100 * self.home_error_m:.1f} cm",
+            f"SLAM vs ground truth over {self.scans} scans: RMS {100 * self.slam_rms_m:.1f} cm, "
+            f"{np.degrees(self.slam_rms_rad):.2f} deg; max {100 * self.slam_max_m:.1f} cm",
+            f"minimum clearance to walls: {100 * self.min_clearance_m:.1f} cm (robot radius "
+            f"{100 * self.robot_radius_m:.0f} cm: {'COLLISION' if self.collided else 'no collision'})",
+        ]
+        lines += [f"wrote {name}: {path}" for name, path in self.outputs.items()]
+        return "\n".join(lines)
+
+
+def build_stack(rt: InProcessRuntime, params: DemoParams):
+    """The demo's nodes, added to the runtime in the order they act within one tick."""
+    from botlab.control.node import ControllerNode
+    from botlab.control.params import ControllerParams
+    from botlab.planning.explorer import ExplorerNode
+    from botlab.sim.node import SimulatorNode
+    from botlab.sim.world import load_world
+    from botlab.slam.node import SlamNode
+    from botlab.slam.params import SlamParams
+
+    world = load_world(params.world)
+    sim = rt.add(SimulatorNode(rt.bus, world, seed=params.seed, direct_drive=not params.use_bridge))
+    if params.use_bridge:
+        from firmware_bridge.node import BridgeNode
+
+        rt.add(BridgeNode(rt.bus, sim.board))
+    slam_params = SlamParams(num_particles=params.particles)
+    start = world.start
+    slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
+                           seed=params.seed))
+    explorer = rt.add(ExplorerNode(rt.bus, profile=F24))
+    controller = rt.add(ControllerNode(rt.bus, ControllerParams(), F24))
+    monitor = rt.add(DemoMonitor(rt.bus, F24))
+    return world, sim, slam, explorer, controller, monitor
+
+
+def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None) -> DemoResult:
+    """Explore, return home, and measure; writes demo.log, demo.map and demo.png into out_dir."""
+    from botlab.maps import write_map
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log_path, map_path, png_path = out_dir / "demo.log", out_dir / "demo.map", out_dir / "demo.png"
+    rt = InProcessRuntime()
+    wall0 = time.perf_counter()
+    with LogWriter(log_path) as writer:
+        rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
+        world, sim, slam, explorer, controller, monitor = build_stack(rt, params)
+        step_us = int(params.step_s * 1e6)
+        t_end_us = int(params.max_sim_s * 1e6)
+        done_at: int | None = None
+        next_report = 0.0
+        while rt.utime < t_end_us:
+            rt.advance_to(rt.utime + step_us)
+            if done_at is None and monitor.state in (COMPLETED, FAILED):
+                done_at = rt.utime
+            if done_at is not None and rt.utime - done_at >= params.settle_s * 1e6:
+                break
+            if progress and time.perf_counter() >= next_report:
+                next_report = time.perf_counter() + 1.0
+                progress(_progress_line(rt.utime, monitor, slam, wall0))
+        rt.shutdown()
+    wall_s = time.perf_counter() - wall0
+    return _result(params, world, rt, slam, explorer, monitor, wall_s, log_path, map_path, png_path, write_map)
+
+
+def _progress_line(utime: int, monitor: DemoMonitor, slam, wall0: float) -> str:
+    state = STATE_NAMES.get(monitor.state, "starting") if monitor.state is not None else "starting"
+    return (f"sim {utime / 1e6:6.1f} s | wall {time.perf_counter() - wall0:5.1f} s | {state:<22} | "
+            f"scans {slam.stats['scans_processed']:4d} | paths {monitor.paths}")
+
+
+def _result(params, world, rt, slam, explorer, monitor, wall_s, log_path, map_path, png_path, write_map):
+    from botlab.viz.trajectories import TrajectoryStyle, save_trajectories_png
+
+    grid = slam.core.grid
+    write_map(grid, map_path)
+    reachable = world.reachable_free_cells(grid, params.robot_radius)
+    mapped = (grid.cells < 0) & reachable
+    truth = monitor.truth_array()
+    pos_err, head_err = monitor.slam_errors()
+    start = world.start
+    home_err = float(np.hypot(truth[-1, 1] - start.x, truth[-1, 2] - start.y)) if len(truth) else float("nan")
+    clearance = world.distance_to_walls(truth[:, 1], truth[:, 2]) if len(truth) else np.array([np.nan])
+    est = np.asarray(monitor.scan_poses, dtype=np.float64).reshape(-1, 4)
+    trajectories = [TrajectoryStyle("ground truth", truth[:, 1:4]), TrajectoryStyle("SLAM", est[:, 1:4])]
+    targets = getattr(explorer, "goal_history", None)
+    if targets:
+        trajectories.append(TrajectoryStyle("explorer targets", np.asarray([(g[0], g[1]) for g in targets]), thickness=1))
+    save_trajectories_png(grid, png_path, trajectories, title=f"botlab demo: {params.world}, seed {params.seed}")
+    final = monitor.state
+    return DemoResult(
+        completed=final == COMPLETED,
+        final_state=STATE_NAMES.get(final, "NONE") if final is not None else "NONE",
+        state_sequence=monitor.state_sequence(),
+        sim_s=rt.utime / 1e6,
+        wall_s=wall_s,
+        mapped_fraction=float(mapped.sum() / max(1, reachable.sum())),
+        home_error_m=home_err,
+        slam_rms_m=float(np.sqrt(np.mean(pos_err ** 2))) if pos_err.size else float("nan"),
+        slam_rms_rad=float(np.sqrt(np.mean(head_err ** 2))) if head_err.size else float("nan"),
+        slam_max_m=float(pos_err.max()) if pos_err.size else float("nan"),
+        min_clearance_m=float(np.min(clearance)),
+        robot_radius_m=params.robot_radius,
+        scans=int(pos_err.size),
+        outputs={"log": log_path, "map": map_path, "png": png_path},
+    )
+
+
+def print_progress(line: str) -> None:
+    print(f"\r{line}", end="", file=sys.stderr, flush=True)
