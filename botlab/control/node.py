@@ -28,6 +28,8 @@ from botlab.control.path import Path
 from botlab.control.pure_pursuit import PurePursuitController
 from botlab.control.rtr import RTRController
 from botlab.geometry import Pose2D, compose, interpolate_poses, inverse
+from botlab.msgs.mbot_classic.mbot_motor_command_t import mbot_motor_command_t
+from botlab.msgs.mbot_lcm_msgs.twist2D_t import twist2D_t
 from botlab.runtime.node import Bus, Node
 
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
@@ -198,13 +200,9 @@ class ControllerNode(Node):
 
     def _publish(self, utime: int, v: float, w: float) -> None:
         if self.w20:
-            from botlab.msgs.mbot_classic import mbot_motor_command_t
-
             msg = mbot_motor_command_t()
             msg.utime, msg.trans_v, msg.angular_v = int(utime), float(v), float(w)
         else:
-            from botlab.msgs.mbot_lcm_msgs import twist2D_t
-
             msg = twist2D_t()
             msg.utime, msg.vx, msg.vy, msg.wz = int(utime), float(v), 0.0, float(w)
         self.bus.publish(self.profile.drive_command, msg)
