@@ -46,37 +46,48 @@ class Lidar:
         self.thetas = (2.0 * np.pi / n) * np.arange(n)
         self.offsets_us = (np.arange(n, dtype=np.int64) * self.period_us) // n
         self.scan_start = int(start_utime)
-        self._next_ray = 0
-        self._ranges = np.zeros(n)
         self._times = self.scan_start + self.offsets_us
+        self._hist_t: list[int] = []     # poses of the physics steps the current scan spans
+        self._hist_x: list[float] = []
+        self._hist_y: list[float] = []
+        self._hist_th: list[float] = []  # unwrapped, so interpolation never jumps at +-pi
         self.scans = 0
 
     def observe(self, t0: int, pose0, t1: int, pose1) -> list[lidar_t]:
-        """Cast the rays whose times fall in (t0, t1] from poses interpolated between pose0 and pose1."""
+        """Record the step's motion; return the scans whose last ray time has passed.
+
+        Each ray is cast from the pose interpolated (linearly between physics steps) at
+        that ray's own time, all rays of a scan in one kernel call once it is complete.
+        """
+        if not self._hist_t:
+            self._append(t0, pose0)
+        self._append(t1, pose1)
         out: list[lidar_t] = []
-        span = max(1, t1 - t0)
-        while True:
-            times = self._times
-            i0 = self._next_ray
-            i1 = int(np.searchsorted(times, t1, side="right"))
-            if i1 > i0:
-                f = (times[i0:i1] - t0) / span
-                f = np.clip(f, 0.0, 1.0)
-                dth = (pose1[2] - pose0[2] + math.pi) % (2 * math.pi) - math.pi
-                xs = pose0[0] + f * (pose1[0] - pose0[0])
-                ys = pose0[1] + f * (pose1[1] - pose0[1])
-                th = pose0[2] + f * dth
-                self._ranges[i0:i1] = self.world.raycast(xs, ys, th + self.thetas[i0:i1], self.params.max_range)
-                self._next_ray = i1
-            if self._next_ray < self.params.num_rays:
-                return out
+        while self._hist_t[-1] >= self._times[-1]:
             out.append(self._finish())
+        return out
+
+    def _append(self, t: int, pose) -> None:
+        th = float(pose[2])
+        if self._hist_th:
+            prev = self._hist_th[-1]
+            th = prev + (th - prev + math.pi) % (2 * math.pi) - math.pi
+        self._hist_t.append(int(t))
+        self._hist_x.append(float(pose[0]))
+        self._hist_y.append(float(pose[1]))
+        self._hist_th.append(th)
 
     def _finish(self) -> lidar_t:
         p = self.params
         n = p.num_rays
-        ranges = self._ranges + self.rng.normal(0.0, p.range_noise_std, size=n)
-        valid = (self._ranges < p.max_range) & (ranges >= p.min_range) & (self.rng.random(n) >= p.dropout_prob)
+        ht = np.asarray(self._hist_t, dtype=np.float64)
+        at = self._times.astype(np.float64)
+        xs = np.interp(at, ht, self._hist_x)
+        ys = np.interp(at, ht, self._hist_y)
+        th = np.interp(at, ht, self._hist_th)
+        true_ranges = self.world.raycast(xs, ys, th + self.thetas, p.max_range)
+        ranges = true_ranges + self.rng.normal(0.0, p.range_noise_std, size=n)
+        valid = (true_ranges < p.max_range) & (ranges >= p.min_range) & (self.rng.random(n) >= p.dropout_prob)
         ranges = np.where(valid, ranges, 0.0)
         keep = valid if p.omit_invalid else np.ones(n, dtype=bool)
         msg = lidar_t()
@@ -89,5 +100,7 @@ class Lidar:
         self.scans += 1
         self.scan_start += self.period_us
         self._times = self.scan_start + self.offsets_us
-        self._next_ray = 0
+        keep_from = max(0, int(np.searchsorted(ht, self.scan_start, side="right")) - 1)
+        for hist in (self._hist_t, self._hist_x, self._hist_y, self._hist_th):
+            del hist[:keep_from]
         return msg
