@@ -11,6 +11,7 @@ logger's clock; `--clock utime` uses message utimes shifted onto the logger's cl
 examples:
   botlab rms drive_square.log
   botlab rms drive_square.log --estimate ODOMETRY --clock event
+  botlab rms drive_square.log --estimate ODOMETRY --at-scans
   botlab rms drive_square_botlab.log --clock utime --align search --json
 """
 
@@ -36,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--offset-ms", type=float, default=0.0, help="extra shift of the estimate's times, ms")
     parser.add_argument("--max-gap", type=float, default=None, metavar="S",
                         help="leave out estimates inside reference gaps longer than S seconds (default: interpolate across)")
+    parser.add_argument("--at-scans", action="store_true",
+                        help="compare the estimate interpolated at each scan's utime (odometry: same clock as the lidar), "
+                             "placed at the scan's logger timestamp, like a per-scan SLAM pose")
     parser.add_argument("--lidar", metavar="CHANNEL", help="lidar channel for --clock scan (default LIDAR)")
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
 
@@ -53,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         offset_us=args.offset_ms * 1000.0,
         lidar_channel=args.lidar,
         max_gap_us=float("inf") if args.max_gap is None else args.max_gap * 1e6,
+        estimate_at_scans=args.at_scans,
     )
     print(json.dumps(report.to_dict()) if args.json else report.describe())
     return 0

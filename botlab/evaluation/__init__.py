@@ -3,7 +3,7 @@
 from botlab.evaluation.clocks import ClockChoice, estimate_offset, place_on_scans
 from botlab.evaluation.metrics import PoseErrors, align_first_pose, pose_errors
 from botlab.evaluation.rms import RmsReport, evaluate_log, evaluate_tracks
-from botlab.evaluation.trajectory import PoseTrack, ScanTimes, read_tracks
+from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, read_tracks
 
 __all__ = [
     "ClockChoice",
@@ -12,6 +12,7 @@ __all__ = [
     "RmsReport",
     "ScanTimes",
     "align_first_pose",
+    "at_scans",
     "estimate_offset",
     "evaluate_log",
     "evaluate_tracks",

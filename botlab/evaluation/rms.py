@@ -26,7 +26,7 @@ from botlab.evaluation.metrics import (
     reference_gaps,
     sorted_unique,
 )
-from botlab.evaluation.trajectory import PoseTrack, ScanTimes, read_tracks
+from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, read_tracks
 from botlab.geometry import interpolate_poses
 from botlab.logs import log_channels
 
@@ -239,8 +239,13 @@ def evaluate_log(
     offset_us: float = 0.0,
     lidar_channel: str | None = None,
     max_gap_us: float = DEFAULT_MAX_GAP_US,
+    estimate_at_scans: bool = False,
 ) -> RmsReport:
-    """RMS of `estimate` against `reference` in the log at `path` (channel defaults as default_channels)."""
+    """RMS of `estimate` against `reference` in the log at `path` (channel defaults as default_channels).
+
+    estimate_at_scans: compare the estimate interpolated at each scan's utime (it must be on
+    the lidar's clock, like odometry), placed at the scan's logger timestamp.
+    """
     channels = log_channels(path)
     profile = detect_profile(channels)
     reference, estimate = default_channels(channels, reference, estimate, profile.slam_pose)
@@ -249,6 +254,14 @@ def evaluate_log(
     for name in (reference, estimate):
         if name not in tracks:
             raise BotlabError(f"channel {name} carries no pose messages (pose2D_t / odometry_t / pose_xyt_t)")
-    report = evaluate_tracks(tracks[reference], tracks[estimate], scans, clock, align, frame, offset_us, max_gap_us)
+    est = tracks[estimate]
+    if estimate_at_scans:
+        if scans is None:
+            raise BotlabError(f"--at-scans needs {lidar} scans in the log")
+        est = at_scans(est, scans, f"{estimate} at scans")
+        if est.size == 0:
+            raise BotlabError(f"no {lidar} scan falls inside the time span of {estimate}'s utimes (another clock?)")
+        clock = ClockChoice.SCAN if ClockChoice(clock) is ClockChoice.AUTO else clock
+    report = evaluate_tracks(tracks[reference], est, scans, clock, align, frame, offset_us, max_gap_us)
     report.log = os.fspath(path)
     return report

@@ -120,3 +120,22 @@ def read_tracks(
         s = np.array(scans, dtype=np.int64)
         scan_times = ScanTimes(s[:, 0], s[:, 1], s[:, 2], s[:, 3])
     return tracks, scan_times
+
+
+def at_scans(track: PoseTrack, scans: ScanTimes, name: str | None = None) -> PoseTrack:
+    """The track interpolated at each scan's utime (same clock: e.g. odometry and lidar, both the robot's).
+
+    Each pose gets the scan's utime and logger timestamp, so that it is compared exactly
+    like a per-scan SLAM pose ("odometry the same way"). Scans outside the track's time
+    span are left out.
+    """
+    from botlab.evaluation.metrics import sorted_unique
+    from botlab.geometry import interpolate_poses
+
+    t, p = sorted_unique(track.utimes, track.poses)
+    if t.size == 0:
+        return PoseTrack.from_lists(name or track.channel, [], [], np.empty((0, 3)))
+    inside = (scans.utimes >= t[0]) & (scans.utimes <= t[-1])
+    poses = interpolate_poses(t, p, scans.utimes[inside].astype(np.float64)) if inside.any() else np.empty((0, 3))
+    return PoseTrack(name or f"{track.channel} at scans", scans.event_times[inside], scans.utimes[inside],
+                     np.asarray(poses, dtype=np.float64).reshape(-1, 3))

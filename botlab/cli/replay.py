@@ -1,0 +1,106 @@
+"""Replay an LCM log through botlab SLAM as fast as the CPU allows; write a log, a .map and a PNG.
+
+The output log holds the input's events with their logger timestamps, the input's own
+SLAM channels renamed *_REFERENCE, and our SLAM_POSE / SLAM_MAP / SLAM_PARTICLES /
+SLAM_STATUS stamped with the logger timestamp of the input event that produced them;
+lcm-logplayer plays it. W20 (2017 classic) and F24 conventions are detected from the
+log. By default the outputs go beside the input: LOG_botlab.log, LOG_botlab.map,
+LOG_botlab.png. The input log is never overwritten.
+
+examples:
+  botlab replay drive_square.log --rms
+  botlab replay drive_square.log --output /tmp/out.log --particles 500
+  botlab replay convex.log --mode mapping                    # poses from TRUE_POSE
+  botlab replay course.log --mode mapping --pose-channel SLAM_POSE
+  botlab replay drive.log --mode localization --map arena.map
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log", help="input LCM log")
+    parser.add_argument("--output", "-o", metavar="PATH.log", help="output log (the .map and .png go beside it)")
+    parser.add_argument("--mode", choices=["full", "mapping", "localization", "action"], default="full",
+                        help="SLAM mode to start in (MBOT_SYSTEM_RESET events in the log still switch it)")
+    parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
+    parser.add_argument("--pose-channel", metavar="CHANNEL",
+                        help="poses for --mode mapping (default TRUE_POSE; SLAM_POSE means the log's own SLAM)")
+    parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
+    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
+    parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
+    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
+    parser.add_argument("--reference-offset-ms", type=float,
+                        help="shift of the --pose-channel utimes onto the lidar clock (default: estimated from the log)")
+    parser.add_argument("--global", dest="global_localization", action="store_true",
+                        help="localization: start with particles over the whole map's free space")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--rms", action="store_true",
+                        help="print the RMS pose error of our per-scan pose (and of odometry, and of the log's own "
+                             "SLAM) against TRUE_POSE (or the log's SLAM_POSE) at the end")
+    parser.add_argument("--no-png", action="store_true", help="do not draw the PNG")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --output that is not a replay output")
+    parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from botlab.channels import get_profile
+    from botlab.config import load_section, override
+    from botlab.errors import BotlabError
+    from botlab.slam.node import SlamNodeParams, parse_mode
+    from botlab.slam.params import SlamMode, SlamParams
+    from botlab.slam.replay import replay, report_rms
+
+    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
+    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
+    if args.reference_offset_ms is not None:
+        node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
+    if args.global_localization:
+        node_params = dataclasses.replace(node_params, global_localization=True)
+    try:
+        params.validate()
+    except ValueError as exc:
+        raise BotlabError(f"bad SLAM parameter: {exc}") from None
+    mode = parse_mode(args.mode)
+    grid = None
+    if args.map:
+        from botlab.maps import read_map
+
+        grid = read_map(args.map)
+    elif mode == SlamMode.LOCALIZATION_ONLY:
+        raise BotlabError("--mode localization needs --map FILE.map")
+    result = replay(
+        args.log, args.output, params=params, node_params=node_params, mode=mode, map_grid=grid,
+        map_path=args.map or "", pose_channel=args.pose_channel,
+        profile=get_profile(args.profile) if args.profile else None, seed=args.seed,
+        progress=not args.quiet, write_png=not args.no_png, overwrite=args.force,
+    )
+    c = result.counters
+    direction = {True: "clockwise (W20/2017: ray angle = theta - thetas[i])",
+                 False: "counter-clockwise (F24)", None: "unknown (no scan)"}[result.lidar_clockwise]
+    print(f"input: {result.input_log} ({result.events_in} events, {result.log_seconds:.1f} s of log); "
+          f"conventions {result.profile.name}, lidar {direction}")
+    print(f"mode: {result.mode.name.lower()}, {params.num_particles} particles; scans: {c['scans_received']} received, "
+          f"{c['scans_processed']} processed, {c['scans_malformed']} malformed, {c['scans_out_of_order']} out of order, "
+          f"{c['core_scans_skipped_few_rays']} with too few rays, {c['scans_forced_without_cover']} without odometry cover")
+    print(f"odometry: {c['odometry_received']} received, {c['odometry_duplicates']} duplicates, "
+          f"{c['odometry_out_of_order']} out of order, {c['odometry_invalid']} invalid")
+    print(f"published: {c['poses_published']} per-scan poses, {c['odometry_poses_published']} odometry-rate poses, "
+          f"{c['maps_published']} maps, {c['particles_published']} particle sets, {c['status_published']} status")
+    print(f"speed: {result.log_seconds:.1f} s of log in {result.wall_seconds:.2f} s = {result.speed:.1f}x real time "
+          f"(JIT warm-up {result.warm_up_seconds:.2f} s excluded)")
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"wrote: {result.output_log}")
+    if result.map_path:
+        print(f"wrote: {result.map_path}")
+    if result.png_path:
+        print(f"wrote: {result.png_path}")
+    if args.rms:
+        print(report_rms(result))
+    return 0

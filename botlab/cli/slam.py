@@ -1,0 +1,81 @@
+"""Run botlab SLAM live on LCM: LIDAR + odometry in; SLAM_POSE, SLAM_MAP, SLAM_PARTICLES, SLAM_STATUS out.
+
+MBOT_SYSTEM_RESET (mbot_slam_reset_t) switches the mode at run time, as on the MBot.
+Stop with Ctrl-C or SIGTERM; --save-map writes the final map then.
+
+examples:
+  botlab slam                                   # full SLAM, F24 channels, udpm multicast
+  botlab slam --mode localization --map arena.map --particles 500
+  botlab slam --mode mapping --pose-channel TRUE_POSE --profile W20
+  botlab slam --config slam.toml --url udpm://239.255.76.67:7667?ttl=1
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--mode", choices=["full", "mapping", "localization", "action"], default="full",
+                        help="SLAM mode to start in (default full)")
+    parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
+    parser.add_argument("--pose-channel", metavar="CHANNEL", help="poses for --mode mapping (default TRUE_POSE)")
+    parser.add_argument("--particles", type=int, help="number of particles (default 1000)")
+    parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
+    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
+    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
+    parser.add_argument("--global", dest="global_localization", action="store_true",
+                        help="localization: start with particles over the whole map's free space")
+    parser.add_argument("--save-map", metavar="FILE.map", help="write the final map here on exit")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--url", help="LCM URL (default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from botlab.channels import get_profile
+    from botlab.config import load_section, override
+    from botlab.errors import BotlabError
+    from botlab.runtime.process import lcm_url, run_node
+    from botlab.slam.node import SlamNode, SlamNodeParams, parse_mode
+    from botlab.slam.params import SlamMode, SlamParams
+    from botlab.slam.replay import warm_up
+
+    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
+    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
+    if args.global_localization:
+        node_params = dataclasses.replace(node_params, global_localization=True)
+    try:
+        params.validate()
+    except ValueError as exc:
+        raise BotlabError(f"bad SLAM parameter: {exc}") from None
+    mode = parse_mode(args.mode)
+    grid = None
+    if args.map:
+        from botlab.maps import read_map
+
+        grid = read_map(args.map)
+    elif mode == SlamMode.LOCALIZATION_ONLY:
+        raise BotlabError("--mode localization needs --map FILE.map")
+    profile = get_profile(args.profile)
+    seconds = warm_up(params)
+    print(f"botlab slam: {mode.name.lower()}, {params.num_particles} particles, {profile.name} channels "
+          f"({profile.lidar} + {profile.odometry} in), kernels ready in {seconds:.2f} s, LCM {lcm_url(args.url)}",
+          file=sys.stderr)
+
+    def make(bus):
+        return SlamNode(bus, params, profile, mode, grid, node_params=node_params, reference_channel=args.pose_channel,
+                        map_path=args.map or "", seed=args.seed)
+
+    node = run_node(make, args.url)
+    c = node.counters()
+    print(f"botlab slam: {c['scans_processed']} scans processed ({c['scans_malformed']} malformed, "
+          f"{c['scans_out_of_order']} out of order), {c['poses_published']} per-scan poses published", file=sys.stderr)
+    if args.save_map:
+        from botlab.maps import write_map
+
+        write_map(node.core.grid, args.save_map)
+        print(f"botlab slam: wrote {args.save_map}", file=sys.stderr)
+    return 0

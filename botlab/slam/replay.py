@@ -1,0 +1,398 @@
+"""Replay a log through SlamNode as fast as the CPU allows, writing a log with our outputs beside the input's.
+
+The output log (lcm-logplayer plays it) holds every input event with its logger
+timestamp, the input's own SLAM channels renamed with suffix _REFERENCE (so its
+SLAM_POSE is never mistaken for ours), and our SLAM_POSE / SLAM_MAP / SLAM_PARTICLES /
+SLAM_STATUS, each stamped with the logger timestamp of the input event that made the
+node publish it. Only the channels the node needs are decoded; the rest are copied
+as raw bytes. Also written: the final `.map` and a PNG of it with our trajectory and
+the ground truth.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from botlab.channels import ChannelProfile, detect_profile
+from botlab.errors import BotlabError
+from botlab.logs import LogFormatError, LogWriter, read_events
+from botlab.maps import OccupancyGrid
+from botlab.msgs import registry
+from botlab.msgs.mbot_lcm_msgs import lidar_t
+from botlab.slam.node import SlamNode, SlamNodeParams, parse_mode
+from botlab.slam.params import SlamMode, SlamParams
+
+REFERENCE_SUFFIX = "_REFERENCE"
+OUTPUT_SUFFIX = "_botlab"
+_LIDAR_FP = lidar_t._get_packed_fingerprint()
+_UTIME = struct.Struct(">q")
+# Two channels' clocks are taken as different machines' when the fastest deliveries
+# (1st percentile of logger - utime) differ by more than this.
+SAME_CLOCK_TOLERANCE_US = 40_000
+
+
+@dataclass
+class LogSurvey:
+    """What a quick pass over the log's headers tells before replaying it."""
+
+    channels: dict[str, int]  # channel -> events
+    first_timestamp: int
+    last_timestamp: int
+    events: int
+    delays: dict[str, np.ndarray]  # logger timestamp - utime, per channel asked for
+    truncated: LogFormatError | None = None
+
+    @property
+    def duration_s(self) -> float:
+        return max(0.0, (self.last_timestamp - self.first_timestamp) / 1e6)
+
+
+def survey_log(path: str | os.PathLike, delay_channels: set[str]) -> LogSurvey:
+    """Channels, time span, and (for `delay_channels`) logger - utime of every event; no full decoding."""
+    counts: dict[str, int] = {}
+    delays: dict[str, list[int]] = {c: [] for c in delay_channels}
+    first = last = None
+    n = 0
+    truncated = None
+    try:
+        for ev in read_events(path):
+            n += 1
+            counts[ev.channel] = counts.get(ev.channel, 0) + 1
+            if first is None:
+                first = ev.timestamp
+            last = ev.timestamp
+            if ev.channel in delays and len(ev.data) >= 16:
+                delays[ev.channel].append(ev.timestamp - _UTIME.unpack_from(ev.data, 8)[0])
+    except LogFormatError as exc:
+        truncated = exc
+    if n == 0:
+        raise BotlabError(f"{path}: the log holds no events")
+    return LogSurvey(counts, int(first), int(last), n, {c: np.asarray(v, dtype=np.int64) for c, v in delays.items()}, truncated)
+
+
+def _writable_dir(directory: Path) -> bool:
+    """True when we may write there: it exists, is writable, and has write permission bits at all
+    (root passes os.access everywhere; a directory marked read-only for everyone, like a shared
+    data folder, is respected anyway)."""
+    directory = directory if str(directory) else Path(".")
+    try:
+        mode = directory.stat().st_mode
+    except OSError:
+        return False
+    return directory.is_dir() and bool(mode & 0o222) and os.access(directory, os.W_OK)
+
+
+def default_outputs(log_path: str | os.PathLike, output: str | os.PathLike | None = None) -> tuple[Path, Path, Path]:
+    """(log, map, png): beside the input as STEM_botlab.{log,map,png}, or beside `output`."""
+    if output is None:
+        src = Path(log_path)
+        base = src.with_name(src.stem + OUTPUT_SUFFIX)
+    else:
+        out = Path(output)
+        base = out.with_suffix("") if out.suffix == ".log" else out
+    return base.with_suffix(".log"), base.with_suffix(".map"), base.with_suffix(".png")
+
+
+class _StampingBus:
+    """Writes what the node publishes into the output log, at the current input event's logger timestamp."""
+
+    def __init__(self, writer: LogWriter):
+        self.writer = writer
+        self.timestamp = 0
+        self.published = 0
+
+    def publish(self, channel: str, msg: Any) -> None:
+        self.writer.write(channel, self.timestamp, msg.encode())
+        self.published += 1
+
+
+class Progress:
+    """A progress bar on stderr, by log time; redrawn at most every `period_s` of wall time."""
+
+    def __init__(self, total_s: float, enabled: bool = True, stream=None, period_s: float = 0.2):
+        self.total_s = max(total_s, 1e-9)
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.tty = enabled and hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.period_s = period_s if self.tty else 5.0
+        self._next = 0.0
+        self._start = time.perf_counter()
+
+    def update(self, log_s: float, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not force and now < self._next:
+            return
+        self._next = now + self.period_s
+        frac = min(1.0, max(0.0, log_s / self.total_s))
+        width = 30
+        filled = int(round(frac * width))
+        wall = now - self._start
+        speed = f"{log_s / wall:6.1f}x real time" if wall > 0 else ""
+        line = f"[{'#' * filled}{'.' * (width - filled)}] {100 * frac:5.1f}% {log_s:7.1f}/{self.total_s:.1f} s of log {speed}"
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+
+    def close(self, log_s: float) -> None:
+        if self.enabled:
+            self.update(log_s, force=True)
+            if self.tty:
+                self.stream.write("\n")
+                self.stream.flush()
+
+
+@dataclass
+class ReplayResult:
+    input_log: Path
+    output_log: Path
+    map_path: Path | None
+    png_path: Path | None
+    profile: ChannelProfile
+    mode: SlamMode
+    lidar_clockwise: bool | None
+    events_in: int
+    events_out: int
+    log_seconds: float
+    wall_seconds: float  # the replay loop, warm-up excluded
+    warm_up_seconds: float  # loading (or compiling) the numba kernels before the loop
+    counters: dict[str, int]
+    notes: list[str] = field(default_factory=list)
+    grid: OccupancyGrid | None = None
+    scan_poses: np.ndarray | None = None
+
+    @property
+    def speed(self) -> float:
+        """Log seconds per wall second of the replay loop (JIT warm-up excluded)."""
+        return self.log_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
+
+
+def _reference_offset(survey: LogSurvey, reference: str, lidar: str) -> tuple[int, str]:
+    """Shift (us) putting the reference channel's utimes on the lidar's clock, and why."""
+    ref, lid = survey.delays.get(reference), survey.delays.get(lidar)
+    if ref is None or lid is None or not ref.size or not lid.size:
+        return 0, ""
+    ref_floor, lid_floor = float(np.percentile(ref, 1.0)), float(np.percentile(lid, 1.0))
+    diff = ref_floor - lid_floor
+    if abs(diff) <= SAME_CLOCK_TOLERANCE_US:
+        return 0, f"{reference} and {lidar} share a clock (fastest deliveries {diff / 1000:+.0f} ms apart): no shift"
+    return int(round(diff)), (
+        f"{reference} is on another machine's clock: its utimes shifted by {diff / 1000:+.1f} ms onto {lidar}'s "
+        f"(1st percentile of logger - utime: {ref_floor / 1000:.1f} vs {lid_floor / 1000:.1f} ms)"
+    )
+
+
+def warm_up(params: SlamParams | None) -> float:
+    """Run every SLAM kernel once on a tiny synthetic problem (JIT load or compile); returns the seconds."""
+    import dataclasses
+
+    from botlab.slam.core import SlamCore
+    from botlab.slam.odometry_buffer import PoseBuffer
+    from botlab.slam.scan import Scan
+
+    start = time.perf_counter()
+    p = dataclasses.replace(params if params is not None else SlamParams(), num_particles=16)
+    core = SlamCore(p, SlamMode.FULL_SLAM)
+    odometry = PoseBuffer()
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    ranges = 2.0 + 0.5 * np.cos(3 * angles)
+    for k in range(4):
+        t = k * 200_000
+        odometry.append(t, 0.05 * k, 0.0, 0.02 * k)
+        core.update(Scan.from_arrays(t, ranges, angles), odometry)
+    return time.perf_counter() - start
+
+
+def replay(
+    log_path: str | os.PathLike,
+    output: str | os.PathLike | None = None,
+    *,
+    params: SlamParams | None = None,
+    node_params: SlamNodeParams | None = None,
+    mode: SlamMode | str = SlamMode.FULL_SLAM,
+    map_grid: OccupancyGrid | None = None,
+    map_path: str = "",
+    pose_channel: str | None = None,
+    profile: ChannelProfile | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    write_map_file: bool = True,
+    write_png: bool = True,
+    overwrite: bool = False,
+    say: Callable[[str], None] | None = None,
+) -> ReplayResult:
+    """Replay `log_path` through a SlamNode; see the module docstring for what is written."""
+    say = say or (lambda s: print(s, file=sys.stderr))
+    src = Path(log_path)
+    if not src.is_file():
+        raise BotlabError(f"{src}: no such log file")
+    out_log, out_map, out_png = default_outputs(src, output)
+    for p in (out_log, out_map, out_png):
+        if p.exists() and p.resolve() == src.resolve():
+            raise BotlabError(f"{p} is the input log: choose another --output")
+    if output is not None and out_log.exists() and not overwrite and not out_log.stem.endswith(OUTPUT_SUFFIX):
+        raise BotlabError(f"{out_log} exists and is not a botlab replay output: pass --force to overwrite it")
+    if not _writable_dir(out_log.parent):
+        raise BotlabError(f"cannot write into {out_log.parent} (read-only, or absent): give --output /somewhere/NAME.log")
+
+    mode = parse_mode(mode)
+    node_params = node_params if node_params is not None else SlamNodeParams()
+    survey = survey_log(src, {"LIDAR", "TRUE_POSE"} | ({pose_channel} if pose_channel else set()))
+    notes: list[str] = []
+    if profile is None:
+        profile = detect_profile(survey.channels)
+        why = sorted(set(survey.channels) & {"ODOMETRY", "MBOT_MOTOR_COMMAND", "MBOT_ODOMETRY", "MBOT_VEL_CMD"})
+        say(f"detected {profile.name} conventions (channels {', '.join(why) or 'none specific: F24 default'}); "
+            f"odometry from {profile.odometry}")
+    if profile.odometry not in survey.channels:
+        notes.append(f"the log has no {profile.odometry}: scans are processed without odometry (counted)")
+    if profile.lidar not in survey.channels:
+        notes.append(f"the log has no {profile.lidar}: nothing to do but copy events")
+
+    slam_outputs = (profile.slam_pose, profile.slam_map, profile.slam_particles, profile.slam_status)
+    rename = {c: c + REFERENCE_SUFFIX for c in slam_outputs}
+    reference_channel = None
+    if mode == SlamMode.MAPPING_ONLY or pose_channel:
+        chosen = pose_channel or profile.true_pose
+        if chosen not in survey.channels:
+            raise BotlabError(f"mapping mode takes poses from {chosen}, which the log lacks: give --pose-channel CHANNEL")
+        reference_channel = rename.get(chosen, chosen)
+        if node_params.reference_offset_us == 0:
+            offset, why = _reference_offset(survey, chosen, profile.lidar)
+            if why:
+                say(f"mapping poses: {why}")
+            node_params = SlamNodeParams(**{**node_params.__dict__, "reference_offset_us": offset})
+
+    tmp_log = out_log.with_name(out_log.name + ".part")
+    writer = LogWriter(tmp_log)
+    bus = _StampingBus(writer)
+    try:
+        node = SlamNode(bus, params, profile, mode, map_grid, node_params=node_params,
+                        reference_channel=reference_channel, map_path=map_path, seed=seed)
+    except BaseException:
+        writer.close()
+        tmp_log.unlink(missing_ok=True)
+        raise
+    handlers = node.subscriptions()
+    decode = registry.decode
+    warm_up_s = warm_up(node.params)
+    bar = Progress(survey.duration_s, enabled=progress)
+    t0 = survey.first_timestamp
+    events_in = 0
+    timestamp = t0
+    start = time.perf_counter()
+    write = writer.write
+    try:
+        try:
+            for ev in read_events(src):
+                events_in += 1
+                timestamp = ev.timestamp
+                channel = rename.get(ev.channel, ev.channel)
+                write(channel, timestamp, ev.data)
+                handler = handlers.get(channel)
+                if handler is None:
+                    continue
+                try:
+                    msg = decode(ev.data)
+                except ValueError:
+                    msg = None
+                if msg is None:
+                    node.stats["scans_malformed" if channel == profile.lidar else "odometry_invalid"] += 1
+                    continue
+                bus.timestamp = timestamp
+                handler(msg)
+                if events_in & 63 == 0:
+                    bar.update((timestamp - t0) / 1e6)
+        except LogFormatError as exc:
+            notes.append(f"the input log is broken: {exc}; replayed the {exc.events_read} good events before it")
+        bus.timestamp = timestamp
+        node.flush()
+        wall = time.perf_counter() - start
+        bar.close((timestamp - t0) / 1e6)
+        writer.close()
+        os.replace(tmp_log, out_log)
+    finally:
+        writer.close()
+        if tmp_log.exists():
+            tmp_log.unlink()
+
+    grid = node.core.grid
+    if write_map_file:
+        from botlab.maps import write_map
+
+        write_map(grid, out_map)
+    result = ReplayResult(
+        input_log=src, output_log=out_log, map_path=out_map if write_map_file else None,
+        png_path=None, profile=profile, mode=mode, lidar_clockwise=node.lidar_clockwise,
+        events_in=events_in, events_out=writer.events_written, log_seconds=(timestamp - t0) / 1e6,
+        wall_seconds=wall, warm_up_seconds=warm_up_s, counters=node.counters(), notes=notes,
+        grid=grid, scan_poses=np.asarray(node.scan_poses, dtype=np.float64).reshape(-1, 4),
+    )
+    if write_png:
+        draw_replay_png(result, out_png)
+        result.png_path = out_png
+    return result
+
+
+def draw_replay_png(result: ReplayResult, path: Path) -> None:
+    """Our final map with our per-scan trajectory, the ground truth and the log's own SLAM when present."""
+    from botlab.evaluation import read_tracks
+    from botlab.viz import TrajectoryStyle, save_trajectories_png
+
+    slam_pose = result.profile.slam_pose
+    ref_name = slam_pose + REFERENCE_SUFFIX
+    tracks, _ = read_tracks(result.output_log, {"TRUE_POSE", ref_name, result.profile.odometry})
+    styles = []
+    if "TRUE_POSE" in tracks:
+        styles.append(TrajectoryStyle("ground truth TRUE_POSE", tracks["TRUE_POSE"].poses, (0, 160, 0)))
+    if ref_name in tracks:
+        styles.append(TrajectoryStyle(f"the log's own SLAM, {ref_name}", tracks[ref_name].poses, (200, 120, 0), 1))
+    if result.profile.odometry in tracks:
+        styles.append(TrajectoryStyle(f"odometry, {result.profile.odometry}", tracks[result.profile.odometry].poses,
+                                      (0, 140, 255), 1))
+    ours = result.scan_poses[:, 1:4] if result.scan_poses is not None else np.empty((0, 3))
+    styles.append(TrajectoryStyle("botlab SLAM (per scan)", ours, (0, 0, 230)))
+    title = f"{result.input_log.name}: botlab {result.mode.name.lower()} map"
+    save_trajectories_png(result.grid, path, styles, title)
+
+
+def report_rms(result: ReplayResult) -> str:
+    """Our per-scan SLAM pose at each scan's logger timestamp vs ground truth, odometry the same way,
+    the log's own SLAM the same way, and raw odometry at its own logger timestamps (COMPAT.md's figure)."""
+    from botlab.evaluation import evaluate_log
+
+    path = result.output_log
+    profile = result.profile
+    own = profile.slam_pose + REFERENCE_SUFFIX
+    reports = []
+    try:
+        ours = evaluate_log(path, estimate=profile.slam_pose, clock="scan", lidar_channel=profile.lidar)
+    except BotlabError as exc:
+        return f"rms: {exc}"
+    reports.append(("botlab SLAM, per scan", ours))
+    rows = [("odometry at each scan", dict(estimate=profile.odometry, clock="scan", estimate_at_scans=True)),
+            ("the log's own SLAM, per scan", dict(estimate=own, clock="scan")),
+            ("raw odometry at its logger timestamps", dict(estimate=profile.odometry, clock="event"))]
+    for label, kw in rows:
+        if kw["estimate"] == ours.reference:
+            continue
+        try:
+            reports.append((label, evaluate_log(path, reference=ours.reference, lidar_channel=profile.lidar, **kw)))
+        except BotlabError:
+            continue
+    lines = [f"RMS against {ours.reference} (ground truth interpolated at each estimate's time):",
+             f"  clock: {ours.clock_detail}", f"  frame: {ours.frame_detail}"]
+    lines += [f"  note: {n}" for n in ours.notes]
+    for label, r in reports:
+        e = r.errors
+        lines.append(f"  {label:<40s} position RMS {e.rms_position:.4f} m (max {e.max_position:.3f}), "
+                     f"heading RMS {e.rms_heading:.4f} rad (max {e.max_heading:.3f}), {e.count} poses")
+    return "\n".join(lines)
