@@ -163,6 +163,7 @@ GOOD = "0 0 3 2 0.05\n1 2 3 \n4 5 6 \n"
     ("0 0 3 2 0.05\n1 2 3\n4 5 128\n", 3, "outside int8"),
     ("0 0 3 2 0.05\n1 -129 3\n4 5 6\n", 2, "outside int8"),
     ("", 1, "empty"),
+    ("0 0 100000 100000 0.05\n1 2 3\n", 1, "too few values"),  # no 10 GB allocation for a lying header
 ])
 def test_malformed_map_names_the_line(tmp_path: Path, text: str, line: int, words: str) -> None:
     path = tmp_path / "bad.map"

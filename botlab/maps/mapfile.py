@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 
 import numpy as np
 
@@ -58,6 +59,17 @@ def _row_values(path: str, line_no: int, parts: list[str], width: int) -> np.nda
     return values
 
 
+def _parse_row(path: str, line_no: int, line: str, width: int) -> np.ndarray:
+    """One row's values: numpy's C parser first; on any doubt the exact Python check, which names the fault."""
+    try:
+        values = np.fromstring(line, dtype=np.int64, sep=" ")
+    except Exception:  # ValueError/DeprecationWarning on a bad token; anything else: take the slow path
+        values = None
+    if values is None or values.size != width or values.min() < -128 or values.max() > 127:
+        return _row_values(path, line_no, line.split(), width)
+    return values
+
+
 def _is_int(text: str) -> bool:
     try:
         int(text)
@@ -87,10 +99,15 @@ def read_map(path: str | os.PathLike) -> OccupancyGrid:
     if not lines:
         raise MapFormatError(path, "empty file; a .map starts with 'origin_x origin_y width height meters_per_cell'", 1)
     ox, oy, width, height, mpc = _parse_header(path, lines[0])
+    if width * height * 2 > len(raw):  # every value takes at least two bytes ("0 ")
+        raise MapFormatError(path, f"header says {width} x {height} = {width * height} cells, but the file has "
+                                   f"only {len(raw)} bytes: too few values", 1)
     rows = lines[1:]
     cells = np.empty((height, width), dtype=np.int8)
-    for y in range(min(height, len(rows))):
-        cells[y] = _row_values(path, y + 2, rows[y].split(), width)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's parser warns (here: raises) where a row stops parsing
+        for y in range(min(height, len(rows))):
+            cells[y] = _parse_row(path, y + 2, rows[y], width)
     if len(rows) != height:
         raise MapFormatError(
             path, f"{len(rows)} row(s) of cells, the header says height {height}",
