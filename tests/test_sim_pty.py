@@ -92,3 +92,28 @@ def test_botlab_sim_process_serves_a_pty():
         proc.terminate()
         proc.wait(timeout=10)
     assert proc.returncode == 0
+
+
+def test_botlab_sim_writes_a_log_in_simulated_time(tmp_path, capsys):
+    from botlab.cli import main
+    from botlab.logs import iter_messages
+
+    log = tmp_path / "sim.log"
+    rc = main(["sim", "--world", "arena", "--speed", "0", "--duration", "2", "--lcm-url", "memq://",
+               "--log", str(log), "--status", "0"])
+    assert rc == 0
+    assert capsys.readouterr().out.startswith("pty: /dev/")
+    events = list(iter_messages(log))
+    counts = {}
+    for event, _msg in events:
+        counts[event.channel] = counts.get(event.channel, 0) + 1
+    assert counts == {"TRUE_POSE": 101, "LIDAR": 16}
+    stamps = [event.timestamp for event, _ in events]
+    assert stamps == sorted(stamps) and stamps[-1] == 2_000_000
+
+
+def test_botlab_sim_bad_world_is_a_user_error(capsys):
+    from botlab.cli import main
+
+    assert main(["sim", "--world", "nowhere", "--lcm-url", "memq://"]) == 2
+    assert "known worlds" in capsys.readouterr().err

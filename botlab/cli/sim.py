@@ -33,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-lidar", action="store_true", help="do not simulate the lidar")
     parser.add_argument("--direct-drive", action="store_true",
                         help="no board or pty: MBOT_VEL_CMD drives ideal wheels, perfect MBOT_ODOMETRY is published")
+    parser.add_argument("--log", default=None,
+                        help="also write what the simulator publishes to this LCM log (event times = simulated time)")
     parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
@@ -70,7 +72,17 @@ def run(args: argparse.Namespace) -> int:
     except Exception as exc:  # lcm raises a bare RuntimeError on a bad URL / no multicast route
         raise BotlabError(f"cannot open LCM at {url}: {exc}; on one host try "
                           "'udpm://239.255.76.67:7667?ttl=0' and a multicast route on lo") from None
-    node = SimulatorNode(LcmBus(lc), world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive)
+    bus = LcmBus(lc)
+    writer = None
+    if args.log:
+        from botlab.logs import LogWriter
+
+        try:
+            writer = LogWriter(args.log)
+        except OSError as exc:
+            raise BotlabError(f"cannot write log {args.log}: {exc}") from None
+        bus = _LoggingBus(bus, writer, lambda: node.board.utime)
+    node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive)
     for channel, handler in node.subscriptions().items():
         def dispatch(_ch, data, handler=handler):
             try:
@@ -114,6 +126,9 @@ def run(args: argparse.Namespace) -> int:
                               status_every_s=args.status, status=status)
     finally:
         node.shutdown()
+        if writer is not None:
+            writer.close()
+            print(f"botlab sim: wrote {args.log}", file=sys.stderr)
         if pty is not None:
             pty.close()
         for s, handler in old.items():
@@ -126,3 +141,16 @@ def _drain(lc) -> None:
     """Handle every LCM message already queued (direct-drive commands), without waiting."""
     while lc.handle_timeout(0) > 0:
         pass
+
+
+class _LoggingBus:
+    """Publish on LCM and write the same message to a log, event time = simulated time of publishing."""
+
+    def __init__(self, bus, writer, clock):
+        self.bus = bus
+        self.writer = writer
+        self.clock = clock
+
+    def publish(self, channel: str, msg) -> None:
+        self.bus.publish(channel, msg)
+        self.writer.write(channel, int(self.clock()), msg)
