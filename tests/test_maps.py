@@ -187,3 +187,32 @@ def test_binary_garbage_and_missing_map(tmp_path: Path) -> None:
         read_map(path)
     with pytest.raises(MapFormatError, match="no such map file"):
         read_map(tmp_path / "absent.map")
+
+
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_mangled_map_text_is_a_grid_or_a_map_format_error(data) -> None:
+    """Delete, insert or replace a few characters anywhere: never an exception other than MapFormatError."""
+    import tempfile
+
+    text = list(format_map(_grid(1, 4, 3)))
+    for _ in range(data.draw(st.integers(1, 4))):
+        pos = data.draw(st.integers(0, len(text)))
+        op = data.draw(st.sampled_from(["delete", "insert", "replace"]))
+        char = data.draw(st.sampled_from(list("0123456789 -+.\nxe\t\x00é")))
+        if op == "insert":
+            text.insert(pos, char)
+        elif text and pos < len(text):
+            if op == "delete":
+                del text[pos]
+            else:
+                text[pos] = char
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "m.map"
+        path.write_bytes("".join(text).encode("utf-8"))
+        try:
+            grid = read_map(path)
+        except MapFormatError as exc:
+            assert exc.line is None or exc.line >= 1
+            return
+    assert grid.cells.dtype == np.int8 and grid.cells.shape == (grid.height, grid.width)
