@@ -82,6 +82,26 @@ def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
     return out
 
 
+class SearchWork:
+    """Work arrays for the search kernels, reused from search to search (generation stamps, no reset)."""
+
+    def __init__(self, n: int):
+        self.g = np.empty(n, np.float64)
+        self.parent = np.empty(n, np.int32)
+        self.pos = np.empty(n, np.int32)
+        self.stamp = np.zeros(n, np.int32)
+        self.keys = np.empty(n, np.float64)
+        self.items = np.empty(n, np.int32)
+        self.gen = 0
+
+    def next_gen(self) -> int:
+        self.gen += 1
+        if self.gen > kern.MAX_GEN:
+            self.stamp[:] = 0
+            self.gen = 1
+        return self.gen
+
+
 class Planner:
     """Holds one map's distances and cost grid (set once, like the original setMap) and plans on it."""
 
@@ -92,23 +112,21 @@ class Planner:
         self.width, self.height = dg.width, dg.height
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
-        self.cost_flat = (cost_per_meter(dg.distances, self.params) * self.mpc).ravel()
-        n = self.width * self.height
-        self._g = np.empty(n, np.float64)
-        self._parent = np.empty(n, np.int64)
-        self._pos = np.empty(n, np.int64)
-        self._keys = np.empty(n, np.float64)
-        self._ties = np.empty(n, np.float64)
-        self._items = np.empty(n, np.int64)
-        self._stamp = np.zeros(n, np.int64)
-        self._gen = 0
+        per_meter = cost_per_meter(dg.distances, self.params)
+        self.safe = np.isfinite(per_meter)  # (height, width) cells the robot may occupy
+        self.cost_flat = (per_meter * self.mpc).ravel()  # cost of entering each cell with a straight step
+        self.pw = self.width + 2
+        self.cost_padded = kern.pad_grid(per_meter * self.mpc)
+        self._work = SearchWork(len(self.cost_padded))
         # connected regions of safe cells (8-connected, like the search): different regions -> unreachable at once
         import cv2
 
-        safe = (self.cost_flat < np.inf).reshape(self.height, self.width).astype(np.uint8)
-        _, labels = cv2.connectedComponents(safe, connectivity=8, ltype=cv2.CV_32S)
+        _, labels = cv2.connectedComponents(self.safe.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
         self.region_flat = labels.ravel()
         self.safe_threshold = self.params.robot_radius + SAFETY_EPS
+
+    def padded_index(self, cx: int, cy: int) -> int:
+        return (cy + 1) * self.pw + cx + 1
 
     # --- queries ---------------------------------------------------------------------------
     def is_safe_cell(self, cx: int, cy: int) -> bool:
@@ -155,18 +173,15 @@ class Planner:
             return PlanResult(False, start_pose, START_BLOCKED)
         if not self.is_safe_cell(gcx, gcy):
             return PlanResult(False, start_pose, GOAL_BLOCKED)
-        start = scy * self.width + scx
-        goal = gcy * self.width + gcx
-        if self.region_flat[start] != self.region_flat[goal]:
+        if self.region_flat[scy * self.width + scx] != self.region_flat[gcy * self.width + gcx]:
             return PlanResult(False, start_pose, UNREACHABLE)
-        self._gen += 1
-        cost, expanded = kern.astar(self.cost_flat, self.width, self.height, start, goal, SQRT2, self.mpc,
-                                    self._g, self._parent, self._pos, self._stamp, self._gen,
-                                    self._keys, self._ties, self._items)
+        w = self._work
+        goal = self.padded_index(gcx, gcy)
+        cost, expanded = kern.astar(self.cost_padded, self.pw, self.padded_index(scx, scy), goal, SQRT2, self.mpc,
+                                    w.g, w.parent, w.pos, w.stamp, w.next_gen(), w.keys, w.items)
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
-        flat = kern.trace_back(self._parent, goal)
-        cells = np.stack([flat % self.width, flat // self.width], axis=1)
+        cells = kern.trace_back(w.parent, goal, self.pw)
         return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
                           float(cost), cells, expanded)
 

@@ -1,12 +1,16 @@
-"""Numba kernels for grid search: an indexed binary heap on plain arrays, A*, a Dijkstra sweep, line of sight.
+"""Numba kernels for grid search: a binary heap on plain arrays, A*, a Dijkstra sweep, line of sight.
 
-The search graph is the 8-connected grid of a flat `step_cost` array (row-major,
-index y * width + x): moving into cell b costs step_cost[b] for a straight step and
-step_cost[b] * diag_factor for a diagonal one; +inf marks a forbidden cell. With
-h_scale <= min(step_cost) the octile heuristic h_scale * (max + (diag - 1) * min)
-of |dx|, |dy| is admissible and consistent, so the first time the goal is popped its
-cost is optimal. Ties in f go to the smaller h (deeper node), which keeps open
-regions from being flooded.
+The search graph is the 8-connected grid of a flat, *padded* `step_cost` array: the
+grid with a one-cell border of +inf, row length pw = width + 2, so neighbours need no
+bounds checks (cell (x, y) is index (y + 1) * pw + x + 1). Moving into cell b costs
+step_cost[b] for a straight step and step_cost[b] * diag_factor for a diagonal one;
++inf marks a forbidden cell. With h_scale <= min(step_cost) the octile heuristic
+h_scale * (max + (diag - 1) * min) of |dx|, |dy| is admissible and consistent.
+Ties in f go to the smaller h (the deeper node), which keeps open regions from being
+flooded: the heap key is g + (1 + TIE_EPS) * h, a weighted A* whose result is within a
+factor 1 + TIE_EPS (1e-12) of the optimum, far below any tolerance that matters.
+Per-cell work arrays carry a generation stamp (2 gen = open, 2 gen + 1 = closed), so a
+new search costs nothing per cell of the map.
 """
 
 from __future__ import annotations
@@ -17,71 +21,57 @@ from numba import njit
 # neighbour offsets: 4 straight moves first, then 4 diagonals
 DX = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
 DY = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+TIE_EPS = 1e-12
+MAX_GEN = 1 << 29  # stamps are int32: renew the arrays before 2 * gen + 1 overflows
 
-CLOSED = -2
-UNSEEN = -1
+
+def pad_grid(values: np.ndarray, fill: float = np.inf) -> np.ndarray:
+    """Flat float64 copy of a (height, width) grid with a one-cell border of `fill`."""
+    h, w = values.shape
+    out = np.full((h + 2, w + 2), fill, np.float64)
+    out[1:-1, 1:-1] = values
+    return out.ravel()
 
 
 @njit(cache=True)
-def _sift_up(keys, ties, items, pos, i):
+def _sift_up(keys, items, pos, i):
     k = keys[i]
-    t = ties[i]
     it = items[i]
     while i > 0:
         p = (i - 1) >> 1
         kp = keys[p]
-        if kp < k or (kp == k and ties[p] <= t):
+        if kp <= k:
             break
         keys[i] = kp
-        ties[i] = ties[p]
         items[i] = items[p]
         pos[items[i]] = i
         i = p
     keys[i] = k
-    ties[i] = t
     items[i] = it
     pos[it] = i
 
 
 @njit(cache=True)
-def _sift_down(keys, ties, items, pos, i, size):
+def _sift_down(keys, items, pos, i, size):
     k = keys[i]
-    t = ties[i]
     it = items[i]
     while True:
         c = 2 * i + 1
         if c >= size:
             break
         r = c + 1
-        if r < size and (keys[r] < keys[c] or (keys[r] == keys[c] and ties[r] < ties[c])):
+        if r < size and keys[r] < keys[c]:
             c = r
         kc = keys[c]
-        if k < kc or (k == kc and t <= ties[c]):
+        if k <= kc:
             break
         keys[i] = kc
-        ties[i] = ties[c]
         items[i] = items[c]
         pos[items[i]] = i
         i = c
     keys[i] = k
-    ties[i] = t
     items[i] = it
     pos[it] = i
-
-
-@njit(cache=True)
-def _pop(keys, ties, items, pos, size):
-    """Remove the minimum; returns (item, new size). Marks the item CLOSED."""
-    top = items[0]
-    size -= 1
-    if size > 0:
-        keys[0] = keys[size]
-        ties[0] = ties[size]
-        items[0] = items[size]
-        pos[items[0]] = 0
-        _sift_down(keys, ties, items, pos, 0, size)
-    pos[top] = CLOSED
-    return top, size
 
 
 @njit(cache=True)
@@ -96,133 +86,118 @@ def _octile(dx, dy, diag_factor):
 
 
 @njit(cache=True)
-def astar(step_cost, width, height, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen,
-          keys, ties, items):
-    """A* from cell `start` to cell `goal`; fills g (cost so far) and parent. Returns (goal cost, expansions).
-
-    g, parent, pos, keys, ties, items are work arrays of size width * height (any contents);
-    a cell's g and pos are valid only where stamp == gen, so a new search with a new `gen`
-    needs no O(cells) reset. The goal cost is +inf when the goal cannot be reached.
-    """
-    gx = goal % width
-    gy = goal // width
-    stamp[start] = gen
+def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items):
+    """A* (goal >= 0) or a full Dijkstra sweep (goal < 0, h = 0) on the padded grid; returns (goal cost, pops)."""
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DY[k] * pw + DX[k]
+    hw = h_scale * (1.0 + TIE_EPS)
+    if goal < 0:
+        hw = 0.0
+        gx = 0
+        gy = 0
+    else:
+        gx = goal % pw
+        gy = goal // pw
+    open_mark = 2 * gen
+    closed_mark = open_mark + 1
+    stamp[start] = open_mark
     g[start] = 0.0
     parent[start] = -1
-    keys[0] = h_scale * _octile(start % width - gx, start // width - gy, diag_factor)
-    ties[0] = keys[0]
+    keys[0] = hw * _octile(start % pw - gx, start // pw - gy, diag_factor)
     items[0] = start
     pos[start] = 0
     size = 1
-    expanded = 0
+    pops = 0
     while size > 0:
-        cur, size = _pop(keys, ties, items, pos, size)
-        expanded += 1
+        cur = items[0]
+        size -= 1
+        if size > 0:
+            keys[0] = keys[size]
+            items[0] = items[size]
+            pos[items[0]] = 0
+            _sift_down(keys, items, pos, 0, size)
+        stamp[cur] = closed_mark
+        pops += 1
         if cur == goal:
-            return g[goal], expanded
-        cx = cur % width
-        cy = cur // width
+            return g[cur], pops
+        cy = cur // pw
+        cx = cur - cy * pw
         gc = g[cur]
         for k in range(8):
-            nx = cx + DX[k]
-            ny = cy + DY[k]
-            if nx < 0 or ny < 0 or nx >= width or ny >= height:
-                continue
-            nb = ny * width + nx
+            nb = cur + off[k]
             c = step_cost[nb]
             if not c < np.inf:
                 continue
-            if stamp[nb] != gen:
-                stamp[nb] = gen
-                g[nb] = np.inf
-                pos[nb] = UNSEEN
-            p = pos[nb]
-            if p == CLOSED:
+            s = stamp[nb]
+            if s == closed_mark:
                 continue
             if k >= 4:
                 c *= diag_factor
             ng = gc + c
-            if ng < g[nb]:
+            if s != open_mark:
+                stamp[nb] = open_mark
                 g[nb] = ng
                 parent[nb] = cur
-                hh = h_scale * _octile(nx - gx, ny - gy, diag_factor)
-                if p == UNSEEN:
-                    keys[size] = ng + hh
-                    ties[size] = hh
-                    items[size] = nb
-                    pos[nb] = size
-                    size += 1
-                    _sift_up(keys, ties, items, pos, size - 1)
-                else:
-                    keys[p] = ng + hh
-                    _sift_up(keys, ties, items, pos, p)
-    return np.inf, expanded
+                keys[size] = ng + hw * _octile(cx + DX[k] - gx, cy + DY[k] - gy, diag_factor)
+                items[size] = nb
+                pos[nb] = size
+                size += 1
+                _sift_up(keys, items, pos, size - 1)
+            elif ng < g[nb]:
+                p = pos[nb]
+                keys[p] += ng - g[nb]
+                g[nb] = ng
+                parent[nb] = cur
+                _sift_up(keys, items, pos, p)
+    if goal < 0:
+        return 0.0, pops
+    return np.inf, pops
 
 
 @njit(cache=True)
-def dijkstra(step_cost, width, height, start, diag_factor, g, parent, pos, keys, ties, items):
-    """Costs from `start` to every reachable cell (g, +inf elsewhere) and the parent tree; returns settled count."""
-    n = width * height
-    for i in range(n):
-        g[i] = np.inf
-        pos[i] = UNSEEN
-        parent[i] = -1
-    g[start] = 0.0
-    keys[0] = 0.0
-    ties[0] = 0.0
-    items[0] = start
-    pos[start] = 0
-    size = 1
-    settled = 0
-    while size > 0:
-        cur, size = _pop(keys, ties, items, pos, size)
-        settled += 1
-        cx = cur % width
-        cy = cur // width
-        gc = g[cur]
-        for k in range(8):
-            nx = cx + DX[k]
-            ny = cy + DY[k]
-            if nx < 0 or ny < 0 or nx >= width or ny >= height:
-                continue
-            nb = ny * width + nx
-            p = pos[nb]
-            if p == CLOSED:
-                continue
-            c = step_cost[nb]
-            if not c < np.inf:
-                continue
-            if k >= 4:
-                c *= diag_factor
-            ng = gc + c
-            if ng < g[nb]:
-                g[nb] = ng
-                parent[nb] = cur
-                if p == UNSEEN:
-                    keys[size] = ng
-                    ties[size] = 0.0
-                    items[size] = nb
-                    pos[nb] = size
-                    size += 1
-                    _sift_up(keys, ties, items, pos, size - 1)
-                else:
-                    keys[p] = ng
-                    _sift_up(keys, ties, items, pos, p)
+def astar(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items):
+    """A* from padded index `start` to `goal`: (cost, expansions); cost +inf when unreachable.
+
+    g (float64), parent, pos, stamp (int32), keys (float64), items (int32) are work
+    arrays of the padded size; g and parent are valid where stamp >= 2 * gen.
+    """
+    return _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items)
+
+
+@njit(cache=True)
+def dijkstra(step_cost, pw, start, diag_factor, g, parent, pos, stamp, gen, keys, items):
+    """Costs from `start` to every reachable cell: g where stamp == 2 * gen + 1 (closed), else unreachable."""
+    _, settled = _search(step_cost, pw, start, -1, diag_factor, 0.0, g, parent, pos, stamp, gen, keys, items)
     return settled
 
 
 @njit(cache=True)
-def trace_back(parent, goal):
-    """Cell indices from the root of the parent tree to `goal`."""
+def swept_costs(g, stamp, gen, pw, width, height):
+    """(height, width) float64 costs of a Dijkstra sweep (+inf where not reached), unpadded."""
+    out = np.full((height, width), np.inf)
+    closed_mark = 2 * gen + 1
+    for y in range(height):
+        row = (y + 1) * pw + 1
+        for x in range(width):
+            if stamp[row + x] == closed_mark:
+                out[y, x] = g[row + x]
+    return out
+
+
+@njit(cache=True)
+def trace_back(parent, goal, pw):
+    """(n, 2) int64 unpadded cells (x, y) from the root of the parent tree to padded index `goal`."""
     n = 0
     c = goal
     while c >= 0:
         n += 1
         c = parent[c]
-    out = np.empty(n, dtype=np.int64)
+    out = np.empty((n, 2), dtype=np.int64)
     c = goal
     for i in range(n - 1, -1, -1):
-        out[i] = c
+        out[i, 0] = c % pw - 1
+        out[i, 1] = c // pw - 1
         c = parent[c]
     return out
 
@@ -268,15 +243,29 @@ exactly through a cell corner it steps diagonally, as the 8-connected search doe
 
 
 @njit(cache=True)
+def _shortcut_ok(cells_x, cells_y, dist, width, i, j, radius, tolerance, cap):
+    """Whether the straight segment from path cell i to path cell j may replace the path between them."""
+    sub_min = cap
+    for q in range(i, j + 1):
+        d = dist[cells_y[q] * width + cells_x[q]]
+        if d < sub_min:
+            sub_min = d
+    lm = line_min_distance(dist, width, cells_x[i], cells_y[i], cells_x[j], cells_y[j])
+    return lm > radius and lm >= sub_min - tolerance
+
+
+@njit(cache=True)
 def prune_path(cells_x, cells_y, dist, width, radius, tolerance, cap, min_spacing_cells):
     """Indices of the way-points kept by line-of-sight shortcuts along a cell path.
 
     From each kept way-point the path is followed as far as a straight segment stays
-    safe (every touched cell farther than `radius` from obstacles) and no closer to
+    safe (every crossed cell farther than `radius` from obstacles) and no closer to
     obstacles than the stretch of path it replaces minus `tolerance` (clearances above
-    `cap` count as cap, so a shortcut may give up clearance beyond `cap`). The first and last cells are always kept.
-    A second pass drops way-points closer than `min_spacing_cells` to a neighbour
-    whenever the segment that replaces them is still safe.
+    `cap` count as cap, so a shortcut may give up clearance beyond `cap`). The reach is
+    found by galloping (1, 2, 4, ... cells ahead) then bisecting, and every accepted
+    segment is checked. The first and last cells are always kept. A second pass drops
+    way-points closer than `min_spacing_cells` to a neighbour whenever the segment that
+    replaces them is still safe.
     """
     n = cells_x.shape[0]
     keep = np.empty(n, dtype=np.int64)
@@ -285,21 +274,29 @@ def prune_path(cells_x, cells_y, dist, width, radius, tolerance, cap, min_spacin
     m += 1
     i = 0
     while i < n - 1:
-        j = i + 1
-        sub_min = min(dist[cells_y[i] * width + cells_x[i]], cap)
-        d = dist[cells_y[j] * width + cells_x[j]]
-        sub_min = min(sub_min, d)
-        while j + 1 < n:
-            d = min(dist[cells_y[j + 1] * width + cells_x[j + 1]], cap)
-            need = min(sub_min, d) - tolerance
-            lm = line_min_distance(dist, width, cells_x[i], cells_y[i], cells_x[j + 1], cells_y[j + 1])
-            if lm <= radius or lm < need:
+        if _shortcut_ok(cells_x, cells_y, dist, width, i, n - 1, radius, tolerance, cap):
+            keep[m] = n - 1
+            m += 1
+            break
+        good = i + 1  # a neighbour on the path is always reachable
+        step = 1
+        bad = n - 1
+        while good + step < bad:
+            if _shortcut_ok(cells_x, cells_y, dist, width, i, good + step, radius, tolerance, cap):
+                good = good + step
+                step *= 2
+            else:
+                bad = good + step
                 break
-            sub_min = min(sub_min, d)
-            j += 1
-        keep[m] = j
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            if _shortcut_ok(cells_x, cells_y, dist, width, i, mid, radius, tolerance, cap):
+                good = mid
+            else:
+                bad = mid
+        keep[m] = good
         m += 1
-        i = j
+        i = good
     # second pass: remove clustered way-points (too close to the previous or next kept one)
     out = np.empty(m, dtype=np.int64)
     k = 0
