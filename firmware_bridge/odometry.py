@@ -25,7 +25,8 @@ class Odometry:
         p = self.params
         self.x, self.y, self.theta, used = odometry_step(
             self.x, self.y, self.theta, dticks_left * mpt, dticks_right * mpt, float(dtheta_gyro),
-            self.geometry.wheel_base, p.gyro_threshold_rad_s * max(dt, 0.0), p.gyrodometry)
+            self.geometry.wheel_base, p.gyro_threshold_rad_s * max(dt, 0.0), p.gyro_relative_threshold,
+            p.gyrodometry, p.gyro_only_when_moving)
         self.steps += 1
         self.gyro_steps += int(used)
         return self.x, self.y, self.theta

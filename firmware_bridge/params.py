@@ -72,15 +72,22 @@ class WheelControlParams:
 class OdometryParams:
     """Gyrodometry: use the gyro's heading change when it differs from the encoders' by more than a threshold.
 
-    gyro_threshold_rad_s is a rate (the per-step threshold is rate x step time, so it
+    Threshold per step = gyro_threshold_rad_s * step time + gyro_relative_threshold * |gyro
+    change|. gyro_threshold_rad_s is a rate (the per-step threshold is rate x step time, so it
     does not depend on the encoder frame rate): 0.1 rad/s is far above encoder
     quantisation noise at 50 Hz (one tick difference is 0.02 rad/s over a step) plus
     gyro noise, and far below a slip. gyro_source: "rate" integrates gyro[2] over the
     step; "yaw" differences the IMU's fused yaw angle (angles_rpy[2]).
+    The F22 MBot that recorded ../shared/data/odometry_logs used a purely relative
+    rule (absolute 0, relative 0.1, yaw source, only while a wheel turns): see
+    tests/test_odometry_logs.py. gyro_only_when_moving keeps a parked robot's heading
+    from integrating gyro bias.
     """
 
     gyrodometry: bool = True
     gyro_threshold_rad_s: float = 0.1
+    gyro_relative_threshold: float = 0.0
+    gyro_only_when_moving: bool = True
     gyro_source: str = "rate"
 
 
