@@ -80,7 +80,7 @@ def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
     sim = ProcessSpec(
         "sim",
         _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
-                "--pty-link", str(pty_link), "--lcm-url", cfg.lcm_url),
+                "--link", str(pty_link), "--lcm-url", cfg.lcm_url),
         RANK["sim"],
     )
     return [sim, *node_specs(cfg, str(pty_link))]
