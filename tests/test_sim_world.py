@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,3 +152,22 @@ def test_load_world_missing_and_from_path(tmp_path):
     path.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(BotlabError):
         load_world(path)
+
+
+def test_ground_truth_map_unknown_outside_and_write_map(tmp_path, capsys):
+    from botlab.cli import main
+    from botlab.maps import read_map
+
+    arena = load_world("arena")
+    grid = arena.rasterize(0.05, margin=0.1, unknown_outside=True)
+    assert (grid.origin_x, grid.origin_y, grid.width, grid.height) == (-5.0, -5.0, 200, 200)  # the classic map
+    inside_box = grid.cells[int((1.3 + 5) / 0.05), int((1.4 + 5) / 0.05)]
+    assert inside_box == 0  # a closed box's inside is never seen
+    assert grid.cells[100, 100] == -127 and grid.cells[0, 0] > 0  # start free, the corner is a wall
+    path = tmp_path / "arena.map"
+    assert main(["sim", "--world", "arena", "--write-map", str(path)]) == 0
+    assert "enclosed free area" in capsys.readouterr().out
+    again = read_map(path)
+    assert np.array_equal(again.cells, grid.cells)
+    shipped = read_map(Path(__file__).resolve().parents[1] / "maps" / "arena.map")
+    assert np.array_equal(shipped.cells, grid.cells)  # maps/arena.map is up to date with arena.world

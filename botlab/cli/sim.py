@@ -35,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="no board or pty: MBOT_VEL_CMD drives ideal wheels, perfect MBOT_ODOMETRY is published")
     parser.add_argument("--log", default=None,
                         help="also write what the simulator publishes to this LCM log (event times = simulated time)")
+    parser.add_argument("--write-map", default=None, metavar="PATH",
+                        help="write the world's ground-truth .map (walls +127, enclosed free -127, outside 0) and exit")
+    parser.add_argument("--resolution", type=float, default=0.05, help="cell size of --write-map, m (default 0.05)")
     parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
@@ -54,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     if args.speed < 0:
         raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
     world = load_world(args.world)
+    if args.write_map:
+        return _write_map(world, args.write_map, args.resolution)
     profile = get_profile(args.profile)
     params = load_section(SimParams, args.config, "sim")
     if args.slip_rate is not None:
@@ -134,6 +139,17 @@ def run(args: argparse.Namespace) -> int:
         for s, handler in old.items():
             signal.signal(s, handler)
     print(status(final), file=sys.stderr, flush=True)
+    return 0
+
+
+def _write_map(world, path: str, resolution: float) -> int:
+    from botlab.maps import write_map
+
+    grid = world.rasterize(resolution, margin=0.1, unknown_outside=True)
+    write_map(grid, path)
+    free = int((grid.cells < 0).sum())
+    print(f"wrote {path}: {grid.width} x {grid.height} cells of {resolution:g} m, origin "
+          f"({grid.origin_x:g}, {grid.origin_y:g}), {free * resolution ** 2:.2f} m^2 enclosed free area")
     return 0
 
 

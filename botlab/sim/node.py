@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from botlab.channels import F24, ChannelProfile
-from botlab.geometry import relative
+from botlab.geometry import Pose2D, relative
 from botlab.msgs.mbot_lcm_msgs import pose2D_t
 from botlab.runtime.node import Bus, Node
 from botlab.sim.board import VirtualBoard
@@ -28,17 +28,24 @@ from botlab.sim.world import World
 
 
 class SimulatorNode(Node):
+    """The simulated robot in `world` (starting at `start`, default the world's start pose).
+
+    `.board` is the VirtualBoard (a BridgeNode's port), `.physics` the true state,
+    `.lidar` the scanner; everything random is drawn from `seed`.
+    """
+
     name = "sim"
 
     def __init__(self, bus: Bus, world: World, params: SimParams | None = None, seed: int = 0,
-                 profile: ChannelProfile = F24, direct_drive: bool = False, start_utime: int = 0):
+                 profile: ChannelProfile = F24, direct_drive: bool = False, start_utime: int = 0,
+                 start: Pose2D | None = None):
         super().__init__(bus)
         self.world = world
         self.params = params or SimParams()
         self.profile = profile
         self.direct_drive = direct_drive
         board_seq, lidar_seq = np.random.SeedSequence(seed).spawn(2)
-        self.board = VirtualBoard(world, self.params.board, self.params.physics, board_seq, start_utime)
+        self.board = VirtualBoard(world, self.params.board, self.params.physics, board_seq, start_utime, start)
         self.board.direct = direct_drive
         self.physics = self.board.physics
         self.tick_us = self.board.dt_us

@@ -104,20 +104,27 @@ class World:
         if not meters_per_cell > 0:
             raise BotlabError(f"meters_per_cell must be positive, got {meters_per_cell}")
         xmin, ymin, xmax, ymax = self.bounds
-        ox = math.floor((xmin - margin) / meters_per_cell) * meters_per_cell
-        oy = math.floor((ymin - margin) / meters_per_cell) * meters_per_cell
-        width = int(math.ceil((xmax + margin - ox) / meters_per_cell))
-        height = int(math.ceil((ymax + margin - oy) / meters_per_cell))
+        eps = 1e-9  # so that -4.9 - 0.1 lands on -5.0, not one cell further out
+        ox = math.floor((xmin - margin) / meters_per_cell + eps) * meters_per_cell
+        oy = math.floor((ymin - margin) / meters_per_cell + eps) * meters_per_cell
+        width = int(math.ceil((xmax + margin - ox) / meters_per_cell - eps))
+        height = int(math.ceil((ymax + margin - oy) / meters_per_cell - eps))
         return GridSpec(round(ox, 9), round(oy, 9), float(meters_per_cell), width, height)
 
-    def rasterize(self, meters_per_cell: float = 0.05, margin: float = 0.5, spec: Any = None):
+    def rasterize(self, meters_per_cell: float = 0.05, margin: float = 0.5, spec: Any = None,
+                  unknown_outside: bool = False):
         """Ground-truth occupancy grid: cells a wall passes through +127, every other cell -127.
 
         `spec` (a GridSpec or any OccupancyGrid) fixes the grid geometry; otherwise it covers
-        the walls plus `margin`. Returns a botlab.maps.OccupancyGrid.
+        the walls plus `margin`. With `unknown_outside`, only the free area enclosed with the
+        start is -127 and the rest (outside the walls, inside closed boxes) is 0, unknown:
+        the map a perfect SLAM would make. Returns a botlab.maps.OccupancyGrid.
         """
         spec = self._as_spec(spec if spec is not None else self.grid_spec(meters_per_cell, margin))
-        cells = np.where(self._wall_cells(spec), np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)
+        walls = self._wall_cells(spec)
+        cells = np.where(walls, np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)
+        if unknown_outside:
+            cells[~walls & ~self.reachable_free_cells(spec, 0.0)] = 0
         return _make_grid(cells, spec)
 
     def reachable_free_cells(self, grid_spec: Any = 0.05, robot_radius: float = 0.1) -> np.ndarray:
