@@ -163,7 +163,7 @@ def test_ground_truth_map_unknown_outside_and_write_map(tmp_path, capsys):
     assert (grid.origin_x, grid.origin_y, grid.width, grid.height) == (-5.0, -5.0, 200, 200)  # the classic map
     inside_box = grid.cells[int((1.3 + 5) / 0.05), int((1.4 + 5) / 0.05)]
     assert inside_box == 0  # a closed box's inside is never seen
-    assert grid.cells[100, 100] == -127 and grid.cells[2, 2] > 0 and grid.cells[0, 0] == 0  # start free, wall corner, outside
+    assert grid.cells[100, 100] == -127 and (grid.cells[100, :4] > 0).any() and grid.cells[100, 0] == 0  # start free, west wall, outside
     path = tmp_path / "arena.map"
     assert main(["sim", "--world", "arena", "--write-map", str(path)]) == 0
     assert "enclosed free area" in capsys.readouterr().out
