@@ -1,8 +1,8 @@
-"""Benchmarks that print their numbers: `botlab bench slam`, `botlab bench plan`.
+"""Benchmarks that print their numbers: `botlab bench slam|plan|control|logs`.
 
 Each benchmark lives beside the code it measures (botlab.<area>.bench) with the
-usual add_arguments/run pair; speed targets are judged from these printed ratios,
-never from timed tests.
+usual add_arguments/run pair, and is imported only when it runs (its kernels pull
+in numba). Speed targets are judged from these printed ratios, never from timed tests.
 """
 
 from __future__ import annotations
@@ -12,24 +12,22 @@ import importlib
 
 BENCHES = {
     "slam": ("botlab.slam.bench", "SLAM update time vs particle count, mapping, replay speed, start-up"),
-    "plan": ("botlab.planning.bench", "A* time per map against pyastar2d on the same cost grid"),
+    "plan": ("botlab.planning.bench", "A* time per map against pyastar2d on the same cost grid; frontiers"),
     "control": ("botlab.control.bench", "cost of one controller update"),
+    "logs": ("botlab.logs.bench", "log reading/decoding and .map I/O speed"),
 }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="bench", metavar="<bench>", required=True)
-    for name, (module_name, help_text) in BENCHES.items():
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name and module_name.startswith(exc.name):
-                continue  # that area has no bench yet
-            raise
-        cmd = sub.add_parser(name, help=help_text, description=module.__doc__)
-        module.add_arguments(cmd)
-        cmd.set_defaults(_bench_run=module.run)
+    parser.epilog = "benches:\n" + "\n".join(f"  {name:<8} {text}" for name, (_, text) in BENCHES.items())
+    parser.add_argument("bench", choices=sorted(BENCHES), help="which benchmark")
+    parser.add_argument("bench_args", nargs=argparse.REMAINDER, help="its own options (see botlab bench NAME --help)")
 
 
 def run(args: argparse.Namespace) -> int:
-    return int(args._bench_run(args) or 0)
+    module_name, help_text = BENCHES[args.bench]
+    module = importlib.import_module(module_name)
+    parser = argparse.ArgumentParser(prog=f"botlab bench {args.bench}", description=module.__doc__ or help_text,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    module.add_arguments(parser)
+    return int(module.run(parser.parse_args(args.bench_args)) or 0)
