@@ -10,7 +10,9 @@ import pytest
 from botlab.slam.mapping_kernels import bresenham_cells, update_map
 from botlab.slam.params import SlamParams
 from botlab.slam.resampling_kernels import apply_rtr, low_variance_indices
-from botlab.slam.sensor_kernels import score_particles, score_particles_bilinear
+from botlab.slam.sensor_kernels import (
+    score_particles, score_particles_bilinear, score_particles_bilinear_serial, score_particles_serial,
+)
 from botlab.slam.sensor_model import LikelihoodField
 from botlab.maps import OccupancyGrid
 
@@ -171,7 +173,10 @@ def ref_scores_bilinear(px, py, pt, ex, ey, table, ox, oy, res, floor):
     return out
 
 
-@pytest.mark.parametrize("kernel,ref", [(score_particles, ref_scores), (score_particles_bilinear, ref_scores_bilinear)])
+@pytest.mark.parametrize("kernel,ref", [
+    (score_particles, ref_scores), (score_particles_serial, ref_scores),
+    (score_particles_bilinear, ref_scores_bilinear), (score_particles_bilinear_serial, ref_scores_bilinear),
+])
 def test_particle_scores_match_reference(kernel, ref):
     rng = np.random.default_rng(4)
     table = -rng.random((40, 30)).astype(np.float32) * 4.5

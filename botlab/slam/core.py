@@ -12,6 +12,7 @@ scan's utime, applied on top of the pose estimate at the scan's utime.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -52,6 +53,8 @@ class SlamCore:
         self.last_scores: np.ndarray | None = None
         self.w_slow = 0.0
         self.w_fast = 0.0
+        # seconds spent per phase (prep = moving-laser geometry), for `botlab bench slam`
+        self.timings: dict[str, float] = {k: 0.0 for k in ("prep", "action", "sensor", "resample", "mapping")}
 
     # ------------------------------------------------------------------ state
     @property
@@ -168,6 +171,7 @@ class SlamCore:
                 ex = ex.copy(); ey = ey.copy()
                 ex[far] = rx[far] + (ex[far] - rx[far]) * scale
                 ey[far] = ry[far] + (ey[far] - ry[far]) * scale
+        t0 = time.perf_counter()
         c, s = math.cos(pose[2]), math.sin(pose[2])
         x0 = pose[0] + c * rx - s * ry
         y0 = pose[1] + s * rx + c * ry
@@ -175,6 +179,7 @@ class SlamCore:
         y1 = pose[1] + s * ex + c * ey
         box = self.mapper.update(self._grid, x0, y0, x1, y1, hit)
         self.field.update(self._grid, box)
+        self.timings["mapping"] += time.perf_counter() - t0
         self._map_has_data = True
         self.stats["map_updates"] += 1
         self.stats["rays_used_mapping"] += int(x0.size)
@@ -183,7 +188,10 @@ class SlamCore:
         """Action model, sensor model, estimate, injection and resampling (the robot has moved)."""
         p = self.params
         parts = self._particles
+        t0 = time.perf_counter()
         self.action.apply(parts.x, parts.y, parts.theta, self.rng)
+        t1 = time.perf_counter()
+        self.timings["action"] += t1 - t0
         self.stats["filter_updates"] += 1
         if not self._map_has_data:
             self._pose = parts.estimate(p.estimate_top_fraction)
@@ -200,6 +208,8 @@ class SlamCore:
         log_w = np.log(np.maximum(parts.weight, 1e-300)) + p.beam_weight * scores
         parts.set_log_weights(log_w)
         self._pose = parts.estimate(p.estimate_top_fraction)
+        t2 = time.perf_counter()
+        self.timings["sensor"] += t2 - t1
         # augmented MCL: compare short- and long-term averages of the per-ray likelihood
         w_avg = float(np.mean(np.exp(scores / sel.size)))
         if self.w_slow == 0.0:
@@ -218,6 +228,7 @@ class SlamCore:
                 self._sample_free(idx)
                 parts.weight[:] = 1.0 / len(parts)
                 self.stats["particles_injected"] += k
+        self.timings["resample"] += time.perf_counter() - t2
 
     def update(self, scan: Scan, odometry: PoseBuffer | None, reference: PoseBuffer | None = None):
         """Process one scan; returns the pose estimate (x, y, theta) at scan.utime."""
@@ -236,8 +247,10 @@ class SlamCore:
             st["scans_without_odometry"] += 1
         elif not odometry.covers(int(scan.times.min()), max(int(scan.times.max()), scan.utime)):
             st["scans_odometry_extrapolated"] += 1
+        t0 = time.perf_counter()
         rx, ry, ex, ey = self._scan_geometry(scan, odometry if have_odom else None)
         hit = scan.ranges < self.params.max_laser_distance
+        self.timings["prep"] += time.perf_counter() - t0
         mode = self.mode
 
         if mode == SlamMode.MAPPING_ONLY:

@@ -1,11 +1,61 @@
-"""Numba kernels of the likelihood-field sensor model: score every particle over a scan's rays."""
+"""Numba kernels of the likelihood-field sensor model: score every particle over a scan's rays.
+
+Each kernel exists twice: parallel over particles (prange) for large counts, and serial for
+small ones, where waking threads on a busy 2-core machine costs more than the work. The
+two are the same loop; they are spelled out separately so numba's cache keeps them apart.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numba
-import numpy as np
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _nearest(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll):
+    height, width = table.shape
+    c = math.cos(ptheta)
+    s = math.sin(ptheta)
+    bx = (px - ox) * inv_res
+    by = (py - oy) * inv_res
+    cr = c * inv_res
+    sr = s * inv_res
+    acc = 0.0
+    for j in range(ex.size):
+        fx = bx + cr * ex[j] - sr * ey[j]
+        fy = by + sr * ex[j] + cr * ey[j]
+        if fx >= 0.0 and fy >= 0.0 and fx < width and fy < height:
+            acc += table[int(fy), int(fx)]
+        else:
+            acc += floor_ll
+    return acc
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _bilinear(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll):
+    height, width = table.shape
+    c = math.cos(ptheta)
+    s = math.sin(ptheta)
+    bx = (px - ox) * inv_res - 0.5
+    by = (py - oy) * inv_res - 0.5
+    cr = c * inv_res
+    sr = s * inv_res
+    acc = 0.0
+    for j in range(ex.size):
+        fx = bx + cr * ex[j] - sr * ey[j]
+        fy = by + sr * ex[j] + cr * ey[j]
+        if fx >= 0.0 and fy >= 0.0 and fx < width - 1 and fy < height - 1:
+            ix = int(fx)
+            iy = int(fy)
+            ax = fx - ix
+            ay = fy - iy
+            v0 = table[iy, ix] * (1.0 - ax) + table[iy, ix + 1] * ax
+            v1 = table[iy + 1, ix] * (1.0 - ax) + table[iy + 1, ix + 1] * ax
+            acc += v0 * (1.0 - ay) + v1 * ay
+        else:
+            acc += floor_ll
+    return acc
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
@@ -15,52 +65,26 @@ def score_particles(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll, ou
     (ex, ey) are the ray end points in the frame of the scan-time robot pose; end points
     off the grid score floor_ll (the likelihood of an outlier ray). Parallel over particles.
     """
-    height, width = table.shape
-    n = px.size
-    m = ex.size
-    for i in numba.prange(n):
-        c = math.cos(ptheta[i])
-        s = math.sin(ptheta[i])
-        bx = (px[i] - ox) * inv_res
-        by = (py[i] - oy) * inv_res
-        cr = c * inv_res
-        sr = s * inv_res
-        acc = 0.0
-        for j in range(m):
-            fx = bx + cr * ex[j] - sr * ey[j]
-            fy = by + sr * ex[j] + cr * ey[j]
-            if fx >= 0.0 and fy >= 0.0 and fx < width and fy < height:
-                acc += table[int(fy), int(fx)]
-            else:
-                acc += floor_ll
-        out[i] = acc
+    for i in numba.prange(px.size):
+        out[i] = _nearest(px[i], py[i], ptheta[i], ex, ey, table, ox, oy, inv_res, floor_ll)
+
+
+@numba.njit(cache=True, fastmath=True)
+def score_particles_serial(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll, out):
+    """score_particles on one thread."""
+    for i in range(px.size):
+        out[i] = _nearest(px[i], py[i], ptheta[i], ex, ey, table, ox, oy, inv_res, floor_ll)
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
 def score_particles_bilinear(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll, out):
     """As score_particles, with the table bilinearly interpolated between cell centres."""
-    height, width = table.shape
-    n = px.size
-    m = ex.size
-    for i in numba.prange(n):
-        c = math.cos(ptheta[i])
-        s = math.sin(ptheta[i])
-        bx = (px[i] - ox) * inv_res - 0.5
-        by = (py[i] - oy) * inv_res - 0.5
-        cr = c * inv_res
-        sr = s * inv_res
-        acc = 0.0
-        for j in range(m):
-            fx = bx + cr * ex[j] - sr * ey[j]
-            fy = by + sr * ex[j] + cr * ey[j]
-            if fx >= 0.0 and fy >= 0.0 and fx < width - 1 and fy < height - 1:
-                ix = int(fx)
-                iy = int(fy)
-                ax = fx - ix
-                ay = fy - iy
-                v0 = table[iy, ix] * (1.0 - ax) + table[iy, ix + 1] * ax
-                v1 = table[iy + 1, ix] * (1.0 - ax) + table[iy + 1, ix + 1] * ax
-                acc += v0 * (1.0 - ay) + v1 * ay
-            else:
-                acc += floor_ll
-        out[i] = acc
+    for i in numba.prange(px.size):
+        out[i] = _bilinear(px[i], py[i], ptheta[i], ex, ey, table, ox, oy, inv_res, floor_ll)
+
+
+@numba.njit(cache=True, fastmath=True)
+def score_particles_bilinear_serial(px, py, ptheta, ex, ey, table, ox, oy, inv_res, floor_ll, out):
+    """score_particles_bilinear on one thread."""
+    for i in range(px.size):
+        out[i] = _bilinear(px[i], py[i], ptheta[i], ex, ey, table, ox, oy, inv_res, floor_ll)

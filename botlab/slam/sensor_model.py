@@ -13,7 +13,9 @@ import cv2
 import numpy as np
 
 from botlab.slam.params import SlamParams
-from botlab.slam.sensor_kernels import score_particles, score_particles_bilinear
+from botlab.slam.sensor_kernels import (
+    score_particles, score_particles_bilinear, score_particles_bilinear_serial, score_particles_serial,
+)
 
 
 class LikelihoodField:
@@ -76,7 +78,11 @@ class LikelihoodField:
             raise RuntimeError("likelihood field has no map yet")
         if out is None:
             out = np.empty(x.size, dtype=np.float64)
-        kernel = score_particles_bilinear if self.params.interpolate_likelihood else score_particles
+        parallel = x.size * ex.size >= self.params.parallel_min_work
+        if self.params.interpolate_likelihood:
+            kernel = score_particles_bilinear if parallel else score_particles_bilinear_serial
+        else:
+            kernel = score_particles if parallel else score_particles_serial
         kernel(x, y, theta, ex, ey, self.table, self.origin_x, self.origin_y, 1.0 / self.meters_per_cell,
                self.floor_ll, out)
         return out
