@@ -70,8 +70,9 @@ class BridgeNode(Node):
         self._gyro_rates: list[float] = []
         self._yaw_last: float | None = None
         self._yaw_at_step: float | None = None
-        self._was_connected = self.link.connected
-        if self._was_connected:
+        self._was_connected = False
+        self._ever_connected = False
+        if self.link.connected:
             self._on_connect()
 
     # ------------------------------------------------------------------ LCM side
@@ -127,7 +128,7 @@ class BridgeNode(Node):
             if utime >= self._next_reconnect:
                 self._next_reconnect = utime + int(self.params.reconnect_period_s * 1e6)
                 if self.link.try_open():
-                    self.stats.reconnects += 1
+                    self.stats.reconnects += int(self._ever_connected)
                     self._on_connect()
             if not self.link.connected:
                 return
@@ -153,7 +154,7 @@ class BridgeNode(Node):
         self._write_pwm((0.0, 0.0))
 
     def _on_connect(self) -> None:
-        self._was_connected = True
+        self._was_connected = self._ever_connected = True
         self.decoder = FrameDecoder()
         self._last_encoder_utime = None
         self.controller.reset()
@@ -163,6 +164,7 @@ class BridgeNode(Node):
 
     def _on_disconnect(self) -> None:
         self._was_connected = False
+        self.link.close()  # latched: only try_open (on the reconnect timer) brings it back
         self.decoder.flush()
         self.mode = MODE_STOP
         self.command = (0.0, 0.0)
