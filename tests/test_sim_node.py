@@ -105,3 +105,16 @@ def test_recording_bus_publishes_typed_messages():
     assert chans == {"TRUE_POSE", "LIDAR"}
     for _, msg in bus.messages:
         assert registry.decode(msg.encode()) is not None
+
+
+@pytest.mark.parametrize("text", ["[sim.board]\nencoder_hz = 0\n", "[sim.board]\nmotor_polarity = [1, 2]\n",
+                                  "[sim.lidar]\nnum_rays = 0\n", "[sim]\ntrue_pose_hz = -1\n",
+                                  "[sim.physics]\ndt_us = 0\n"])
+def test_bad_parameters_are_user_errors(tmp_path, text):
+    from botlab.config import load_section
+    from botlab.errors import BotlabError
+
+    path = tmp_path / "sim.toml"
+    path.write_text(text)
+    with pytest.raises(BotlabError):
+        SimulatorNode(RecordingBus(), load_world("empty"), load_section(SimParams, path, "sim"))

@@ -67,6 +67,7 @@ class VirtualBoard:
     def __init__(self, world: World, params: BoardParams | None = None, physics: PhysicsParams | None = None,
                  seed: int | np.random.SeedSequence = 0, start_utime: int = 0, start: Pose2D | None = None):
         self.params = params or BoardParams()
+        _check_board_params(self.params)
         seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         physics_seq, imu_seq = seq.spawn(2)
         self.physics = DiffDrivePhysics(world, physics, np.random.default_rng(physics_seq), start)
@@ -249,3 +250,16 @@ class VirtualBoard:
         if excess > 0:
             del self._out[:excess]
             self.counters.bytes_dropped += excess
+
+
+def _check_board_params(p: BoardParams) -> None:
+    from botlab.errors import BotlabError
+
+    if not (p.encoder_hz > 0 and p.imu_hz > 0):
+        raise BotlabError(f"board rates must be positive: encoder_hz={p.encoder_hz}, imu_hz={p.imu_hz}")
+    for name in ("motor_polarity", "encoder_polarity"):
+        value = tuple(getattr(p, name))
+        if len(value) != 2 or any(v not in (1, -1) for v in value):
+            raise BotlabError(f"board {name} must be two of 1 / -1 (left, right), got {list(value)}")
+    if p.timesync_timeout_us <= 0 or p.output_buffer_bytes <= 0:
+        raise BotlabError("board timesync_timeout_us and output_buffer_bytes must be positive")

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from botlab.channels import F24, ChannelProfile
+from botlab.errors import BotlabError
 from botlab.geometry import Pose2D, relative
 from botlab.msgs.mbot_lcm_msgs import pose2D_t
 from botlab.runtime.node import Bus, Node
@@ -42,6 +43,8 @@ class SimulatorNode(Node):
         super().__init__(bus)
         self.world = world
         self.params = params or SimParams()
+        if not (self.params.true_pose_hz > 0 and self.params.odometry_hz > 0):
+            raise BotlabError("sim true_pose_hz and odometry_hz must be positive")
         self.profile = profile
         self.direct_drive = direct_drive
         board_seq, lidar_seq = np.random.SeedSequence(seed).spawn(2)
