@@ -117,3 +117,24 @@ def test_botlab_sim_bad_world_is_a_user_error(capsys):
 
     assert main(["sim", "--world", "nowhere", "--lcm-url", "memq://"]) == 2
     assert "known worlds" in capsys.readouterr().err
+
+
+def test_pty_survives_client_reconnect():
+    board = VirtualBoard(load_world("empty"))
+    pty = PtyBoard(board)
+    try:
+        for attempt in range(2):
+            with serial.Serial(pty.path, 115200, timeout=0.05) as port:
+                port.reset_input_buffer()
+                port.write(encode_frame(topics.MBOT_TIMESYNC, payloads.timesync(attempt)))
+                port.flush()
+                deadline = time.monotonic() + 2
+                while board.counters.timesyncs <= attempt and time.monotonic() < deadline:
+                    pty.pump_in()
+                assert board.counters.timesyncs == attempt + 1
+                board.step_to(board.utime + 100_000)
+                pty.pump_out()
+                frames = read_frames(port, FrameDecoder(), 10)
+                assert len(frames) == 10
+    finally:
+        pty.close()
