@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--backend", default="auto", choices=("auto", "bridge", "direct", "kinematic"),
                        help="simulated robot: bridge (simulator + firmware bridge), direct (simulator, "
                             "ideal wheels), kinematic (a unicycle, no walls); auto = the first available")
+        p.add_argument("--pose", dest="pose_source", choices=("true", "odometry"), default="true",
+                       help="pose given to the controller: true (TRUE_POSE, default) or odometry "
+                            "(dead reckoning; errors are still measured on TRUE_POSE)")
         p.add_argument("--out", default="control_out", help="directory for the PNGs (default control_out)")
         p.add_argument("--timeout", type=float, default=300.0, help="simulated seconds before giving up")
 
@@ -90,11 +93,11 @@ def _backend(requested: str) -> str:
     if requested != "auto":
         return requested
     try:
-        from botlab.sim import SimulatorNode  # noqa: F401
+        from botlab.sim.node import SimulatorNode  # noqa: F401
     except ImportError:
         return "kinematic"
     try:
-        from firmware_bridge import BridgeNode  # noqa: F401
+        from firmware_bridge.node import BridgeNode  # noqa: F401
     except ImportError:
         return "direct"
     return "bridge"
@@ -119,19 +122,21 @@ def _run_sim(args, ref, label: str, world, start=None) -> list:
     for kind in kinds:
         print(f"driving {label} with {kind} on the {backend} robot ...", file=sys.stderr)
         r = run_path(ref, kind, backend=backend, world=world, start=start, params=params, profile=profile,
-                     timeout=args.timeout, label=label)
-        png = plot_runs([r], Path(args.out) / f"{label}_{kind}.png")
+                     timeout=args.timeout, label=label, pose_source=args.pose_source)
+        suffix = "" if args.pose_source == "true" else f"_{args.pose_source}"
+        png = plot_runs([r], Path(args.out) / f"{label}_{kind}{suffix}.png")
         r.extra["png"] = str(png)
         results.append(r)
     if len(results) > 1:
-        results[0].extra["compare_png"] = str(plot_runs(results, Path(args.out) / f"{label}_compare.png"))
+        results[0].extra["compare_png"] = str(plot_runs(results, Path(args.out) / f"{label}_compare{suffix}.png"))
     _print_table(results, label, ref)
     return results
 
 
 def _print_table(results, label, ref) -> None:
-    print(f"{label}: {len(ref)} poses, {_length(ref):.2f} m; pose fed to the controller: TRUE_POSE; "
-          f"robot: {results[0].backend}")
+    source = {"true": "TRUE_POSE", "odometry": "odometry only"}[results[0].extra["pose_source"]]
+    print(f"{label}: {len(ref)} poses, {_length(ref):.2f} m; pose fed to the controller: {source}; "
+          f"robot: {results[0].backend}; errors measured on TRUE_POSE")
     print(f"{'controller':<12} {'time s':>8} {'xtrack RMS cm':>14} {'xtrack max cm':>14} "
           f"{'final pos cm':>13} {'final hdg deg':>14} {'min clear m':>12}")
     import math

@@ -34,10 +34,10 @@ class PurePursuitParams:
 
     desired_linear_speed: float = 0.3  # m/s, cruise speed (the same cap as RTR's)
     max_angular_speed: float = 2.0  # rad/s
-    lookahead_time: float = 0.6  # s, lookahead distance = speed * lookahead_time ...
-    min_lookahead: float = 0.12  # m ... clamped to [min_lookahead, max_lookahead]
-    max_lookahead: float = 0.3  # m
-    regulated_min_radius: float = 0.25  # m, below this turning radius the speed scales down by radius/this
+    lookahead_time: float = 0.8  # s, lookahead distance = speed * lookahead_time ...
+    min_lookahead: float = 0.15  # m ... clamped to [min_lookahead, max_lookahead]
+    max_lookahead: float = 0.35  # m
+    regulated_min_radius: float = 0.15  # m, below this turning radius the speed scales down by radius/this
     min_regulated_speed: float = 0.06  # m/s, floor of the curvature and approach regulation
     approach_distance: float = 0.25  # m, within this path length of the goal the speed scales down
     rotate_to_heading_angle: float = 0.8  # rad, heading error to the lookahead point beyond which it turns in place

@@ -21,7 +21,8 @@ def _figure_module():
 
 def _title(r: RunResult) -> str:
     t = "timeout" if r.completion_time is None else f"{r.completion_time:.1f} s"
-    return (f"{r.label}: {_NAMES.get(r.controller, r.controller)} ({r.backend}) - {t}, "
+    pose = "" if r.extra.get("pose_source", "true") == "true" else ", pose from odometry"
+    return (f"{r.label}: {_NAMES.get(r.controller, r.controller)} ({r.backend}{pose}) - {t}, "
             f"cross-track RMS {100 * r.cross_track_rms:.1f} cm")
 
 

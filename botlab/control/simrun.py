@@ -141,19 +141,30 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
 def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None, start=None,
              params: ControllerParams | None = None, profile: ChannelProfile = F24,
              timeout: float = 300.0, lead_in: float = 0.3, settle: float = 0.5, seed: int = 0,
-             label: str = "path") -> RunResult:
+             label: str = "path", pose_source: str = "true") -> RunResult:
     """Drive the path `ref` ((n, 3) x, y, theta) with `controller` and return the recorded run.
 
     The robot starts at `start` (default: the path's first pose); the path is published
     after `lead_in` s (time 0 of the result); the run ends `settle` s after the
-    controller reports the path completed, or at `timeout`.
+    controller reports the path completed, or at `timeout`. `pose_source` "true" feeds
+    the controller TRUE_POSE; "odometry" gives it only the robot's odometry (dead
+    reckoning, as the original drive-square checkpoint; the path must then be in the
+    odometry frame, i.e. start at the robot's start pose). Errors are always measured
+    on TRUE_POSE.
     """
     if backend not in BACKENDS:
         raise BotlabError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     ref = np.asarray(ref, dtype=np.float64)
     start = tuple(ref[0]) if start is None else tuple(start)
     base = params or ControllerParams()
-    params = dataclasses.replace(base, controller=controller, pose_channel=profile.true_pose, use_odometry=False)
+    if pose_source == "true":
+        params = dataclasses.replace(base, controller=controller, pose_channel=profile.true_pose, use_odometry=False)
+    elif pose_source == "odometry":
+        if backend == "kinematic":
+            raise BotlabError("pose source 'odometry' needs the simulator (backend direct or bridge)")
+        params = dataclasses.replace(base, controller=controller, pose_channel=profile.slam_pose, use_odometry=True)
+    else:
+        raise BotlabError(f"unknown pose source {pose_source!r}; choose true or odometry")
     rt = InProcessRuntime()
     _robot(backend, rt, start, world, profile, seed)
     ctrl = rt.add(ControllerNode(rt.bus, params, profile))
@@ -183,5 +194,5 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
         ref=ref, times=(poses[:, 0] - t0) * 1e-6, poses=poses[:, 1:4],
         cmd_times=(cmds[:, 0] - t0) * 1e-6, cmd_v=cmds[:, 1], cmd_w=cmds[:, 2],
         completion_time=None if done_at is None else (done_at - t0) * 1e-6,
-        segments=segments, clearance=clearance,
+        segments=segments, clearance=clearance, extra={"pose_source": pose_source},
     )
