@@ -168,6 +168,7 @@ class ReplayResult:
     notes: list[str] = field(default_factory=list)
     grid: OccupancyGrid | None = None
     scan_poses: np.ndarray | None = None
+    reference_offset_us: int = 0  # shift applied to the mapping pose channel's utimes
 
     @property
     def speed(self) -> float:
@@ -240,6 +241,10 @@ def replay(
             raise BotlabError(f"{p} is the input log: choose another --output")
     if output is not None and out_log.exists() and not overwrite and not out_log.stem.endswith(OUTPUT_SUFFIX):
         raise BotlabError(f"{out_log} exists and is not a botlab replay output: pass --force to overwrite it")
+    if not out_log.parent.exists():
+        ancestor = next((a for a in out_log.parent.parents if a.exists()), Path("."))
+        if _writable_dir(ancestor):
+            out_log.parent.mkdir(parents=True, exist_ok=True)
     if not _writable_dir(out_log.parent):
         raise BotlabError(f"cannot write into {out_log.parent} (read-only, or absent): give --output /somewhere/NAME.log")
 
@@ -335,6 +340,7 @@ def replay(
         events_in=events_in, events_out=writer.events_written, log_seconds=(timestamp - t0) / 1e6,
         wall_seconds=wall, warm_up_seconds=warm_up_s, counters=node.counters(), notes=notes,
         grid=grid, scan_poses=np.asarray(node.scan_poses, dtype=np.float64).reshape(-1, 4),
+        reference_offset_us=int(node.node_params.reference_offset_us),
     )
     if write_png:
         draw_replay_png(result, out_png)

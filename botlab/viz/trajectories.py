@@ -46,7 +46,9 @@ def crop_box(grid: OccupancyGrid, trajectories: Sequence[TrajectoryStyle], margi
     ys, xs = np.nonzero(grid.cells != 0)
     pts = [np.column_stack([xs, ys])] if xs.size else []
     for t in trajectories:
-        p = np.asarray(t.poses, dtype=np.float64).reshape(-1, np.asarray(t.poses).shape[-1] if np.size(t.poses) else 2)
+        p = np.asarray(t.poses, dtype=np.float64)
+        p = p.reshape(-1, p.shape[-1]) if p.size else np.empty((0, 2))
+        p = p[np.all(np.isfinite(p[:, :2]), axis=1)]
         if p.size:
             cx, cy = grid.world_to_cell(p[:, 0], p[:, 1])
             pts.append(np.column_stack([cx, cy]))
