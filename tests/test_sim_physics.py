@@ -128,3 +128,20 @@ def test_nonfinite_duty_is_zero():
     assert list(phys.duty) == [0.0, 0.0]
     phys.set_duty(3.0, -3.0)
     assert list(phys.duty) == [1.0, -1.0]
+
+
+def test_friction_variation_per_seed_and_feedforward_follows():
+    params = PhysicsParams(friction_variation=0.05)
+    ffs = [DiffDrivePhysics(load_world("empty"), params, np.random.default_rng(s)).feedforward() for s in range(5)]
+    assert len(set(ffs)) == 5
+    slopes = np.array([ff[0].pos_slope for ff in ffs])
+    assert 0.0 < np.std(slopes) / np.mean(slopes) < 0.1
+    # the physics really uses the varied motor: its steady state is that robot's feed-forward
+    phys = DiffDrivePhysics(load_world("arena"), params, np.random.default_rng(3))
+    phys.set_duty(0.5, -0.5)
+    for _ in range(3000):
+        phys.step(0.002)
+    left, right = phys.feedforward()
+    assert left.duty(phys.omega[0]) == pytest.approx(0.5, abs=1e-9)
+    assert right.duty(phys.omega[1]) == pytest.approx(-0.5, abs=1e-9)
+    assert DiffDrivePhysics(load_world("empty")).feedforward() == (LEFT_MOTOR.feedforward(), RIGHT_MOTOR.feedforward())

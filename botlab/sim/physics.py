@@ -14,6 +14,7 @@ the board reports and accepts that wheel mirrored, as a real motor wired the oth
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -137,6 +138,9 @@ class PhysicsParams:
     right_motor: MotorParams = RIGHT_MOTOR
     slip: SlipParams = field(default_factory=SlipParams)
     dt_us: int = 2000                  # physics step (500 Hz)
+    # relative std of a per-robot random change of every friction coefficient, drawn from the
+    # seed (a different floor spot or a worn gearbox per trial); 0 = the motors exactly as given
+    friction_variation: float = 0.0
 
 
 class DiffDrivePhysics:
@@ -152,7 +156,8 @@ class DiffDrivePhysics:
             from botlab.errors import BotlabError
 
             raise BotlabError(f"physics dt_us must be positive, got {p.dt_us}")
-        self.motors = np.ascontiguousarray(np.stack([p.left_motor.row(), p.right_motor.row()]))
+        self.motor_params = tuple(_vary(m, p.friction_variation, self.rng) for m in (p.left_motor, p.right_motor))
+        self.motors = np.ascontiguousarray(np.stack([m.row() for m in self.motor_params]))
         self.pose = np.array(start if start is not None else world.start, dtype=np.float64)
         self.omega = np.zeros(2)
         self.drive = np.zeros(2)
@@ -214,10 +219,19 @@ class DiffDrivePhysics:
         return Pose2D(float(self.pose[0]), float(self.pose[1]), float(self.pose[2]))
 
     def feedforward(self) -> tuple[FeedForward, FeedForward]:
-        """True (left, right) feed-forward coefficients of the motors."""
-        return self.params.left_motor.feedforward(), self.params.right_motor.feedforward()
+        """True (left, right) feed-forward coefficients of this robot's motors (after any variation)."""
+        return self.motor_params[0].feedforward(), self.motor_params[1].feedforward()
 
     def ticks(self) -> tuple[int, int]:
         """Encoder counts of each wheel: quantised (floor) wheel angle, TICKS_PER_REV per turn."""
         scale = TICKS_PER_REV / (2.0 * math.pi)
         return (math.floor(self.wheel_angle[0] * scale), math.floor(self.wheel_angle[1] * scale))
+
+
+def _vary(motor: MotorParams, variation: float, rng: np.random.Generator) -> MotorParams:
+    """`motor` with each friction coefficient scaled by 1 + N(0, variation) (itself when 0)."""
+    if variation <= 0:
+        return motor
+    names = ("viscous_pos", "viscous_neg", "coulomb_pos", "coulomb_neg")
+    scale = np.clip(1.0 + variation * rng.standard_normal(len(names)), 0.2, 5.0)
+    return dataclasses.replace(motor, **{n: getattr(motor, n) * float(k) for n, k in zip(names, scale)})
