@@ -118,3 +118,22 @@ def test_bad_parameters_are_user_errors(tmp_path, text):
     path.write_text(text)
     with pytest.raises(BotlabError):
         SimulatorNode(RecordingBus(), load_world("empty"), load_section(SimParams, path, "sim"))
+
+
+def test_bridge_node_drives_the_virtual_board_in_process():
+    bridge_node = pytest.importorskip("firmware_bridge.node")
+    rt = InProcessRuntime("memq://")
+    sim = rt.add(SimulatorNode(rt.bus, load_world("arena"), SimParams(lidar_enabled=False), seed=0))
+    rt.add(bridge_node.BridgeNode(rt.bus, sim.board))
+    rec = rt.add(Recorder(rt.bus, ["MBOT_ODOMETRY", "MBOT_ENCODERS"]))
+    cmd = twist2D_t()
+    for k in range(60):  # 0.25 m/s for 3 s, commands at 20 Hz
+        cmd.utime, cmd.vx, cmd.wz = k * 50_000, 0.25, 0.0
+        rt.bus.publish("MBOT_VEL_CMD", cmd)
+        rt.advance_to((k + 1) * 50_000)
+    true = sim.physics.true_pose
+    assert 0.5 < true.x < 0.8 and abs(true.y) < 0.05
+    assert sim.board.counters.timesyncs >= 2 and sim.board.counters.watchdog_stops == 0
+    odom = rec.got["MBOT_ODOMETRY"][-1]
+    assert odom.x == pytest.approx(true.x, abs=0.02)
+    assert len(rec.got["MBOT_ENCODERS"]) >= 140  # the board's 50 Hz reached LCM through the bridge
