@@ -55,7 +55,10 @@ class World:
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
-        segs = np.ascontiguousarray(np.asarray(self.segments, dtype=np.float64).reshape(-1, 4))
+        raw = np.asarray(self.segments, dtype=np.float64)
+        if raw.size % 4:
+            raise BotlabError(f"world {self.name!r}: segments must be rows of x1 y1 x2 y2, got shape {raw.shape}")
+        segs = np.ascontiguousarray(raw.reshape(-1, 4))
         if segs.shape[0] == 0:
             raise BotlabError(f"world {self.name!r} has no walls")
         if not np.all(np.isfinite(segs)):
