@@ -69,10 +69,20 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
     old = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         next_tick = wall_utime()
+        errors = 0
         while not stopping["flag"] and not (until and until()):
             now = wall_utime()
             wait_ms = max(0, (next_tick - now) // 1000)
-            lc.handle_timeout(int(min(wait_ms, 50)))
+            try:
+                lc.handle_timeout(int(min(wait_ms, 50)))
+                errors = 0
+            except OSError:
+                # a signal interrupting the wait (EINTR) raises before its handler has run:
+                # loop to let it set the flag; a persistent error is re-raised
+                errors += 1
+                if errors > 3:
+                    raise
+                continue
             now = wall_utime()
             if now >= next_tick:
                 node.on_time(now)
