@@ -154,13 +154,18 @@ def test_slam_pose_corrects_odometry_and_odometry_carries_on_when_slam_is_silent
 
     node.on_path(path_msg([(1, 2), (1, 4), (1, 6)]))  # global: straight up from (1, 2)
     ox = 0.0
+    sources = []
     for k in range(50):
         t = 20_000 * k
         node.on_odometry(pose(t, ox, 0.0))
         if k % 5 == 0 and k < 25:  # SLAM at 10 Hz for 0.5 s, then silent
             g = global_of((ox, 0.0, 0.0))
             node.on_global_pose(pose(t, g.x, g.y, g.theta))
+        sources.append(node.pose_source)
         ox += node.v * 0.02
+    assert sources[10] == "slam+odometry" and sources[-1] == "odometry"
+    # SLAM's last pose at k=20 (0.4 s); silent for more than slam_timeout (0.3 s) from 0.72 s on
+    assert sources.index("odometry") == 36
     g = global_of((ox - node.v * 0.02, 0.0, 0.0))
     assert node.pose == pytest.approx(tuple(g), abs=1e-6)  # the pose used is odometry in the global frame
     assert node.v > 0.2 and not node.stale  # kept driving on odometry after SLAM went silent

@@ -31,6 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="<action>")
 
     def sim_options(p: argparse.ArgumentParser) -> None:
+        # the node's options are also accepted after the action (SUPPRESS: only when given there)
+        p.add_argument("--config", default=argparse.SUPPRESS, help="as above")
+        p.add_argument("--profile", default=argparse.SUPPRESS, help="as above")
+        p.add_argument("--url", default=argparse.SUPPRESS, help="as above")
         p.add_argument("--sim", action="store_true", help="run in-process in the simulator instead of publishing")
         p.add_argument("--run-controller", "-c", dest="sim_controller", default="both",
                        choices=("both", "pp", "rtr"), help="controller(s) to run with --sim (default both)")

@@ -78,6 +78,20 @@ class ControllerNode(Node):
         return subs
 
     @property
+    def pose_source(self) -> str:
+        """Where the pose of the control steps comes from now: 'slam+odometry', 'odometry', 'slam' or 'none'.
+
+        'odometry' is the fallback: no global pose for `slam_timeout` s, odometry carried on
+        with the last correction (or in its own frame when there never was a global pose).
+        """
+        global_fresh = self._global is not None and self.now - self._global[0] <= self.params.slam_timeout * 1e6
+        if self._odom_fresh():
+            return "slam+odometry" if global_fresh else "odometry"
+        if self._global is not None and self.now - self._global[0] <= self.params.stale_pose * 1e6:
+            return "slam"
+        return "none"
+
+    @property
     def kind(self) -> str:
         """Name of the active controller ('pp', 'rtr') or '' when idle."""
         return self.controller.name if self.controller is not None and self.mode == FOLLOW else ""
