@@ -65,11 +65,21 @@ def run(args: argparse.Namespace) -> int:
           f"({profile.lidar} + {profile.odometry} in), kernels ready in {seconds:.2f} s, LCM {lcm_url(args.url)}",
           file=sys.stderr)
 
-    def make(bus):
-        return SlamNode(bus, params, profile, mode, grid, node_params=node_params, reference_channel=args.pose_channel,
-                        map_path=args.map or "", seed=args.seed)
+    made: list[SlamNode] = []
 
-    node = run_node(make, args.url)
+    def make(bus):
+        made.append(SlamNode(bus, params, profile, mode, grid, node_params=node_params,
+                             reference_channel=args.pose_channel, map_path=args.map or "", seed=args.seed))
+        return made[0]
+
+    try:
+        node = run_node(make, args.url)
+    except OSError as exc:
+        # lcm's handle_timeout reports a signal (Ctrl-C, SIGTERM) arriving inside it as an error;
+        # run_node has already shut the node down by then
+        if not made:
+            raise BotlabError(f"cannot open LCM at {lcm_url(args.url)}: {exc}") from None
+        node = made[0]
     c = node.counters()
     print(f"botlab slam: {c['scans_processed']} scans processed ({c['scans_malformed']} malformed, "
           f"{c['scans_out_of_order']} out of order), {c['poses_published']} per-scan poses published", file=sys.stderr)

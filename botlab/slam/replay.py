@@ -90,6 +90,18 @@ def _writable_dir(directory: Path) -> bool:
     return directory.is_dir() and bool(mode & 0o222) and os.access(directory, os.W_OK)
 
 
+def _is_replay_output(path: Path) -> bool:
+    """A file we may overwrite without --force: named *_botlab.log, or a log holding renamed *_REFERENCE channels."""
+    if path.stem.endswith(OUTPUT_SUFFIX):
+        return True
+    from botlab.logs import log_channels
+
+    try:
+        return any(c.endswith(REFERENCE_SUFFIX) for c in log_channels(path))
+    except (BotlabError, OSError):
+        return False
+
+
 def default_outputs(log_path: str | os.PathLike, output: str | os.PathLike | None = None) -> tuple[Path, Path, Path]:
     """(log, map, png): beside the input as STEM_botlab.{log,map,png}, or beside `output`."""
     if output is None:
@@ -239,7 +251,7 @@ def replay(
     for p in (out_log, out_map, out_png):
         if p.exists() and p.resolve() == src.resolve():
             raise BotlabError(f"{p} is the input log: choose another --output")
-    if output is not None and out_log.exists() and not overwrite and not out_log.stem.endswith(OUTPUT_SUFFIX):
+    if output is not None and out_log.exists() and not overwrite and not _is_replay_output(out_log):
         raise BotlabError(f"{out_log} exists and is not a botlab replay output: pass --force to overwrite it")
     if not out_log.parent.exists():
         ancestor = next((a for a in out_log.parent.parents if a.exists()), Path("."))
@@ -287,6 +299,9 @@ def replay(
         tmp_log.unlink(missing_ok=True)
         raise
     handlers = node.subscriptions()
+    if reference_channel is None and profile.system_reset not in survey.channels:
+        # no mapping mode now nor later (no MBOT_SYSTEM_RESET in the log): do not decode 100 Hz ground truth
+        handlers.pop(node.reference_channel, None)
     decode = registry.decode
     warm_up_s = warm_up(node.params)
     bar = Progress(survey.duration_s, enabled=progress)
