@@ -1,4 +1,4 @@
-"""Benchmarks that print their numbers: `botlab bench slam|plan|control|logs`.
+"""Benchmarks that print their numbers: `botlab bench slam|plan|control|logs|sim`.
 
 Each benchmark lives beside the code it measures (botlab.<area>.bench) with the
 usual add_arguments/run pair, and is imported only when it runs (its kernels pull
@@ -15,6 +15,7 @@ BENCHES = {
     "plan": ("botlab.planning.bench", "A* time per map against pyastar2d on the same cost grid; frontiers"),
     "control": ("botlab.control.bench", "cost of one controller update"),
     "logs": ("botlab.logs.bench", "log reading/decoding and .map I/O speed"),
+    "sim": ("botlab.sim.bench", "simulator speed vs real time, raycast and clearance rates"),
 }
 
 
