@@ -57,7 +57,6 @@ def map_agreement(ours, theirs):
     return float(np.count_nonzero(((a > 0) == (b > 0)) & both) / max(np.count_nonzero(both), 1)), int(both.sum())
 
 
-@pytest.mark.slow
 def test_full_slam_beats_staff_on_drive_square():
     log = shared_path("data", "botlab_logs", "sweep_drive_square_10mx10m_5cm.log")
     core, est, truth = replay(log)
@@ -70,7 +69,6 @@ def test_full_slam_beats_staff_on_drive_square():
     assert abs(angle_diff(est[-1, 3], truth[-1, 3])) < 0.06
 
 
-@pytest.mark.slow
 def test_still_robot_does_not_drift_and_map_matches_staff():
     log = shared_path("data", "botlab_logs", "sweep_convex_10mx10m_5cm.log")
     staff = read_map(shared_path("data", "botlab_logs", "sweep_convex_10mx10m_5cm.map"))

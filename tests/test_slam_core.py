@@ -41,7 +41,8 @@ def raycast(pose, angles, segments=ROOM, max_range=5.0):
 
 
 def room_grid(res=0.05):
-    grid = OccupancyGrid.empty(5.0, 4.0, res, -2.5, -2.0)
+    # origin offset by half a cell so that walls run through cell centres (no rasterisation bias)
+    grid = OccupancyGrid.empty(5.0, 4.0, res, -2.5 - res / 2, -2.0 - res / 2)
     cx, cy = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
     wx, wy = grid.cell_to_world(cx, cy)
     inside = (np.abs(wx) < 2.0) & (np.abs(wy) < 1.5)
@@ -62,6 +63,11 @@ def make_scan(utime, pose, rng=None, noise=0.005):
     if rng is not None:
         r = r + rng.normal(0, noise, r.size)
     return Scan.from_arrays(utime, r, ANGLES, None)
+
+
+def params(**kw):
+    """SlamParams for instantaneous synthetic scans (no synthetic ray-time spreading)."""
+    return SlamParams(synthetic_scan_duration_us=0, **kw)
 
 
 def lidar_msg(ranges, thetas, times=None, utime=1000):
@@ -153,7 +159,7 @@ def test_action_model_backwards_and_thresholds():
 
 # ---------------------------------------------------------------- mapping
 def test_mapping_one_synthetic_scan():
-    core = SlamCore(SlamParams(num_particles=10), mode=SlamMode.FULL_SLAM)
+    core = SlamCore(params(num_particles=10), mode=SlamMode.FULL_SLAM)
     scan = make_scan(1_000_000, (0.0, 0.0, 0.0))
     core.update(scan, None)
     g = core.grid
@@ -170,8 +176,8 @@ def test_mapping_one_synthetic_scan():
 
 
 def test_mapping_only_uses_reference_poses_and_moving_laser_correction():
-    params = SlamParams(num_particles=10)
-    core = SlamCore(params, mode=SlamMode.MAPPING_ONLY)
+    prm = params(num_particles=10)
+    core = SlamCore(prm, mode=SlamMode.MAPPING_ONLY)
     ref = PoseBuffer()
     ref.append(0, 0.5, 0.2, 0.4)
     ref.append(2_000_000, 0.5, 0.2, 0.4)
@@ -197,7 +203,7 @@ def test_moving_laser_scan_straightens_a_scan_taken_while_turning():
     """Rays stamped across a scan while the robot turns: the corrected map is sharper."""
     grid_err = {}
     for correct in (True, False):
-        core = SlamCore(SlamParams(num_particles=10), mode=SlamMode.MAPPING_ONLY)
+        core = SlamCore(params(num_particles=10), mode=SlamMode.MAPPING_ONLY)
         ref = PoseBuffer()
         odo = PoseBuffer()
         for k in range(0, 11):
@@ -233,29 +239,27 @@ def _err(core, truth):
     return math.hypot(x - truth[0], y - truth[1]), abs(angle_diff(th, truth[2]))
 
 
-@pytest.mark.slow
 def test_kidnapped_robot_recovers():
     grid = room_grid()
-    params = SlamParams(num_particles=3000, sensor_sigma=0.1, sensor_max_distance=0.3)
+    prm = params(num_particles=3000)
     start = (0.2, -0.6, 0.0)
-    core = SlamCore(params, mode=SlamMode.LOCALIZATION_ONLY, map_grid=grid, initial_pose=start, seed=3)
+    core = SlamCore(prm, mode=SlamMode.LOCALIZATION_ONLY, map_grid=grid, initial_pose=start, seed=3)
     rng = np.random.default_rng(0)
     odo = PoseBuffer()
     odo.append(0, 0.0, 0.0, 0.0)
     truth, op, t = _drive(core, start, (0.0, 0.0, 0.0), 20, 0, rng, odo)
-    assert _err(core, truth)[0] < 0.1  # tracking before the kidnap
+    assert max(_err(core, truth)) < 0.03  # tracking before the kidnap
     truth = (-1.2, -0.6, 0.0)  # kidnapped: odometry knows nothing of it
     truth, op, t = _drive(core, truth, op, 60, t, rng, odo)
     d, a = _err(core, truth)
     assert core.stats["particles_injected"] > 0
-    assert d < 0.1 and a < 0.1, (d, a, core.pose, truth)
+    assert d < 0.03 and a < 0.03, (d, a, core.pose, truth)
 
 
-@pytest.mark.slow
 def test_global_localization_over_free_space():
     grid = room_grid()
-    params = SlamParams(num_particles=5000, sensor_sigma=0.1, sensor_max_distance=0.3)
-    core = SlamCore(params, mode=SlamMode.LOCALIZATION_ONLY, map_grid=grid, seed=1)
+    prm = params(num_particles=5000)
+    core = SlamCore(prm, mode=SlamMode.LOCALIZATION_ONLY, map_grid=grid, seed=1)
     core.global_localization()
     p = core.particles
     cx, cy = grid.world_to_cell(p.x, p.y)
@@ -266,34 +270,38 @@ def test_global_localization_over_free_space():
     odo.append(0, 0.0, 0.0, 0.0)
     truth, _, _ = _drive(core, (0.3, 0.9, -2.5), (0.0, 0.0, 0.0), 50, 0, rng, odo)
     d, a = _err(core, truth)
-    assert d < 0.1 and a < 0.1, (d, a)
+    assert d < 0.03 and a < 0.03, (d, a)
 
 
 def test_full_slam_beats_drifting_odometry():
-    params = SlamParams(num_particles=500, sensor_sigma=0.1, sensor_max_distance=0.3)
-    core = SlamCore(params, mode=SlamMode.FULL_SLAM, initial_pose=(0.0, 0.0, 0.0), seed=2)
+    """Circles with odometry 5 % long and 10 % over-turning: SLAM stays within centimetres."""
+    prm = params(num_particles=500)
+    core = SlamCore(prm, mode=SlamMode.FULL_SLAM, initial_pose=(0.0, 0.0, 0.0), seed=2)
     rng = np.random.default_rng(2)
     odo = PoseBuffer()
-    truth = (0.0, 0.0, 0.0)
-    op = truth
+    truth = op = (0.0, 0.0, 0.0)
     odo.append(0, *op)
+    core.update(make_scan(0, truth, rng), odo)  # the map's frame is the first scan's pose
     t = 0
-    for k in range(60):
-        step = (0.03, 0.0, 0.06 if k % 30 < 15 else -0.06)
+    worst = (0.0, 0.0)
+    for _ in range(80):
+        step = (0.03, 0.0, 0.12)
         truth = tuple(compose(truth, step))
-        op = tuple(compose(op, (step[0] * 1.05, 0.0, step[2] * 1.1 + 0.004)))  # biased odometry
+        op = tuple(compose(op, (step[0] * 1.05, 0.0, step[2] * 1.1 + 0.004)))
         t += 100_000
         odo.append(t, *op)
         core.update(make_scan(t, truth, rng), odo)
+        d, a = _err(core, truth)
+        worst = (max(worst[0], d), max(worst[1], a))
     odo_err = math.hypot(op[0] - truth[0], op[1] - truth[1]), abs(angle_diff(op[2], truth[2]))
-    d, a = _err(core, truth)
-    assert odo_err[0] > 0.2 and odo_err[1] > 0.2
-    assert d < odo_err[0] / 2 and a < odo_err[1] / 2, (d, a, odo_err)
+    assert odo_err[0] > 0.2 and odo_err[1] > 1.0
+    assert worst[0] < 0.06 and worst[1] < 0.06, (worst, odo_err)
+    assert core.stats["filter_updates"] == 80 and core.stats["map_updates"] == 81
 
 
 # ---------------------------------------------------------------- modes and bad input
 def test_action_only_follows_odometry_mean_and_spreads_particles():
-    core = SlamCore(SlamParams(num_particles=200), mode=SlamMode.ACTION_ONLY, seed=0)
+    core = SlamCore(params(num_particles=200), mode=SlamMode.ACTION_ONLY, seed=0)
     odo = PoseBuffer()
     odo.append(0, 0.0, 0.0, 0.0)
     core.update(make_scan(0, (0.0, 0.0, 0.0)), odo)
@@ -307,7 +315,7 @@ def test_action_only_follows_odometry_mean_and_spreads_particles():
 
 
 def test_bad_input_is_counted_not_fatal():
-    core = SlamCore(SlamParams(num_particles=50))
+    core = SlamCore(params(num_particles=50))
     scan = make_scan(1_000_000, (0.0, 0.0, 0.0))
     assert core.update(scan, None) == (0.0, 0.0, 0.0)  # no odometry: pose held, scan still mapped
     assert core.update(make_scan(2_000_000, (0.0, 0.0, 0.0)), PoseBuffer()) == (0.0, 0.0, 0.0)
@@ -331,7 +339,7 @@ def test_bad_input_is_counted_not_fatal():
 
 def test_set_mode_switches_and_resets():
     grid = room_grid()
-    core = SlamCore(SlamParams(num_particles=100), mode=SlamMode.FULL_SLAM, initial_pose=(0.5, 0.5, 1.0))
+    core = SlamCore(params(num_particles=100), mode=SlamMode.FULL_SLAM, initial_pose=(0.5, 0.5, 1.0))
     core.set_mode(SlamMode.LOCALIZATION_ONLY, map_grid=grid, retain_pose=True)
     assert core.mode == SlamMode.LOCALIZATION_ONLY and core.pose == (0.5, 0.5, 1.0)
     assert np.array_equal(core.grid.cells, grid.cells) and core.grid is not grid

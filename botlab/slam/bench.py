@@ -106,10 +106,6 @@ def _replay_speed(path, duration, num_particles):
     from botlab.slam.params import SlamParams
     from botlab.slam.scan import Scan
 
-    try:  # the SLAM node's own replay when it is there
-        from botlab.slam import replay as replay_mod  # noqa: F401
-    except ImportError:
-        replay_mod = None
     profile = detect_profile(log_channels(path))
     t0 = time.perf_counter()
     core = SlamCore(SlamParams(num_particles=num_particles))
@@ -126,6 +122,24 @@ def _replay_speed(path, duration, num_particles):
         core.update(scan, odo)
     wall = time.perf_counter() - t0
     return duration / wall, wall
+
+
+def _node_replay_speed(path, num_particles):
+    """`botlab replay`'s own loop (SlamNode, output log written), when botlab.slam.replay exists."""
+    import dataclasses
+    import tempfile
+
+    try:
+        from botlab.slam.replay import replay
+    except ImportError:
+        return None
+    from botlab.slam.params import SlamParams
+
+    params = dataclasses.replace(SlamParams(), num_particles=num_particles)
+    with tempfile.TemporaryDirectory() as tmp:
+        result = replay(path, Path(tmp) / "out.log", params=params, progress=False, write_png=False,
+                        write_map_file=False, say=lambda s: None)
+    return result.speed, result.wall_seconds, result.log_seconds
 
 
 _STARTUP = r"""
@@ -212,8 +226,12 @@ def run(args: argparse.Namespace) -> int:
     print("original botlab (report Table VI): 12.7 / 58.1 / 88.7 ms for 100 / 500 / 1000 particles")
     if path is not None and not args.no_replay:
         speed, wall = _replay_speed(Path(path), duration, 1000)
-        print(f"replay with 1000 particles: {duration:.1f} s of log in {wall:.2f} s = {speed:.0f}x real time "
-              f"(decode + SLAM, JIT already compiled)")
+        print(f"replay with 1000 particles, SlamCore over the log: {duration:.1f} s of log in {wall:.2f} s = "
+              f"{speed:.0f}x real time (decode + SLAM, JIT already compiled)")
+        node = _node_replay_speed(Path(path), 1000)
+        if node is not None:
+            print(f"replay with 1000 particles, botlab.slam.replay (SlamNode, output log written): {node[2]:.1f} s "
+                  f"of log in {node[1]:.2f} s = {node[0]:.0f}x real time (JIT warm-up excluded)")
     if not args.no_startup:
         cold, warm = _startup_latency()
         print(f"first update in a fresh process: {cold:.2f} s (first run), {warm:.2f} s with a warm JIT cache")
