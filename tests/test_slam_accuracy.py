@@ -8,7 +8,6 @@ TRUE_POSE interpolated there. Staff SLAM: 0.088 m / 0.172 rad; raw odometry 0.08
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from conftest import shared_path
 

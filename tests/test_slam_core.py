@@ -346,3 +346,39 @@ def test_set_mode_switches_and_resets():
     core.set_mode(SlamMode.FULL_SLAM, retain_pose=False)
     assert core.pose == (0.0, 0.0, 0.0) and not core.grid.cells.any()
     assert int(SlamMode.FULL_SLAM) == 3 and int(SlamMode.MAPPING_ONLY) == 0
+
+
+def test_max_range_rays_skipped_or_cleared():
+    """Rays at max_laser_distance: skipped (the original), or clearing cells without a hit."""
+    angles = np.linspace(-0.2, 0.2, 120)
+    ranges = np.full(angles.size, 6.0)  # beyond the 5 m maximum: no obstacle seen
+    ranges[:60] = 1.0
+    scan = Scan.from_arrays(0, ranges, angles, None)
+    skip = SlamCore(params(num_particles=10))
+    skip.update(scan, None)
+    g = skip.grid
+    cx, cy = g.world_to_cell(3.0, 0.15)
+    assert g.cells[cy, cx] == 0 and (g.cells > 0).sum() > 0
+    clear = SlamCore(params(num_particles=10, mark_free_on_max_range=True))
+    clear.update(scan, None)
+    g = clear.grid
+    assert g.cells[cy, cx] < 0  # cleared along the long rays
+    fx, fy = g.world_to_cell(4.99 * np.cos(0.15), 4.99 * np.sin(0.15))
+    assert g.cells[fy, fx] <= 0  # no hit at their end
+    assert (g.cells > 0).sum() == (skip.grid.cells > 0).sum()
+
+
+def test_ray_stride_scores_fewer_rays():
+    grid = room_grid()
+    counts = {}
+    for stride in (1, 4):
+        core = SlamCore(params(num_particles=100, ray_stride=stride), mode=SlamMode.LOCALIZATION_ONLY,
+                        map_grid=grid, initial_pose=(0.2, -0.6, 0.0))
+        odo = PoseBuffer()
+        odo.append(0, 0.0, 0.0, 0.0)
+        core.update(make_scan(0, (0.2, -0.6, 0.0)), odo)
+        odo.append(100_000, 0.05, 0.0, 0.0)
+        core.update(make_scan(100_000, (0.25, -0.6, 0.0)), odo)
+        counts[stride] = core.stats["rays_used_sensor"]
+        assert _err(core, (0.25, -0.6, 0.0))[0] < 0.05
+    assert counts[1] == 180 and counts[4] == 45
