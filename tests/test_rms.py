@@ -181,3 +181,31 @@ def test_reproduces_compat_figures_on_the_real_log(estimate, clock, rms_m, rms_r
     assert r.errors.rms_position == pytest.approx(rms_m, abs=0.003)
     assert r.errors.rms_heading == pytest.approx(rms_rad, abs=0.003)
     assert "same frame" in r.frame_detail  # the estimate starts in the OptiTrack frame (5 mm, 0.01 rad)
+
+
+def test_scan_clock_floor_is_zero_without_delivery_jitter_and_large_with_bursts(tmp_path):
+    from botlab.evaluation.rms import scan_clock_floor
+
+    t = T0 + np.arange(0, 10_000_000, 10_000)
+    ref = truth(t)
+    scan_utimes = T0 + np.arange(100_000, 9_000_000, 200_000) - 170_000
+    steady = ScanTimes.from_lists(scan_utimes + 170_000 + 30_000, scan_utimes)  # constant 30 ms delivery
+    m, rad, off = scan_clock_floor(t, ref, steady)
+    assert m < 1e-3 and rad < 1e-3 and off == pytest.approx(200_000)
+    bursts = np.random.default_rng(0).uniform(0, 400_000, scan_utimes.size).astype(np.int64)
+    jittery = ScanTimes.from_lists(scan_utimes + 200_000 + bursts, scan_utimes)
+    m2, _, _ = scan_clock_floor(t, ref, jittery)
+    assert m2 > 0.03  # 0.5 m/s times ~0.1 s of spread
+    path = tmp_path / "robot.log"
+    _robot_log(path, np.random.default_rng(1))
+    report = evaluate_log(path)
+    assert report.floor is not None and report.floor[0] < 0.004  # this log's scans arrive 5 ms after they are taken
+    assert "floor of this clock" in report.describe()
+
+
+def test_real_log_floor_of_the_scan_clock():
+    """On the classic log a perfect per-scan estimate placed at the LIDAR logger timestamps scores ~0.078 m."""
+    log = shared_path("data", "botlab_logs", "sweep_drive_square_10mx10m_5cm.log")
+    r = evaluate_log(log)  # the staff SLAM_POSE on the scan clock
+    assert r.floor is not None
+    assert r.floor[0] == pytest.approx(0.078, abs=0.003) and r.floor[1] == pytest.approx(0.169, abs=0.003)

@@ -56,6 +56,7 @@ class RmsReport:
     estimate_poses: int
     estimate_offset_us: float = 0.0
     max_gap_us: float = DEFAULT_MAX_GAP_US
+    floor: tuple[float, float, float] | None = None  # (m, rad, offset us) a perfect estimate scores on this clock
     notes: list[str] = field(default_factory=list)
     log: str = ""
 
@@ -74,6 +75,12 @@ class RmsReport:
             f"position error: RMS {e.rms_position:.4f} m, max {e.max_position:.4f} m",
             f"heading error:  RMS {e.rms_heading:.4f} rad, max {e.max_heading:.4f} rad",
         ]
+        if self.floor is not None:
+            lines.append(
+                f"floor of this clock: a perfect per-scan estimate (the reference itself at each scan's utime, best "
+                f"constant clock offset {self.floor[2] / 1000:+.0f} ms) placed the same way scores RMS "
+                f"{self.floor[0]:.4f} m / {self.floor[1]:.4f} rad: timing (delivery delays, clocks), not estimation"
+            )
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
@@ -93,6 +100,8 @@ class RmsReport:
             "rms_heading_rad": e.rms_heading,
             "max_heading_rad": e.max_heading,
             "notes": list(self.notes),
+            "floor_position_m": None if self.floor is None else self.floor[0],
+            "floor_heading_rad": None if self.floor is None else self.floor[1],
         }
 
 
@@ -110,6 +119,27 @@ def _timed(track: PoseTrack, clock: ClockChoice, scans: ScanTimes | None, align:
     offset = estimate_offset(track, align)
     how = f"{track.channel} at its utimes" + (f" {offset / 1000:+.1f} ms ({align.value} of logger - utime)" if align is not Alignment.NONE else " (raw)")
     return track.utimes.astype(np.float64) + offset, track.poses, how
+
+
+# The floor search: constant robot-to-logger clock offsets tried for a perfect estimate.
+FLOOR_OFFSETS_US = np.arange(-200_000, 1_000_001, 10_000)
+
+
+def scan_clock_floor(rt, rp, scans: ScanTimes, max_gap_us: float = DEFAULT_MAX_GAP_US) -> tuple[float, float, float]:
+    """(m, rad, offset us): the least RMS a perfect estimate can score when placed at the scans' logger timestamps.
+
+    The perfect estimate is the reference interpolated at each scan's utime plus a constant
+    clock offset (the best one, by position RMS). What remains is the robot's motion between
+    a scan being taken and reaching the logger, which no estimator can remove on this clock.
+    """
+    rts, rps = sorted_unique(rt, rp)
+    best = (np.inf, np.inf, 0.0)
+    for off in FLOOR_OFFSETS_US:
+        perfect = interpolate_poses(rts, rps, scans.utimes.astype(np.float64) + off)
+        e = pose_errors(rts, rps, scans.event_times, perfect, max_gap_us)
+        if e.count and e.rms_position < best[0]:
+            best = (e.rms_position, e.rms_heading, float(off))
+    return best
 
 
 def search_offset(rt, rp, et, ep, max_gap_us: float = DEFAULT_MAX_GAP_US) -> float:
@@ -134,8 +164,12 @@ def evaluate_tracks(
     frame: str = "auto",
     offset_us: float = 0.0,
     max_gap_us: float = DEFAULT_MAX_GAP_US,
+    with_floor: bool = True,
 ) -> RmsReport:
-    """Compare two tracks. clock auto = scan when there are scans, else event; frame auto|none|first."""
+    """Compare two tracks. clock auto = scan when there are scans, else event; frame auto|none|first.
+
+    with_floor: on the scan clock, also say what a perfect estimate would score (scan_clock_floor).
+    """
     clock = ClockChoice(clock)
     align = Alignment(align)
     notes: list[str] = []
@@ -183,6 +217,10 @@ def evaluate_tracks(
     else:
         frame_detail = f"as logged ({start}; same frame)" if frame == "auto" else f"as logged ({start})"
     errors = pose_errors(rt, rp, et, ep, max_gap_us)
+    floor = None
+    if (with_floor and clock is ClockChoice.SCAN and scans is not None and is_per_scan(estimate, scans)
+            and not is_per_scan(reference, scans, one_per_scan=True)):
+        floor = scan_clock_floor(rt, rp, scans, max_gap_us)
     in_gaps, longest = reference_gaps(rt, errors.times)
     if in_gaps:
         notes.append(
@@ -202,6 +240,7 @@ def evaluate_tracks(
         estimate_poses=estimate.size,
         estimate_offset_us=offset_us,
         max_gap_us=max_gap_us,
+        floor=floor,
         notes=notes,
     )
 

@@ -416,4 +416,9 @@ def report_rms(result: ReplayResult) -> str:
         e = r.errors
         lines.append(f"  {label:<40s} position RMS {e.rms_position:.4f} m (max {e.max_position:.3f}), "
                      f"heading RMS {e.rms_heading:.4f} rad (max {e.max_heading:.3f}), {e.count} poses")
+    if ours.floor is not None:
+        m, rad, off = ours.floor
+        lines.append(f"  {'floor: a perfect per-scan estimate':<40s} position RMS {m:.4f} m, heading RMS {rad:.4f} rad "
+                     f"(the reference at each scan's utime {off / 1000:+.0f} ms, placed the same way: what the scans' "
+                     f"delivery delays and clocks cost on this clock)")
     return "\n".join(lines)
