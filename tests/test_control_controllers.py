@@ -167,3 +167,18 @@ def test_pure_pursuit_ends_with_final_heading():
     assert math.hypot(x - 2, y - 1) <= 3 * p.goal_tolerance and abs(th - 2.0) <= p.heading_tolerance
     assert max(t[2] for t in trace) <= p.desired_linear_speed + 1e-12
     assert max(abs(t[3]) for t in trace) <= p.max_angular_speed + 1e-12
+
+
+def test_rtr_joins_a_replanned_path_where_the_robot_is_instead_of_driving_back():
+    c = RTRController(RTRParams())
+    path = Path.from_arrays([0.0, 1.0, 2.0, 2.0], [0.0, 0.0, 0.0, 1.0])
+    c.set_path(path, 1.3, 0.03)  # already past the first waypoint, on segment 1
+    assert c.target == 2
+    c.set_path(path, 1.3, 0.5)  # far from the path: start at its beginning
+    assert c.target == 0
+
+
+def test_pure_pursuit_joins_a_path_at_its_closest_point_even_far_along_it():
+    c = PurePursuitController(PurePursuitParams())
+    c.set_path(Path.from_arrays([0.0, 1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0]), 2.5, 0.05)
+    assert c.seg == 2 and c.t == pytest.approx(0.5)

@@ -99,3 +99,26 @@ def test_cli_rejects_bad_square_size(capsys):
 
     assert main(["control", "square", "--size", "-1", "--sim"]) == 2
     assert "--size" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("controller", ["rtr", "pp"])
+def test_replanning_every_half_second_completes_smoothly(controller):
+    import numpy as np
+
+    from botlab.control.params import ControllerParams
+    from botlab.control.routes import with_headings
+
+    goal = (2.0, 1.0)
+
+    def replan(pose):  # a path from wherever the robot is, through a fixed waypoint when still before it
+        pts = [pose[:2], (1.0, 0.0), goal] if pose[0] < 0.8 else [pose[:2], goal]
+        return with_headings(pts)
+
+    params = ControllerParams()
+    r = run_path(with_headings([(0.0, 0.0), (1.0, 0.0), goal]), controller, backend="kinematic",
+                 replan=replan, replan_period=0.5, params=params)
+    assert r.completion_time is not None and r.extra["replans"] >= 4
+    assert r.final_position_error < 0.03
+    dt = np.diff(r.cmd_times)
+    assert np.all(np.abs(np.diff(r.cmd_v)) <= params.max_linear_accel * dt + 1e-6)
+    assert np.all(np.abs(np.diff(r.cmd_w)) <= params.max_angular_accel * dt + 1e-6)

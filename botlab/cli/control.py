@@ -61,6 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                     "turns (only where it turns) or astar (botlab.planning's A* path).")
     mz.add_argument("--route", choices=("cells", "turns", "astar"), default="cells",
                     help="which waypoints (default cells)")
+    mz.add_argument("--replan", type=float, metavar="SECONDS",
+                    help="with --route astar: replan from the robot's pose every SECONDS (as the explorer does)")
     sim_options(mz)
 
 
@@ -107,7 +109,7 @@ def _backend(requested: str) -> str:
     return "bridge"
 
 
-def _run_sim(args, ref, label: str, world, start=None) -> list:
+def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:
     from pathlib import Path
 
     from botlab.channels import get_profile
@@ -126,7 +128,8 @@ def _run_sim(args, ref, label: str, world, start=None) -> list:
     for kind in kinds:
         print(f"driving {label} with {kind} on the {backend} robot ...", file=sys.stderr)
         r = run_path(ref, kind, backend=backend, world=world, start=start, params=params, profile=profile,
-                     timeout=args.timeout, label=label, pose_source=args.pose_source)
+                     timeout=args.timeout, label=label, pose_source=args.pose_source,
+                     replan=replan, replan_period=getattr(args, "replan", None) or 1.0)
         suffix = "" if args.pose_source == "true" else f"_{args.pose_source}"
         png = plot_runs([r], Path(args.out) / f"{label}_{kind}{suffix}.png")
         r.extra["png"] = str(png)
@@ -141,6 +144,9 @@ def _print_table(results, label, ref) -> None:
     source = {"true": "TRUE_POSE", "odometry": "odometry only"}[results[0].extra["pose_source"]]
     print(f"{label}: {len(ref)} poses, {_length(ref):.2f} m; pose fed to the controller: {source}; "
           f"robot: {results[0].backend}; errors measured on TRUE_POSE")
+    if results[0].extra.get("replans"):
+        print("replans: " + ", ".join(f"{r.controller} {r.extra['replans']}" for r in results)
+              + " (cross-track against the first plan)")
     print(f"{'controller':<12} {'time s':>8} {'xtrack RMS cm':>14} {'xtrack max cm':>14} "
           f"{'final pos cm':>13} {'final hdg deg':>14} {'min clear m':>12}")
     import math
@@ -169,6 +175,25 @@ def _maze_route(route: str, world):
     return with_headings(np.asarray(poses)[:, :2])
 
 
+def _replanner(world, goal):
+    """A* from the robot's pose to the goal, as the explorer would replan."""
+    import numpy as np
+
+    from botlab.control.astar_route import plan_route
+    from botlab.control.routes import with_headings
+
+    from botlab.errors import BotlabError
+
+    def replan(pose):
+        try:
+            poses = np.asarray(plan_route(world, pose[:2], goal[:2]))
+        except BotlabError:
+            return None  # no plan from here (start inside the inflation): keep the current path
+        return with_headings(poses[:, :2], final_heading=float(goal[2]))
+
+    return replan
+
+
 def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
 
@@ -191,7 +216,13 @@ def run(args: argparse.Namespace) -> int:
     ref = _maze_route(args.route, world)
     if not args.sim:
         return _publish(args, ref)
-    results = _run_sim(args, ref, f"maze_{args.route}", world, start=tuple(world.start))
+    replan = None
+    if args.replan is not None:
+        if args.route != "astar" or args.replan <= 0:
+            raise BotlabError("--replan needs --route astar and a positive period")
+        replan = _replanner(world, ref[-1])
+    label = f"maze_{args.route}" + (f"_replan{args.replan:g}s" if replan else "")
+    results = _run_sim(args, ref, label, world, start=tuple(world.start), replan=replan)
     return _maze_verdict(results)
 
 

@@ -25,7 +25,7 @@ class RTRParams:
     position_tolerance: float = 0.02  # m, a waypoint is reached within this distance
     heading_tolerance: float = 0.03  # rad, a rotation in place ends within this angle
     realign_angle: float = 0.5  # rad, while driving, |alpha| beyond this goes back to rotating in place
-    start_skip_distance: float = 0.1  # m, a path's first pose this near the robot is its start, not a waypoint
+    start_skip_distance: float = 0.1  # m, a new path passing this near the robot is joined where it passes
 
 
 @dataclass

@@ -66,12 +66,12 @@ class PurePursuitController:
         self.lookahead = (0.0, 0.0)  # last lookahead point, for plots and tests
 
     def set_path(self, path: Path, x: float, y: float) -> None:
-        """Follow `path`, starting from the point of it closest to (x, y) within the search window."""
+        """Follow `path` from its point closest to (x, y) (the earliest, where a path crosses itself)."""
         self.path = path
         self.phase = TRACK
         self.seg, self.t = 0, 0.0
         if len(path) > 1:
-            self.seg, self.t, _ = closest_point(path.xs, path.ys, path.cum, x, y, 0, 0.0, self.params.search_window)
+            self.seg, self.t, _ = closest_point(path.xs, path.ys, path.cum, x, y, 0, 0.0, math.inf)
 
     def update(self, x: float, y: float, theta: float, speed: float = 0.0) -> tuple[float, float, bool]:
         """Commanded (v, w, done) for pose (x, y, theta) while moving at `speed` (the last command)."""

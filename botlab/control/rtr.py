@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from botlab.control.kernels import closest_point
 from botlab.control.params import RTRParams
 from botlab.control.path import Path
 from botlab.geometry import wrap_angle
@@ -38,12 +39,18 @@ class RTRController:
         self.phase = DONE
 
     def set_path(self, path: Path, x: float, y: float) -> None:
-        """Follow `path` from its first waypoint (skipped when it is where the robot already is)."""
+        """Follow `path`, from the end of the segment the robot is on (within start_skip_distance), else its start.
+
+        A planner's path starts where the robot was when it planned; driving back to
+        that pose after a replan is the back-and-forth the report describes (IV.E).
+        """
         self.path = path
         self.phase = ROTATE
         self.target = 0
-        if len(path) > 1 and math.hypot(path.xs[0] - x, path.ys[0] - y) < self.params.start_skip_distance:
-            self.target = 1
+        if len(path) > 1:
+            seg, _t, d = closest_point(path.xs, path.ys, path.cum, x, y, 0, 0.0, math.inf)
+            if d <= self.params.start_skip_distance:
+                self.target = seg + 1
 
     def update(self, x: float, y: float, theta: float) -> tuple[float, float, bool]:
         """Commanded (v, w, done) for the pose (x, y, theta)."""

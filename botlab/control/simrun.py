@@ -141,7 +141,8 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
 def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None, start=None,
              params: ControllerParams | None = None, profile: ChannelProfile = F24,
              timeout: float = 300.0, lead_in: float = 0.3, settle: float = 0.5, seed: int = 0,
-             label: str = "path", pose_source: str = "true") -> RunResult:
+             label: str = "path", pose_source: str = "true", replan=None, replan_period: float = 1.0,
+             replan_stop: float = 0.3) -> RunResult:
     """Drive the path `ref` ((n, 3) x, y, theta) with `controller` and return the recorded run.
 
     The robot starts at `start` (default: the path's first pose); the path is published
@@ -150,7 +151,10 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     the controller TRUE_POSE; "odometry" gives it only the robot's odometry (dead
     reckoning, as the original drive-square checkpoint; the path must then be in the
     odometry frame, i.e. start at the robot's start pose). Errors are always measured
-    on TRUE_POSE.
+    on TRUE_POSE. `replan(pose) -> (n, 3) path or None` (None: keep the current path), when given, is called every
+    `replan_period` s with the robot's pose and its path replaces the current one (as
+    the explorer does), until the robot is within `replan_stop` of the goal; cross-track
+    error is then measured against the first path.
     """
     if backend not in BACKENDS:
         raise BotlabError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
@@ -175,11 +179,26 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     step = 100_000
     t = t0
     done_at = None
+    replans = 0
+    next_replan = t0 + int(replan_period * 1e6)
+    replanning = replan is not None
     while t < t0 + timeout * 1e6:
         t += step
         rt.advance_to(t)
-        if ctrl.completed and done_at is None:
-            done_at = ctrl.completed[0]
+        if replanning and t >= next_replan and rec.poses:
+            next_replan += int(replan_period * 1e6)
+            _, x, y, th = rec.poses[-1]
+            if math.hypot(x - ref[-1, 0], y - ref[-1, 1]) < replan_stop:
+                replanning = False  # close to the goal: let the last path finish
+            else:
+                new = replan((x, y, th))
+                if new is not None:
+                    new = np.asarray(new, dtype=np.float64)
+                    rt.bus.publish(profile.controller_path, to_message(new[:, 0], new[:, 1], new[:, 2], t))
+                    replans += 1
+                continue
+        if ctrl.completed and done_at is None and not replanning:
+            done_at = ctrl.completed[-1]
             break
     rt.advance_to(t + int(settle * 1e6))
     rt.shutdown()
@@ -194,5 +213,5 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
         ref=ref, times=(poses[:, 0] - t0) * 1e-6, poses=poses[:, 1:4],
         cmd_times=(cmds[:, 0] - t0) * 1e-6, cmd_v=cmds[:, 1], cmd_w=cmds[:, 2],
         completion_time=None if done_at is None else (done_at - t0) * 1e-6,
-        segments=segments, clearance=clearance, extra={"pose_source": pose_source},
+        segments=segments, clearance=clearance, extra={"pose_source": pose_source, "replans": replans},
     )
