@@ -23,7 +23,10 @@ STAFF_RMS = (0.088, 0.172)
 
 
 def replay(log, params=None, seed=0):
-    """SLAM over a W20 log: each scan waits until odometry covers its utime (the robot's bursts)."""
+    """SLAM over a W20 log: each scan waits until odometry covers its utime (the robot's bursts).
+
+    Returns the core, our poses (logger timestamp, x, y, theta, scan utime) and TRUE_POSE (utime, x, y, theta).
+    """
     core = SlamCore(params or SlamParams(), seed=seed)
     odo = PoseBuffer()
     truth, est, pending = [], [], []
@@ -36,9 +39,10 @@ def replay(log, params=None, seed=0):
             pending.append((ev.timestamp, Scan.from_lidar(msg, clockwise=True)))
         while pending and odo.last_time is not None and odo.last_time >= pending[0][1].utime:
             ts, scan = pending.pop(0)
-            est.append((ts, *core.update(scan, odo)))
+            est.append((ts, *core.update(scan, odo), scan.utime))
     for ts, scan in pending:
-        est.append((ts, *core.update(scan, odo)))
+        est.append((ts, *core.update(scan, odo), scan.utime))
+    core.odometry_log = odo
     return core, np.array(est, dtype=np.float64), np.array(truth, dtype=np.float64)
 
 
@@ -61,11 +65,22 @@ def test_full_slam_beats_staff_on_drive_square():
     core, est, truth = replay(log)
     assert core.stats["scans_processed"] == len(est) > 100
     pos, head = rms_at(est, truth)
-    print(f"SLAM RMS at LIDAR logger timestamps: {pos:.4f} m, {head:.4f} rad (staff {STAFF_RMS})")
+    odo = core.odometry_log.pose_at(est[:, 4])  # raw odometry at each scan, measured the same way
+    odo_pos, odo_head = rms_at(np.column_stack([est[:, 0], odo]), truth)
+    # a perfect estimate of the pose at each scan's time (TRUE_POSE at utime + the best constant
+    # clock offset) still scores this much: the logger timestamps lag the scans by 0.08-1.6 s
+    floor = min((rms_at(np.column_stack([est[:, 0], interpolate_poses(truth[:, 0], truth[:, 1:], est[:, 4] + c)]),
+                        truth), c) for c in np.arange(0, 400_001, 10_000))
+    print(f"\nSLAM RMS at LIDAR logger timestamps: {pos:.4f} m, {head:.4f} rad (staff {STAFF_RMS}); "
+          f"raw odometry {odo_pos:.4f} m, {odo_head:.4f} rad; perfect pose at scan time "
+          f"{floor[0][0]:.4f} m, {floor[0][1]:.4f} rad (offset {floor[1] / 1000:.0f} ms)")
     assert pos < STAFF_RMS[0] and head < STAFF_RMS[1]
+    assert head < odo_head
     # the robot ends at rest: there the clocks do not matter, and SLAM is far closer than that
-    assert np.hypot(*(est[-1, 1:3] - truth[-1, 1:3])) < 0.06
-    assert abs(angle_diff(est[-1, 3], truth[-1, 3])) < 0.06
+    end = np.hypot(*(est[-1, 1:3] - truth[-1, 1:3])), abs(angle_diff(est[-1, 3], truth[-1, 3]))
+    odo_end = np.hypot(*(odo[-1, :2] - truth[-1, 1:3])), abs(angle_diff(odo[-1, 2], truth[-1, 3]))
+    print(f"at rest at the end: SLAM {end[0]:.4f} m {end[1]:.4f} rad; odometry {odo_end[0]:.4f} m {odo_end[1]:.4f} rad")
+    assert end[0] < 0.06 and end[1] < 0.06 and end[1] < odo_end[1] / 3
 
 
 def test_still_robot_does_not_drift_and_map_matches_staff():

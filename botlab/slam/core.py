@@ -136,13 +136,12 @@ class SlamCore:
             return start + frac * d
         return t.astype(np.float64)
 
-    def _scan_geometry(self, scan: Scan, odometry: PoseBuffer | None):
+    def _scan_geometry(self, scan: Scan, times: np.ndarray, odometry: PoseBuffer | None):
         """Ray origins and end points in the frame of the robot at scan.utime (moving-laser corrected)."""
         n = scan.num_rays
         rx = np.zeros(n)
         ry = np.zeros(n)
         rt = np.zeros(n)
-        times = self._ray_times(scan)
         if odometry is not None and len(odometry) and float(times.max() - times.min()) > 0.0:
             ref = odometry.pose_at(scan.utime)
             rays = odometry.pose_at(times)
@@ -235,7 +234,7 @@ class SlamCore:
         st = self.stats
         st["scans_received"] += 1
         st["rays_dropped"] += scan.num_dropped
-        if scan.num_rays < self.params.min_rays_per_scan:
+        if scan.num_rays < max(1, self.params.min_rays_per_scan):
             st["scans_skipped_few_rays"] += 1
             return self._pose
         if self._last_utime is not None and scan.utime <= self._last_utime:
@@ -245,10 +244,11 @@ class SlamCore:
         have_odom = odometry is not None and len(odometry) > 0
         if not have_odom:
             st["scans_without_odometry"] += 1
-        elif not odometry.covers(int(scan.times.min()), max(int(scan.times.max()), scan.utime)):
+        times = self._ray_times(scan)
+        if have_odom and not odometry.covers(int(times.min()), max(int(times.max()), scan.utime)):
             st["scans_odometry_extrapolated"] += 1
         t0 = time.perf_counter()
-        rx, ry, ex, ey = self._scan_geometry(scan, odometry if have_odom else None)
+        rx, ry, ex, ey = self._scan_geometry(scan, times, odometry if have_odom else None)
         hit = scan.ranges < self.params.max_laser_distance
         self.timings["prep"] += time.perf_counter() - t0
         mode = self.mode
