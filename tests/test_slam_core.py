@@ -382,3 +382,30 @@ def test_ray_stride_scores_fewer_rays():
         counts[stride] = core.stats["rays_used_sensor"]
         assert _err(core, (0.25, -0.6, 0.0))[0] < 0.05
     assert counts[1] == 180 and counts[4] == 45
+
+
+def test_garbage_scans_never_crash():
+    """Random ranges/angles/times, NaN and inf included: a Scan or a ScanError, and the core copes."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    floats = st.floats(allow_nan=True, allow_infinity=True, width=32)
+    core = SlamCore(params(num_particles=20, min_rays_per_scan=1))
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.lists(floats, max_size=40), st.lists(floats, max_size=40), st.booleans())
+    def check(ranges, angles, clockwise):
+        n = min(len(ranges), len(angles))
+        try:
+            scan = Scan.from_arrays(core.stats["scans_received"] + 10**6, ranges, angles[: n if clockwise else None],
+                                    None, clockwise=clockwise)
+        except ScanError:
+            assert len(ranges) != len(angles[: n if clockwise else None])
+            return
+        assert scan.num_rays + scan.num_dropped == len(ranges)
+        assert np.isfinite(scan.ranges).all() and np.isfinite(scan.angles).all()
+        assert (np.abs(scan.angles) <= np.pi).all()
+        pose = core.update(scan, None)
+        assert all(math.isfinite(v) for v in pose)
+
+    check()
