@@ -182,7 +182,9 @@ def run(args: argparse.Namespace) -> int:
         raise BotlabError(f"log {path} not found; give --log PATH or omit it for the shared log / a synthetic scan")
     if path is not None:
         profile, _, odo, scans, duration = _load_log(Path(path))
-        moving = [s for s in scans]
+        moving = list(scans)
+        if len(moving) < 3:
+            raise BotlabError(f"{path}: fewer than 3 usable {profile.lidar} scans to time; give a log with lidar")
         source = f"{path} ({profile.name}, {len(scans)} scans, {np.mean([s.num_rays for s in scans]):.0f} rays each)"
     else:
         odo, moving = _synthetic()
