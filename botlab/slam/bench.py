@@ -212,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
         probes = []
         n = int(lo * 1.5)
         while hi is None and n <= 10_000_000:
-            t = _time_updates(n, odo, moving, min(n_scans, 15), args.ray_stride)["total"]
+            t = _time_updates(n, odo, moving, min(n_scans, 30), args.ray_stride)["total"]
             probes.append((n, t))
             if t <= args.budget_ms:
                 lo, n = n, int(n * 1.5)
@@ -220,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
                 hi = n
         for _ in range(4 if hi is not None else 0):
             mid = (lo + hi) // 2
-            t = _time_updates(mid, odo, moving, min(n_scans, 15), args.ray_stride)["total"]
+            t = _time_updates(mid, odo, moving, min(n_scans, 30), args.ray_stride)["total"]
             probes.append((mid, t))
             lo, hi = (mid, hi) if t <= args.budget_ms else (lo, mid)
         print("  probes: " + ", ".join(f"{n}: {t:.1f} ms" for n, t in probes))
