@@ -36,6 +36,9 @@ class CalibrateParams:
     steps: int = 20
     step_s: float = 0.5
     measure_fraction: float = 0.6  # the first 40 % of a step is the wheel's transient
+    steady_tolerance: float = 0.03  # the two halves of the measured window must agree this well ...
+    steady_tolerance_rad_s: float = 0.25  # ... or this well (encoder quantisation at low speed)
+    max_step_factor: float = 3.0  # else the step is held up to this many times step_s
     settle_s: float = 0.5
     rest_s: float = 1.0  # zero duty between ramps
     polarity_duty: float = 0.4
@@ -133,7 +136,8 @@ class CalibrationRoutine:
             self._seg_start = msg.utime
         seg = self._plan[self._index]
         self._samples.append((msg.utime, self._ticks_total[0], self._ticks_total[1], 0.0))
-        if msg.utime - self._seg_start >= seg.duration_us:
+        elapsed = msg.utime - self._seg_start
+        if elapsed >= seg.duration_us and (self._steady() or elapsed >= self.params.max_step_factor * seg.duration_us):
             self._finish(seg)
             self._index += 1
             self._seg_start = msg.utime
@@ -141,6 +145,27 @@ class CalibrationRoutine:
             self._gyro = []
             if self._index >= len(self._plan):
                 self._complete()
+
+    def _steady(self) -> bool:
+        """Do both halves of the measured window give the same wheel speeds? (If the duty reached the
+        board late, e.g. a busy host in front of a fast simulator, the step is held longer.)"""
+        p = self.params
+        s = self._samples
+        if len(s) < 5:
+            return True
+        t0, t1 = s[0][0], s[-1][0]
+        start = t1 - (t1 - t0) * p.measure_fraction
+        w = [r for r in s if r[0] >= start]
+        mid = w[len(w) // 2]
+        if len(w) < 5 or mid[0] in (w[0][0], w[-1][0]):
+            return True
+        rad = 2 * math.pi / p.ticks_per_rev
+        for i in (1, 2):
+            a = (mid[i] - w[0][i]) * rad / ((mid[0] - w[0][0]) * 1e-6)
+            b = (w[-1][i] - mid[i]) * rad / ((w[-1][0] - mid[0]) * 1e-6)
+            if abs(a - b) > max(p.steady_tolerance_rad_s, p.steady_tolerance * abs(b)):
+                return False
+        return True
 
     def _window(self) -> tuple[float, float, float] | None:
         """Mean wheel speeds (rad/s, board sense) and mean gyro over the measured part of the segment."""
