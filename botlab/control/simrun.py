@@ -125,6 +125,10 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
                           "use --backend kinematic") from None
     from botlab.geometry import Pose2D
 
+    if world is None:
+        from botlab.sim import load_world
+
+        world = load_world("empty")
     world = dataclasses.replace(world, start=Pose2D(*(float(v) for v in start)))
     sim_params = dataclasses.replace(SimParams(), lidar_enabled=False)  # the pose is TRUE_POSE: no scans needed
     node = SimulatorNode(rt.bus, world, sim_params, seed, profile=profile, direct_drive=backend == "direct")
@@ -149,9 +153,8 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     after `lead_in` s (time 0 of the result); the run ends `settle` s after the
     controller reports the path completed, or at `timeout`. `pose_source` "true" feeds
     the controller TRUE_POSE; "odometry" gives it only the robot's odometry (dead
-    reckoning, as the original drive-square checkpoint; the path must then be in the
-    odometry frame, i.e. start at the robot's start pose). Errors are always measured
-    on TRUE_POSE. `replan(pose) -> (n, 3) path or None` (None: keep the current path), when given, is called every
+    reckoning from the known start pose, as the original drive-square checkpoint).
+    Errors are always measured on TRUE_POSE. `replan(pose) -> (n, 3) path or None` (None: keep the current path), when given, is called every
     `replan_period` s with the robot's pose and its path replaces the current one (as
     the explorer does), until the robot is within `replan_stop` of the goal; cross-track
     error is then measured against the first path.
@@ -172,6 +175,10 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     rt = InProcessRuntime()
     _robot(backend, rt, start, world, profile, seed)
     ctrl = rt.add(ControllerNode(rt.bus, params, profile))
+    if pose_source == "odometry":  # odometry starts at zero at the start pose: put that in the path's frame
+        from botlab.geometry import Pose2D
+
+        ctrl.correction = Pose2D(*(float(v) for v in start))
     rec = rt.add(_Recorder(rt.bus, profile))
     t0 = int(lead_in * 1e6)
     rt.advance_to(t0)
