@@ -34,6 +34,12 @@ def _draw_xy(ax, r: RunResult, color: str, label: str) -> None:
     ax.plot(r.ref[:, 0], r.ref[:, 1], ".", color="tab:green", ms=4)
     ax.plot(r.poses[:, 0], r.poses[:, 1], color=color, lw=1.0, label=label)
     ax.plot(r.poses[-1, 0], r.poses[-1, 1], "o", color=color, ms=4)
+    import numpy as np
+
+    pts = np.vstack([r.ref[:, :2], r.poses[:, :2]])
+    lo, hi = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3  # the run, not the whole world
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
