@@ -1,0 +1,101 @@
+"""`botlab sim` and `botlab bridge` as two real processes over a pty, driven by a third over LCM.
+
+Everything runs inside a private network namespace (unshare -rn) with multicast routed
+on its loopback, so the test's LCM traffic cannot leak or collide with other tests.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+DRIVER = textwrap.dedent('''
+    import json, sys, time, lcm
+    from botlab.msgs import registry
+    from botlab.msgs.mbot_lcm_msgs import twist2D_t
+    lc = lcm.LCM(sys.argv[1])
+    got = {"MBOT_ODOMETRY": [], "TRUE_POSE": [], "MBOT_MOTOR_PWM": []}
+    for ch in got:
+        lc.subscribe(ch, lambda c, d: got[c].append((time.time(), registry.decode(d))))
+    deadline = time.time() + 40
+    while not got["MBOT_ODOMETRY"] and time.time() < deadline:  # until the bridge is up
+        lc.handle_timeout(50)
+    cmd = twist2D_t(); cmd.vx = 0.2
+    t_end = time.time() + 3.0
+    while time.time() < t_end:  # 20 Hz drive command for 3 s
+        cmd.utime = int(time.time() * 1e6)
+        lc.publish("MBOT_VEL_CMD", cmd.encode())
+        stop = time.time() + 0.05
+        while time.time() < stop:
+            lc.handle_timeout(10)
+    t_last_cmd = time.time()
+    while time.time() < t_last_cmd + 2.5:  # then silence: the watchdog must stop the robot
+        lc.handle_timeout(20)
+    def at(ch, t):
+        rows = [m for (w, m) in got[ch] if w <= t]
+        return rows[-1] if rows else None
+    o_end, p_end = got["MBOT_ODOMETRY"][-1][1], got["TRUE_POSE"][-1][1]
+    p_mid = at("TRUE_POSE", t_last_cmd + 1.5)
+    pwm_after = [m.pwm[:2] for (w, m) in got["MBOT_MOTOR_PWM"] if w > t_last_cmd + 0.7]
+    pwm_during = [m.pwm[:2] for (w, m) in got["MBOT_MOTOR_PWM"] if w < t_last_cmd]
+    print(json.dumps({"odo": [o_end.x, o_end.y, o_end.theta], "true": [p_end.x, p_end.y, p_end.theta],
+                      "true_mid": [p_mid.x, p_mid.y], "n_odo": len(got["MBOT_ODOMETRY"]),
+                      "max_pwm_during": max(max(abs(a), abs(b)) for a, b in pwm_during),
+                      "max_pwm_after": max((max(abs(a), abs(b)) for a, b in pwm_after), default=None)}))
+''')
+
+SCRIPT = r'''
+set -e
+ip link set lo up
+ip route add 224.0.0.0/4 dev lo
+URL='udpm://239.255.76.67:7667?ttl=0'
+PY="$1"; DRIVER="$2"; OUT="$3"
+$PY -m botlab sim --world empty --no-lidar --speed 1 --lcm-url "$URL" --status 0 > "$OUT/sim.out" 2> "$OUT/sim.err" &
+SIM=$!
+for i in $(seq 100); do grep -q '^pty: ' "$OUT/sim.out" 2>/dev/null && break; sleep 0.1; done
+PTY=$(sed -n 's/^pty: //p' "$OUT/sim.out")
+$PY -m botlab bridge --port "$PTY" --lcm-url "$URL" --status 0 2> "$OUT/bridge.err" &
+BRIDGE=$!
+$PY "$DRIVER" "$URL" > "$OUT/driver.out" 2> "$OUT/driver.err" || true
+kill -INT $BRIDGE; wait $BRIDGE; echo "bridge exit $?" >> "$OUT/rc"
+kill -INT $SIM; wait $SIM; echo "sim exit $?" >> "$OUT/rc"
+'''
+
+
+def _netns_available() -> bool:
+    if not shutil.which("unshare") or not shutil.which("ip"):
+        return False
+    return subprocess.run(["unshare", "-rn", "true"], capture_output=True).returncode == 0
+
+
+@pytest.mark.slow
+@pytest.mark.netns
+def test_bridge_and_sim_as_processes_over_a_pty_driven_over_lcm(tmp_path):
+    if not _netns_available():
+        pytest.skip("no private network namespaces here (unshare -rn)")
+    driver = tmp_path / "driver.py"
+    driver.write_text(DRIVER)
+    r = subprocess.run(["unshare", "-rn", "bash", "-c", SCRIPT, "bash", sys.executable, str(driver), str(tmp_path)],
+                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    logs = {p.name: p.read_text() for p in tmp_path.iterdir() if p.suffix in (".out", ".err") or p.name == "rc"}
+    assert r.returncode == 0, (r.stderr, logs)
+    assert "bridge exit 0" in logs.get("rc", ""), logs
+    assert "motors zeroed" in logs["bridge.err"], logs
+    result = json.loads(logs["driver.out"])
+    print(result)
+    odo, true = result["odo"], result["true"]
+    # 3 s at 0.2 m/s (less the low-pass ramp), then stopped by the watchdog.
+    assert 0.35 < true[0] < 0.7, result
+    assert abs(odo[0] - true[0]) / true[0] < 0.03, result
+    assert abs(odo[1] - true[1]) < 0.02, result
+    assert result["max_pwm_during"] > 0.2
+    assert result["max_pwm_after"] == 0.0, result  # watchdog: zero duty 0.7 s after the last command
+    assert abs(true[0] - result["true_mid"][0]) < 0.01, result  # and the robot is standing still
