@@ -136,14 +136,14 @@ class SlamCore:
             return start + frac * d
         return t.astype(np.float64)
 
-    def _scan_geometry(self, scan: Scan, times: np.ndarray, odometry: PoseBuffer | None):
-        """Ray origins and end points in the frame of the robot at scan.utime (moving-laser corrected)."""
+    def _scan_geometry(self, scan: Scan, times: np.ndarray, odometry: PoseBuffer | None, ref=None):
+        """Ray origins and end points in the frame of the robot at scan.utime (moving-laser corrected);
+        ref is the odometry pose at scan.utime."""
         n = scan.num_rays
         rx = np.zeros(n)
         ry = np.zeros(n)
         rt = np.zeros(n)
-        if odometry is not None and len(odometry) and float(times.max() - times.min()) > 0.0:
-            ref = odometry.pose_at(scan.utime)
+        if odometry is not None and ref is not None and float(times.max() - times.min()) > 0.0:
             rays = odometry.pose_at(times)
             c, s = math.cos(ref[2]), math.sin(ref[2])
             dx = rays[:, 0] - ref[0]
@@ -248,7 +248,8 @@ class SlamCore:
         if have_odom and not odometry.covers(int(times.min()), max(int(times.max()), scan.utime)):
             st["scans_odometry_extrapolated"] += 1
         t0 = time.perf_counter()
-        rx, ry, ex, ey = self._scan_geometry(scan, times, odometry if have_odom else None)
+        odom_ref = odometry.pose_at(scan.utime) if have_odom else None
+        rx, ry, ex, ey = self._scan_geometry(scan, times, odometry if have_odom else None, odom_ref)
         hit = scan.ranges < self.params.max_laser_distance
         self.timings["prep"] += time.perf_counter() - t0
         mode = self.mode
@@ -263,7 +264,7 @@ class SlamCore:
             st["scans_processed"] += 1
             return self._pose
 
-        moved = have_odom and self.action.update(odometry.pose_at(scan.utime))
+        moved = have_odom and self.action.update(odom_ref)
         if mode == SlamMode.ACTION_ONLY:
             if moved:
                 parts = self._particles

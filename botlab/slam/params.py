@@ -59,7 +59,7 @@ class SlamParams:
     """A cell whose log-odds exceeds this is an obstacle for the likelihood field."""
     ray_stride: int = 1
     """Score every ray_stride-th valid ray of a scan (1 = every ray)."""
-    parallel_min_work: int = 4_000_000
+    parallel_min_work: int = 8_000_000
     """Particles x rays from which scoring runs in parallel threads (below, one thread is faster:
     waking threads on a loaded 2-core machine costs milliseconds; measured by `botlab bench slam`)."""
     interpolate_likelihood: bool = False
