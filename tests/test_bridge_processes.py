@@ -92,8 +92,8 @@ def test_bridge_and_sim_as_processes_over_a_pty_driven_over_lcm(tmp_path):
     result = json.loads(logs["driver.out"])
     print(result)
     odo, true = result["odo"], result["true"]
-    # 3 s at 0.2 m/s (less the low-pass ramp), then stopped by the watchdog.
-    assert 0.35 < true[0] < 0.7, result
+    # 3 s at 0.2 m/s (less the low-pass ramp, plus up to 0.5 s until the watchdog), then stopped.
+    assert 0.35 < true[0] < 0.85, result
     assert abs(odo[0] - true[0]) / true[0] < 0.03, result
     assert abs(odo[1] - true[1]) < 0.02, result
     assert result["max_pwm_during"] > 0.2
