@@ -126,3 +126,12 @@ def distances_to_polyline(xs, ys, qx, qy):
                 best = d2
         out[k] = math.sqrt(best)
     return out
+
+
+def warm_up() -> None:
+    """Compile (or load from cache) every kernel now, so the first path is not delayed by the JIT."""
+    xs = np.array([0.0, 1.0])
+    ys = np.array([0.0, 0.0])
+    cum = np.array([0.0, 1.0])
+    closest_point(xs, ys, cum, 0.5, 0.1, 0, 0.0, 1.0)
+    lookahead_point(xs, ys, 0, 0.0, 0.5, 0.1, 0.2)

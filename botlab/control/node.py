@@ -22,6 +22,7 @@ from collections import deque
 import numpy as np
 
 from botlab.channels import F24, ChannelProfile
+from botlab.control.kernels import warm_up
 from botlab.control.limits import rate_limit
 from botlab.control.params import ControllerParams
 from botlab.control.path import Path
@@ -69,6 +70,7 @@ class ControllerNode(Node):
         self.completed: list[int] = []  # utimes at which a path was completed (final heading reached)
         self.dropped_paths = 0  # malformed paths (non-finite coordinates)
         self.published = 0
+        warm_up()  # JIT / cache load at start-up rather than on the first path
 
     # ---- wiring -------------------------------------------------------------------------------
     def subscriptions(self):
