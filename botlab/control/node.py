@@ -56,6 +56,7 @@ class ControllerNode(Node):
         self.w20 = profile.name == "W20"
         self.mode = IDLE
         self.controller: RTRController | PurePursuitController | None = None
+        self._path: Path | None = None
         self._pending = False  # path arrived before any pose: start it on the first pose
         self.v = 0.0
         self.w = 0.0
