@@ -18,6 +18,7 @@ from botlab.slam.core import SlamCore
 from botlab.slam.odometry_buffer import PoseBuffer
 from botlab.slam.params import SlamParams
 from botlab.slam.scan import Scan
+from botlab.slam.sensor_model import LikelihoodField
 
 STAFF_RMS = (0.088, 0.172)
 
@@ -81,6 +82,11 @@ def test_full_slam_beats_staff_on_drive_square():
     odo_end = np.hypot(*(odo[-1, :2] - truth[-1, 1:3])), abs(angle_diff(odo[-1, 2], truth[-1, 3]))
     print(f"at rest at the end: SLAM {end[0]:.4f} m {end[1]:.4f} rad; odometry {odo_end[0]:.4f} m {odo_end[1]:.4f} rad")
     assert end[0] < 0.06 and end[1] < 0.06 and end[1] < odo_end[1] / 3
+    # 125 incremental likelihood-field updates equal one rebuild from the final map
+    fresh = LikelihoodField(core.params)
+    fresh.rebuild(core.grid)
+    assert core.field.partial_rebuilds > 100
+    np.testing.assert_allclose(core.field.table, fresh.table, atol=1e-5)
 
 
 def test_still_robot_does_not_drift_and_map_matches_staff():
