@@ -409,3 +409,12 @@ def test_garbage_scans_never_crash():
         assert all(math.isfinite(v) for v in pose)
 
     check()
+
+
+def test_bad_parameters_are_a_clear_error():
+    from botlab.errors import BotlabError
+
+    with pytest.raises(BotlabError, match="num_particles"):
+        SlamCore(SlamParams(num_particles=0))
+    with pytest.raises(ValueError, match="ray_stride"):
+        SlamParams(ray_stride=0).validate()

@@ -10,6 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+from botlab.errors import BotlabError
+
+
+class SlamParamsError(BotlabError, ValueError):
+    """A SLAM parameter no algorithm can use (the CLI prints it and exits 2)."""
+
 
 class SlamMode(IntEnum):
     """slam_mode values on the wire (mbot_slam_reset_t, slam_status_t)."""
@@ -101,14 +107,23 @@ class SlamParams:
     """With synthetic ray times: the scan's utime is its last ray (True) or its first (False)."""
 
     def validate(self) -> None:
-        """Raise ValueError on values no algorithm can use."""
+        """Raise SlamParamsError (a BotlabError and a ValueError) on values no algorithm can use."""
+        problems = []
         if self.num_particles < 1:
-            raise ValueError("num_particles must be >= 1")
+            problems.append(f"num_particles must be >= 1 (got {self.num_particles})")
         if self.ray_stride < 1:
-            raise ValueError("ray_stride must be >= 1")
+            problems.append(f"ray_stride must be >= 1 (got {self.ray_stride})")
         if not 0.0 < self.estimate_top_fraction <= 1.0:
-            raise ValueError("estimate_top_fraction must be in (0, 1]")
+            problems.append(f"estimate_top_fraction must be in (0, 1] (got {self.estimate_top_fraction})")
         if self.meters_per_cell <= 0 or self.map_width_m <= 0 or self.map_height_m <= 0:
-            raise ValueError("map size and resolution must be positive")
+            problems.append("map_width_m, map_height_m and meters_per_cell must be positive")
         if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
-            raise ValueError("sensor_sigma and sensor_max_distance must be positive")
+            problems.append("sensor_sigma and sensor_max_distance must be positive")
+        if self.k1 < 0 or self.k2 < 0 or self.min_translation < 0 or self.min_rotation < 0:
+            problems.append("k1, k2, min_translation and min_rotation must be >= 0")
+        if not (0 <= self.hit_odds <= 127 and 0 <= self.miss_odds <= 127):
+            problems.append("hit_odds and miss_odds must be in 0..127")
+        if not 0.0 <= self.max_injection_fraction <= 1.0:
+            problems.append("max_injection_fraction must be in [0, 1]")
+        if problems:
+            raise SlamParamsError("[slam] " + "; ".join(problems))
