@@ -200,9 +200,12 @@ def test_cli_replay_with_rms(tmp_path, capsys):
     src = write_log(tmp_path / "c.log")
     assert cli_main(["replay", str(src), "-o", str(tmp_path / "c_out.log"), "--particles", "100", "--rms", "-q"]) == 0
     out = capsys.readouterr().out
-    assert "conventions W20" in out and "clockwise" in out
+    assert "conventions W20" in out and "clockwise" in out and "trajectory: 15 per-scan poses" in out
     assert "botlab SLAM, per scan" in out and "odometry at each scan" in out and "the log's own SLAM" in out
     assert "scans' logger timestamps" in out
+    write_map(OccupancyGrid.empty(10, 10, 0.05, -5, -5), tmp_path / "c.map")  # a map beside the log: compared
+    assert cli_main(["replay", str(src), "-o", str(tmp_path / "c2_botlab.log"), "--particles", "50", "-q"]) == 0
+    assert f"map vs {tmp_path / 'c.map'}: occupied cells" in capsys.readouterr().out
     assert cli_main(["replay", str(tmp_path / "missing.log")]) == 2
     assert cli_main(["replay", str(src), "--mode", "localization"]) == 2  # needs --map
     bad_map = tmp_path / "bad.map"

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,6 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rms", action="store_true",
                         help="print the RMS pose error of our per-scan pose (and of odometry, and of the log's own "
                              "SLAM) against TRUE_POSE (or the log's SLAM_POSE) at the end")
+    parser.add_argument("--compare-map", metavar="FILE.map",
+                        help="compare our final map with this one (default: LOG.map beside the input, when present)")
     parser.add_argument("--no-png", action="store_true", help="do not draw the PNG")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --output that is not a replay output")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
@@ -92,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
           f"{c['odometry_out_of_order']} out of order, {c['odometry_invalid']} invalid")
     print(f"published: {c['poses_published']} per-scan poses, {c['odometry_poses_published']} odometry-rate poses, "
           f"{c['maps_published']} maps, {c['particles_published']} particle sets, {c['status_published']} status")
+    print(f"trajectory: {result.trajectory_summary()}")
     print(f"speed: {result.log_seconds:.1f} s of log in {result.wall_seconds:.2f} s = {result.speed:.1f}x real time "
           f"(JIT warm-up {result.warm_up_seconds:.2f} s excluded)")
     for note in result.notes:
@@ -101,6 +105,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote: {result.map_path}")
     if result.png_path:
         print(f"wrote: {result.png_path}")
+    compare = args.compare_map
+    if compare is None:
+        sibling = Path(args.log).with_suffix(".map")
+        compare = str(sibling) if sibling.is_file() else None
+    if compare:
+        from botlab.evaluation import compare_maps
+        from botlab.maps import read_map
+
+        print(f"map vs {compare}: {compare_maps(result.grid, read_map(compare)).describe()}")
     if args.rms:
         print(report_rms(result))
     return 0

@@ -1,18 +1,21 @@
 """Evaluating pose estimates against ground truth: trajectories from logs, clocks, RMS."""
 
 from botlab.evaluation.clocks import ClockChoice, estimate_offset, place_on_scans
+from botlab.evaluation.maps import MapComparison, compare_maps
 from botlab.evaluation.metrics import PoseErrors, align_first_pose, pose_errors
 from botlab.evaluation.rms import RmsReport, evaluate_log, evaluate_tracks
 from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, read_tracks
 
 __all__ = [
     "ClockChoice",
+    "MapComparison",
     "PoseErrors",
     "PoseTrack",
     "RmsReport",
     "ScanTimes",
     "align_first_pose",
     "at_scans",
+    "compare_maps",
     "estimate_offset",
     "evaluate_log",
     "evaluate_tracks",

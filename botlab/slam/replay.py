@@ -182,6 +182,17 @@ class ReplayResult:
     scan_poses: np.ndarray | None = None
     reference_offset_us: int = 0  # shift applied to the mapping pose channel's utimes
 
+    def trajectory_summary(self) -> str:
+        """Path length and largest distance from the first per-scan pose (drift, for a robot standing still)."""
+        p = self.scan_poses
+        if p is None or p.shape[0] == 0:
+            return "no per-scan pose"
+        steps = np.hypot(np.diff(p[:, 1]), np.diff(p[:, 2]))
+        away = np.hypot(p[:, 1] - p[0, 1], p[:, 2] - p[0, 2])
+        turn = np.abs(np.angle(np.exp(1j * (p[:, 3] - p[0, 3]))))
+        return (f"{p.shape[0]} per-scan poses, path {steps.sum():.3f} m, at most {away.max():.4f} m and "
+                f"{turn.max():.4f} rad from the first")
+
     @property
     def speed(self) -> float:
         """Log seconds per wall second of the replay loop (JIT warm-up excluded)."""
