@@ -265,6 +265,19 @@ def test_bad_input_is_dropped_and_counted_never_raised():
     assert all(np.isfinite([p.x, p.y, p.theta]).all() for p in poses(bus))
 
 
+def test_ray_times_far_from_the_scan_utime_are_replaced_and_counted():
+    node, bus = make_node()
+    drive(node, 0.5)
+    t = T0 + 600_000
+    scan = lidar_msg(t, truth(t))
+    scan.times = [0] * scan.num_ranges  # a driver that does not fill them
+    node.on_lidar(scan)
+    node.on_odometry(pose_msg(t + ODOM_US, truth(t + ODOM_US)))
+    assert node.stats["scans_bad_ray_times"] == 1
+    last = [p for p in poses(bus) if p.utime == t]
+    assert last and math.hypot(last[0].x - truth(t)[0], last[0].y - truth(t)[1]) < 0.05
+
+
 def test_duplicate_odometry_is_counted_apart_from_bad_odometry():
     node, _ = make_node()
     node.on_odometry(pose_msg(T0, (0, 0, 0)))

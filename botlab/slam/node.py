@@ -73,6 +73,8 @@ class SlamNodeParams:
     """auto: from each scan's thetas order, else the profile (W20 clockwise, F24 counter-clockwise); cw; ccw."""
     global_localization: bool = False
     """In localization mode, start with the particles spread over the map's free space."""
+    max_ray_time_offset_us: int = 1_000_000
+    """Ray times further than this from the scan's utime (a driver that leaves them 0) are replaced by the utime."""
 
 
 def thetas_clockwise(thetas) -> bool | None:
@@ -147,7 +149,7 @@ def _pose_msg(utime: int, pose) -> pose2D_t:
 
 
 _NODE_STATS = (
-    "scans_received", "scans_malformed", "scans_out_of_order", "scans_processed", "scans_forced_without_cover",
+    "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
     "poses_published", "odometry_poses_published", "maps_published", "particles_published", "status_published",
@@ -244,6 +246,9 @@ class SlamNode(Node):
                 _log.warning("dropping malformed lidar scan: %s", exc)
             return
         self.lidar_clockwise = clockwise
+        if scan.num_rays and int(np.max(np.abs(scan.times - scan.utime))) > self.node_params.max_ray_time_offset_us:
+            self.stats["scans_bad_ray_times"] += 1
+            scan.times = np.full_like(scan.times, scan.utime)
         if self._last_scan_utime is not None and scan.utime <= self._last_scan_utime:
             self.stats["scans_out_of_order"] += 1
             return
