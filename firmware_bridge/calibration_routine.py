@@ -10,7 +10,8 @@ port. Steps:
    encoder gives the encoder polarity, and the gyro's turn direction tells whether
    positive duty drives that wheel forward (left forward turns the robot clockwise);
 3. per trial, for each direction: 20 duty steps from 1/20 to 1, `step_s` each, the
-   wheel speed measured over the last `measure_fraction` of each step; zero in between.
+   wheel speed averaged once it is steady (after the transient, at least 0.2 s; a step
+   is held longer when the new duty reached the board late); zero in between.
    pattern "straight" drives both wheels the same way (the firmware's routine: the robot
    travels about 2.5 m each way); "spin" (default) drives them opposite ways, so the robot
    turns in place and fits on a desk or in a small arena; each wheel still sees both
@@ -36,9 +37,10 @@ class CalibrateParams:
     steps: int = 20
     step_s: float = 0.5
     measure_fraction: float = 0.6  # the first 40 % of a step is the wheel's transient
-    steady_tolerance: float = 0.03  # the two halves of the measured window must agree this well ...
-    steady_tolerance_rad_s: float = 0.25  # ... or this well (encoder quantisation at low speed)
-    max_step_factor: float = 3.0  # else the step is held up to this many times step_s
+    steady_tolerance: float = 0.01  # a frame's speed within this of the final speed counts as steady ...
+    steady_tolerance_rad_s: float = 0.06  # ... or within this (encoder quantisation: 3 frames at 50 Hz ~ 0.03)
+    min_window_s: float = 0.2  # steady speeds are averaged over at least this long
+    max_step_factor: float = 3.0  # a step is held up to this many times step_s waiting to be steady
     settle_s: float = 0.5
     rest_s: float = 1.0  # zero duty between ramps
     polarity_duty: float = 0.4
@@ -95,6 +97,7 @@ class CalibrationRoutine:
         self._gyro: list[tuple[int, float]] = []
         self._next_timesync = 0
         self._speeds = np.full((p.trials, 2, 2, p.steps), np.nan)
+        self._prev_speed: np.ndarray | None = None
 
     # -------------------------------------------------------------- what to send
     def current_duties(self) -> tuple[float, float]:
@@ -137,8 +140,11 @@ class CalibrationRoutine:
         seg = self._plan[self._index]
         self._samples.append((msg.utime, self._ticks_total[0], self._ticks_total[1], 0.0))
         elapsed = msg.utime - self._seg_start
-        if elapsed >= seg.duration_us and (self._steady() or elapsed >= self.params.max_step_factor * seg.duration_us):
-            self._finish(seg)
+        if elapsed >= seg.duration_us:
+            start = self._measure_start(seg) if seg.kind == "ramp" else None
+            if start is None and seg.kind == "ramp" and elapsed < self.params.max_step_factor * seg.duration_us:
+                return  # not steady yet: hold this duty a little longer
+            self._finish(seg, start)
             self._index += 1
             self._seg_start = msg.utime
             self._samples = [self._samples[-1]]
@@ -146,35 +152,51 @@ class CalibrationRoutine:
             if self._index >= len(self._plan):
                 self._complete()
 
-    def _steady(self) -> bool:
-        """Do both halves of the measured window give the same wheel speeds? (If the duty reached the
-        board late, e.g. a busy host in front of a fast simulator, the step is held longer.)"""
-        p = self.params
-        s = self._samples
-        if len(s) < 5:
-            return True
-        t0, t1 = s[0][0], s[-1][0]
-        start = t1 - (t1 - t0) * p.measure_fraction
-        w = [r for r in s if r[0] >= start]
-        mid = w[len(w) // 2]
-        if len(w) < 5 or mid[0] in (w[0][0], w[-1][0]):
-            return True
-        rad = 2 * math.pi / p.ticks_per_rev
-        for i in (1, 2):
-            a = (mid[i] - w[0][i]) * rad / ((mid[0] - w[0][0]) * 1e-6)
-            b = (w[-1][i] - mid[i]) * rad / ((w[-1][0] - mid[0]) * 1e-6)
-            if abs(a - b) > max(p.steady_tolerance_rad_s, p.steady_tolerance * abs(b)):
-                return False
-        return True
+    def _frame_speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times and wheel speeds (rad/s, board sense) of the segment's frames, smoothed over 3 frames."""
+        s = np.array(self._samples, dtype=np.float64)
+        rad = 2 * math.pi / self.params.ticks_per_rev
+        k = min(3, len(s) - 1)
+        dt = (s[k:, 0] - s[:-k, 0]) * 1e-6
+        v = (s[k:, 1:3] - s[:-k, 1:3]) * rad / np.maximum(dt, 1e-9)[:, None]
+        return s[k:, 0], v
 
-    def _window(self) -> tuple[float, float, float] | None:
-        """Mean wheel speeds (rad/s, board sense) and mean gyro over the measured part of the segment."""
+    def _measure_start(self, seg: _Segment) -> int | None:
+        """Board time from which the segment's wheel speeds are steady, or None to hold the step longer.
+
+        The window starts after the last frame whose speed still differs from the final one
+        by more than the tolerance (the transient, however late the new duty reached the
+        board), and must last `min_window_s`. On a ramp step after a moving one the speed
+        must also have visibly changed: otherwise the new duty has not arrived yet (a busy
+        host in front of a fast simulator) and the old speed would be booked for it.
+        """
+        p = self.params
+        if len(self._samples) < 6:
+            return None
+        t, v = self._frame_speeds()
+        final = v[-5:].mean(axis=0)
+        tol = np.maximum(p.steady_tolerance_rad_s, p.steady_tolerance * np.abs(final))
+        off = np.nonzero((np.abs(v - final) > tol).any(axis=1))[0]
+        start = t[off[-1]] if len(off) else t[0]
+        if seg.kind == "ramp" and self._prev_speed is not None:
+            prev = self._prev_speed
+            moving = np.abs(prev) > p.quality.min_speed
+            changed = np.abs(final - prev) > tol
+            if moving.any() and not changed[moving].any():
+                return None
+        if t[-1] - start < p.min_window_s * 1e6:
+            return None
+        return int(start)
+
+    def _window(self, start: int | None) -> tuple[float, float, float] | None:
+        """Mean wheel speeds (rad/s, board sense) and mean gyro from `start` to the segment's end."""
         p = self.params
         s = self._samples
         if len(s) < 3:
             return None
         t0, t1 = s[0][0], s[-1][0]
-        start = t1 - (t1 - t0) * p.measure_fraction
+        if start is None:
+            start = t1 - (t1 - t0) * p.measure_fraction
         w = [r for r in s if r[0] >= start]
         if len(w) < 2 or w[-1][0] == w[0][0]:
             return None
@@ -184,8 +206,8 @@ class CalibrationRoutine:
         return ((w[-1][1] - w[0][1]) * rad / dt, (w[-1][2] - w[0][2]) * rad / dt,
                 float(np.mean(g)) if g else math.nan)
 
-    def _finish(self, seg: _Segment) -> None:
-        m = self._window()
+    def _finish(self, seg: _Segment, start: int | None = None) -> None:
+        m = self._window(start)
         if seg.kind == "polarity":
             wheel = seg.tag
             if m is None:
@@ -204,10 +226,13 @@ class CalibrationRoutine:
             self.log(f"{'left' if wheel == 0 else 'right'}: encoder counts {'up' if enc_sign > 0 else 'down'} "
                      f"for + duty ({speed:+.2f} rad/s), gyro {gyro:+.2f} rad/s -> motor polarity "
                      f"{self.motor_polarity[wheel]:+d}, encoder polarity {self.encoder_polarity[wheel]:+d}")
+        elif seg.kind == "rest":
+            self._prev_speed = None
         elif seg.kind == "ramp" and m is not None:
             trial, d, k = seg.tag
             for wheel in range(2):
                 self._speeds[trial, wheel, d, k] = self.encoder_polarity[wheel] * m[wheel]
+            self._prev_speed = np.array(m[:2])
             if k == self.params.steps - 1:
                 self.log(f"trial {trial + 1}: {'forward' if d == 0 else 'backward'} ramp done")
 
