@@ -209,3 +209,14 @@ def test_real_log_floor_of_the_scan_clock():
     r = evaluate_log(log)  # the staff SLAM_POSE on the scan clock
     assert r.floor is not None
     assert r.floor[0] == pytest.approx(0.078, abs=0.003) and r.floor[1] == pytest.approx(0.169, abs=0.003)
+
+
+def test_a_truncated_log_is_evaluated_up_to_the_damage_with_a_note(tmp_path):
+    path = tmp_path / "robot.log"
+    _robot_log(path, np.random.default_rng(4))
+    data = path.read_bytes()
+    cut = tmp_path / "cut.log"
+    cut.write_bytes(data[: len(data) // 2 + 3])
+    r = evaluate_log(cut)
+    assert r.errors.count > 10 and any("broken" in n for n in r.notes)
+    assert "note: the log is broken" in r.describe()

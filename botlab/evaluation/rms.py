@@ -26,9 +26,8 @@ from botlab.evaluation.metrics import (
     reference_gaps,
     sorted_unique,
 )
-from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, read_tracks
+from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, log_channel_names, read_tracks
 from botlab.geometry import interpolate_poses
-from botlab.logs import log_channels
 
 # `--frame auto` moves the estimate into the reference frame only when they start
 # further apart than this (the classic logs start 5 mm / 0.01 rad apart: same frame).
@@ -285,11 +284,14 @@ def evaluate_log(
     estimate_at_scans: compare the estimate interpolated at each scan's utime (it must be on
     the lidar's clock, like odometry), placed at the scan's logger timestamp.
     """
-    channels = log_channels(path)
+    log_notes: list[str] = []
+    channels = log_channel_names(path, log_notes)
+    if not channels:
+        raise BotlabError(f"{path}: no readable LCM event in it" + (f" ({log_notes[0]})" if log_notes else ""))
     profile = detect_profile(channels)
     reference, estimate = default_channels(channels, reference, estimate, profile.slam_pose)
     lidar = lidar_channel or profile.lidar
-    tracks, scans = read_tracks(path, {reference, estimate}, lidar if lidar in channels else None)
+    tracks, scans = read_tracks(path, {reference, estimate}, lidar if lidar in channels else None, [])
     for name in (reference, estimate):
         if name not in tracks:
             raise BotlabError(f"channel {name} carries no pose messages (pose2D_t / odometry_t / pose_xyt_t)")
@@ -303,4 +305,5 @@ def evaluate_log(
         clock = ClockChoice.SCAN if ClockChoice(clock) is ClockChoice.AUTO else clock
     report = evaluate_tracks(tracks[reference], est, scans, clock, align, frame, offset_us, max_gap_us)
     report.log = os.fspath(path)
+    report.notes[:0] = log_notes
     return report

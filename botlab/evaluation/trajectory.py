@@ -12,7 +12,7 @@ from typing import Iterable, NamedTuple
 
 import numpy as np
 
-from botlab.logs import read_events
+from botlab.logs import LogFormatError, read_events
 from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import lidar_t, pose2D_t
 
@@ -78,18 +78,35 @@ def _decode_pose(data: bytes) -> tuple[int, float, float, float] | None:
     return msg.utime, msg.x, msg.y, msg.theta
 
 
+def tolerant_events(path: str | os.PathLike, notes: list[str] | None):
+    """read_events, but a broken tail ends the iteration with a note instead of an error (when notes is a list)."""
+    try:
+        yield from read_events(path)
+    except LogFormatError as exc:
+        if notes is None:
+            raise
+        notes.append(f"the log is broken ({exc.reason} at byte {exc.offset}): used its first {exc.events_read} events")
+
+
+def log_channel_names(path: str | os.PathLike, notes: list[str] | None = None) -> set[str]:
+    """The channels of a log (tolerating a broken tail when `notes` is given)."""
+    return {e.channel for e in tolerant_events(path, notes)}
+
+
 def read_tracks(
-    path: str | os.PathLike, pose_channels: Iterable[str], lidar_channel: str | None = None
+    path: str | os.PathLike, pose_channels: Iterable[str], lidar_channel: str | None = None,
+    notes: list[str] | None = None,
 ) -> tuple[dict[str, PoseTrack], ScanTimes | None]:
     """Pose tracks of `pose_channels` (absent channels are missing from the dict) and the scans' times.
 
     Events that do not decode as a pose (another type on that channel, a bad body)
-    are skipped; non-finite poses are skipped too.
+    are skipped; non-finite poses are skipped too. With a `notes` list, a truncated or
+    corrupt log gives the tracks up to the damage and a note, instead of LogFormatError.
     """
     wanted = set(pose_channels)
     rows: dict[str, list[tuple[int, int, float, float, float]]] = {c: [] for c in wanted}
     scans: list[tuple[int, int, int, int]] = []
-    for event in read_events(path):
+    for event in tolerant_events(path, notes):
         channel = event.channel
         if channel in wanted:
             try:

@@ -74,7 +74,8 @@ def survey_log(path: str | os.PathLike, delay_channels: set[str]) -> LogSurvey:
     except LogFormatError as exc:
         truncated = exc
     if n == 0:
-        raise BotlabError(f"{path}: the log holds no events")
+        why = f" ({truncated.reason} at byte {truncated.offset})" if truncated is not None else ""
+        raise BotlabError(f"{path}: no readable LCM event in it{why}: is it an lcm-logger file?")
     return LogSurvey(counts, int(first), int(last), n, {c: np.asarray(v, dtype=np.int64) for c, v in delays.items()}, truncated)
 
 
