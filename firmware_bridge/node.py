@@ -247,7 +247,8 @@ class BridgeNode(Node):
         good = 0.0 < dt <= p.max_step_s
         rad = p.geometry.radians_per_tick
         wl, wr = (dl * rad / dt, dr * rad / dt) if good else (0.0, 0.0)
-        x, y, theta = self.odometry.update(dl, dr, dt if good else 0.0, self._gyro_heading_change(dt if good else 0.0))
+        dgyro = self._gyro_heading_change(dt if good else 0.0)  # consumes this step's IMU frames either way
+        x, y, theta = self.odometry.update(dl, dr, dt if good else 0.0, dgyro if good else math.nan)
         if not good:
             self.stats.bad_steps += 1
         # Control: one step per encoder frame.

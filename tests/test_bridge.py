@@ -261,3 +261,44 @@ def test_nan_command_is_ignored():
     node = BridgeNode(RecordingBus(), SinkPort())
     node._on_drive(_drive(math.nan))
     assert node.mode == "stop"
+
+
+def test_a_stalled_encoder_step_does_not_swallow_the_heading():
+    """An encoder frame after a long gap (> max_step_s) must not book a zero gyro turn as the heading."""
+    node = BridgeNode(RecordingBus(), SinkPort())
+    node._on_frame(T.MBOT_ENCODERS, payloads.encoders(0, (0, 0, 0), (0, 0, 0), 20_000))
+    node._on_frame(T.MBOT_ENCODERS, payloads.encoders(1_000_000, (0, 0, 0), (-100, 100, 0), 1_000_000))
+    assert node.stats.bad_steps >= 1
+    assert node.odometry.theta == pytest.approx(200 * node.params.geometry.meters_per_tick
+                                                / node.params.geometry.wheel_base)
+
+
+def _botlab(*args):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    return subprocess.run([sys.executable, "-m", "botlab", *args], cwd=Path(__file__).resolve().parents[1],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_cli_bridge_errors_are_clear(tmp_path):
+    r = _botlab("bridge", "--port", str(tmp_path / "no_such_board"))
+    assert r.returncode == 2 and "cannot open serial port" in r.stderr and "Traceback" not in r.stderr
+    bad = tmp_path / "cal.toml"
+    bad.write_text("[calibration]\nmotor_polarity = [1]\n")
+    r = _botlab("bridge", "--port", "loop://", "--calibration", str(bad))
+    assert r.returncode == 2 and "motor_polarity" in r.stderr
+    r = _botlab("bridge", "--port", "loop://", "--calibration", str(tmp_path / "missing.toml"))
+    assert r.returncode == 2 and "not found" in r.stderr
+    r = _botlab("bridge", "--help")
+    assert r.returncode == 0 and "--port" in r.stdout
+
+
+def test_cli_bridge_odometry_from_log():
+    from conftest import shared_path
+
+    log = shared_path("data", "odometry_logs", "translation_test.log")
+    r = _botlab("bridge", "--odometry-from-log", str(log))
+    assert r.returncode == 0, r.stderr
+    assert "1.6111e-04  0.1550" in r.stdout and "1560 ticks/turn" in r.stdout
