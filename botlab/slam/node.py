@@ -305,7 +305,7 @@ class SlamNode(Node):
             except (BotlabError, OSError, ValueError) as exc:
                 self.stats["map_load_errors"] += 1
                 _log.warning("MBOT_SYSTEM_RESET: cannot load %s: %s", location, exc)
-        if mode == SlamMode.LOCALIZATION_ONLY and grid is None and not self.core._map_has_data:
+        if mode == SlamMode.LOCALIZATION_ONLY and grid is None and not self.core.has_map:
             self.stats["resets_invalid"] += 1
             _log.warning("ignoring MBOT_SYSTEM_RESET to localization: no map to localize on")
             return
