@@ -67,9 +67,10 @@ class BridgeNode(Node):
         self._next_timesync = 0
         self._next_reconnect = 0
         self._last_encoder_utime: int | None = None
-        self._gyro_rates: list[float] = []
-        self._yaw_last: float | None = None
-        self._yaw_at_step: float | None = None
+        self._imu: list[tuple[int, float, float]] = []  # (utime, gyro z, yaw) not yet used by odometry
+        self._last_imu_utime: int | None = None
+        self._yaw_ref: float | None = None
+        self._pending: tuple | None = None  # an encoder step whose odometry waits for its IMU frame
         self._was_connected = False
         self._ever_connected = False
         if self.link.connected:
@@ -163,6 +164,8 @@ class BridgeNode(Node):
         self._next_timesync = self.now + int(self.params.timesync_period_s * 1e6)
 
     def _on_disconnect(self) -> None:
+        if self._pending is not None:
+            self._finish_step()
         self._was_connected = False
         self.link.close()  # latched: only try_open (on the reconnect timer) brings it back
         self.decoder.flush()
@@ -174,6 +177,8 @@ class BridgeNode(Node):
     def shutdown(self) -> None:
         """Motors to zero, then close the port (run_node calls this on SIGINT/SIGTERM and at exit)."""
         self.mode = MODE_STOP
+        if self._pending is not None:
+            self._finish_step()
         for _ in range(3):
             self._write_pwm((0.0, 0.0))
         port = self.link.port
@@ -214,8 +219,8 @@ class BridgeNode(Node):
             self.stats.other_frames += 1
 
     def _on_imu(self, msg) -> None:
-        self._gyro_rates.append(float(msg.gyro[2]))
-        self._yaw_last = float(msg.angles_rpy[2])
+        self._imu.append((int(msg.utime), float(msg.gyro[2]), float(msg.angles_rpy[2])))
+        self._last_imu_utime = int(msg.utime)
         if self.w20:
             from botlab.msgs.mbot_classic import mbot_imu_t
 
@@ -225,33 +230,37 @@ class BridgeNode(Node):
             self.bus.publish(self.profile.imu, out)
         else:
             self.bus.publish(self.profile.imu, msg)
+        if self._pending is not None and msg.utime >= self._pending[0].utime:
+            self._finish_step()
 
-    def _gyro_heading_change(self, dt: float) -> float:
-        """The gyro's heading change over the last encoder step (NaN when no IMU frame arrived)."""
+    def _gyro_heading_change(self, t_prev: int | None, t: int, dt: float) -> float:
+        """The gyro's heading change over the encoder step (t_prev, t] (NaN when no IMU frame covers it)."""
+        imu = self._imu
         if self.params.odometry.gyro_source == "yaw":
-            if self._yaw_last is None:
+            before = [yaw for u, _, yaw in imu if u <= t]
+            if not before:
                 return math.nan
-            prev, self._yaw_at_step = self._yaw_at_step, self._yaw_last
-            return math.nan if prev is None else wrap_angle(self._yaw_last - prev)
-        rates, self._gyro_rates = self._gyro_rates, []
+            prev, self._yaw_ref = self._yaw_ref, before[-1]
+            return math.nan if prev is None else wrap_angle(before[-1] - prev)
+        rates = [g for u, g, _ in imu if (t_prev is None or u > t_prev) and u <= t]
         return math.nan if not rates else sum(rates) / len(rates) * dt
 
     def _on_encoders(self, msg) -> None:
+        """Control at once (one step per encoder frame); odometry once the IMU frames of the step are in."""
+        if self._pending is not None:
+            self._finish_step()
         p = self.params
         epol = p.calibration.encoder_polarity
         dl, dr = epol[0] * msg.delta_ticks[T.LEFT], epol[1] * msg.delta_ticks[T.RIGHT]
         dt = msg.delta_time * 1e-6
         if not 0.0 < dt <= p.max_step_s and self._last_encoder_utime is not None:
             dt = (msg.utime - self._last_encoder_utime) * 1e-6
-        self._last_encoder_utime = msg.utime
+        t_prev, self._last_encoder_utime = self._last_encoder_utime, int(msg.utime)
         good = 0.0 < dt <= p.max_step_s
         rad = p.geometry.radians_per_tick
         wl, wr = (dl * rad / dt, dr * rad / dt) if good else (0.0, 0.0)
-        dgyro = self._gyro_heading_change(dt if good else 0.0)  # consumes this step's IMU frames either way
-        x, y, theta = self.odometry.update(dl, dr, dt if good else 0.0, dgyro if good else math.nan)
         if not good:
             self.stats.bad_steps += 1
-        # Control: one step per encoder frame.
         if self.mode != MODE_STOP and not self.command_fresh():
             self._stop()
         if self.mode == MODE_STOP or not good:
@@ -266,7 +275,20 @@ class BridgeNode(Node):
             c = self.controller.step_body(self.command[0], self.command[1], wl, wr, dt)
             duties, cmd_speeds = (c.duty_left, c.duty_right), (c.speed_cmd_left, c.speed_cmd_right)
         self._write_pwm(duties)
-        self._publish_state(msg, (dl, dr), (wl, wr), cmd_speeds, (x, y, theta))
+        self._pending = (msg, t_prev, dt, good, (dl, dr), (wl, wr), cmd_speeds)
+        # The board sends the IMU frame of the same instant after the encoders: wait for it,
+        # unless the board sends no IMU (none within 0.1 s), then do not delay the odometry.
+        if self._last_imu_utime is None or msg.utime - self._last_imu_utime > 100_000:
+            self._finish_step()
+
+    def _finish_step(self) -> None:
+        msg, t_prev, dt, good, dticks, speeds, cmd_speeds = self._pending
+        self._pending = None
+        t = int(msg.utime)
+        dgyro = self._gyro_heading_change(t_prev, t, dt) if good else math.nan
+        self._imu = [r for r in self._imu if r[0] > t]
+        x, y, theta = self.odometry.update(dticks[0], dticks[1], dt if good else 0.0, dgyro)
+        self._publish_state(msg, dticks, speeds, cmd_speeds, (x, y, theta))
 
     def _publish_state(self, enc, dticks, speeds, cmd_speeds, pose) -> None:
         utime = enc.utime
