@@ -231,3 +231,14 @@ def test_real_log_full_slam_beats_the_staff_slam():
     assert staff.errors.rms_position == pytest.approx(0.088, abs=0.003)  # the reference is kept intact
     assert ours.errors.count == 125
     assert ours.errors.rms_position < 0.088 and ours.errors.rms_heading < 0.172
+
+
+def test_replaying_a_replay_output_keeps_every_generation_apart(tmp_path):
+    src = write_log(tmp_path / "g.log", seconds=1.0)
+    first = replay(src, params=PARTICLES, progress=False)
+    second = replay(first.output_log, tmp_path / "g2_botlab.log", params=PARTICLES, progress=False)
+    channels = {e.channel for e in read_events(second.output_log)}
+    assert {"SLAM_POSE", "SLAM_POSE_REFERENCE", "SLAM_POSE_REFERENCE2"} <= channels
+    first_ours = [e.data for e in read_events(first.output_log) if e.channel == "SLAM_POSE"]
+    kept = [e.data for e in read_events(second.output_log) if e.channel == "SLAM_POSE_REFERENCE2"]
+    assert kept == first_ours  # the first replay's poses, untouched

@@ -200,6 +200,16 @@ class ReplayResult:
         return self.log_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
 
 
+def reference_names(slam_channels, log_channels: set[str]) -> dict[str, str]:
+    """Where the input's own SLAM channels go: CHANNEL_REFERENCE, or _REFERENCE2, 3... if the log already has those."""
+    for k in range(1, 100):
+        suffix = REFERENCE_SUFFIX + ("" if k == 1 else str(k))
+        names = {c: c + suffix for c in slam_channels}
+        if not set(names.values()) & log_channels:
+            return names
+    raise BotlabError("the log already holds 99 generations of *_REFERENCE channels")
+
+
 def _reference_offset(survey: LogSurvey, reference: str, lidar: str) -> tuple[int, str]:
     """Shift (us) putting the reference channel's utimes on the lidar's clock, and why."""
     ref, lid = survey.delays.get(reference), survey.delays.get(lidar)
@@ -287,7 +297,10 @@ def replay(
         notes.append(f"the log has no {profile.lidar}: nothing to do but copy events")
 
     slam_outputs = (profile.slam_pose, profile.slam_map, profile.slam_particles, profile.slam_status)
-    rename = {c: c + REFERENCE_SUFFIX for c in slam_outputs}
+    rename = reference_names(slam_outputs, set(survey.channels))
+    if any(not v.endswith(REFERENCE_SUFFIX) for v in rename.values()):
+        say("the log already holds *_REFERENCE channels (a replay output?): its SLAM channels are kept as "
+            + ", ".join(f"{k} -> {v}" for k, v in rename.items() if k in survey.channels))
     reference_channel = None
     if mode == SlamMode.MAPPING_ONLY or pose_channel:
         chosen = pose_channel or profile.true_pose
