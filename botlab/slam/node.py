@@ -148,6 +148,8 @@ def _pose_msg(utime: int, pose) -> pose2D_t:
     return msg
 
 
+MAX_SCAN_POSES_KEPT = 1_000_000
+
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid",
@@ -201,7 +203,8 @@ class SlamNode(Node):
         self._correction: tuple[int, tuple, tuple | None] | None = None  # (scan utime, SLAM pose, odometry pose)
         self._last_map_utime: int | None = None
         self._status_due = True
-        self.scan_poses: list[tuple[int, float, float, float]] = []  # (scan utime, x, y, theta), for replay/rms
+        # (scan utime, x, y, theta) of every processed scan, for replay and rms (the last ~55 h at 5 Hz)
+        self.scan_poses: deque[tuple[int, float, float, float]] = deque(maxlen=MAX_SCAN_POSES_KEPT)
 
     # ----------------------------------------------------------------- wiring
     def subscriptions(self) -> dict[str, Handler]:
