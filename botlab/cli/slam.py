@@ -60,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
     elif mode == SlamMode.LOCALIZATION_ONLY:
         raise BotlabError("--mode localization needs --map FILE.map")
     profile = get_profile(args.profile)
+    if lcm_url(args.url).startswith("memq"):
+        raise BotlabError("memq:// reaches only nodes inside one process; run botlab slam on udpm:// "
+                          "(or use botlab replay / the in-process runtime)")
     seconds = warm_up(params)
     print(f"botlab slam: {mode.name.lower()}, {params.num_particles} particles, {profile.name} channels "
           f"({profile.lidar} + {profile.odometry} in), kernels ready in {seconds:.2f} s, LCM {lcm_url(args.url)}",
@@ -79,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         # run_node has already shut the node down by then
         if not made:
             raise BotlabError(f"cannot open LCM at {lcm_url(args.url)}: {exc}") from None
+        print(f"botlab slam: LCM loop ended ({exc}; a Ctrl-C or SIGTERM inside lcm's wait looks like this)",
+              file=sys.stderr)
         node = made[0]
     c = node.counters()
     print(f"botlab slam: {c['scans_processed']} scans processed ({c['scans_malformed']} malformed, "
