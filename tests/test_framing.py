@@ -78,14 +78,17 @@ def test_wrong_payload_size_is_a_clear_error():
 
 # ---------------------------------------------------------------- stream construction
 
+_NO_FF = bytes(range(255)) + b"\xfe"  # translate table: 0xFF -> 0xFE
+
+
 def _random_payload(rnd: random.Random, size: int, allow_ff: bool = True) -> bytes:
-    hi = 255 if allow_ff else 254
-    return bytes(rnd.randint(0, hi) for _ in range(size))
+    data = rnd.randbytes(size)
+    return data if allow_ff else data.translate(_NO_FF)
 
 
 def _garbage(rnd: random.Random, n: int) -> bytes:
     """Random bytes with no 0xFF, so they can never start a frame."""
-    return bytes(rnd.randint(0, 254) for _ in range(n))
+    return rnd.randbytes(n).translate(_NO_FF)
 
 
 def _valid(rnd: random.Random) -> tuple[bytes, tuple[int, bytes]]:
@@ -149,7 +152,10 @@ def build_stream(rnd: random.Random, n_items: int):
     items.append(("garbage", _garbage(rnd, 300), None))
     for i in range(len(items) - 2, -1, -1):
         if items[i][0] == "truncated":
-            following = b"".join(b for _, b, _ in items[i + 1 :])[:200]
+            following, j = b"", i + 1
+            while len(following) < 200 and j < len(items):  # the tail garbage makes 200 always reachable
+                following += items[j][1]
+                j += 1
             items[i] = ("truncated", _truncated(rnd, following), None)
     expected = {"header": 0, "payload": 0, "unknown": 0, "wrong_size": 0, "truncated": 0}
     frames = []
@@ -208,6 +214,7 @@ def test_arbitrary_bytes_never_crash_and_bytes_are_conserved(data, chunk):
     assert dec.pending == 0
 
 
+@pytest.mark.slow
 def test_megabytes_of_structured_noise():
     rnd = random.Random(4)
     stream, frames, expected = build_stream(rnd, 40_000)
