@@ -182,6 +182,8 @@ def evaluate_tracks(
         raise BotlabError("--clock scan needs LIDAR scans in the log; use --clock event or utime")
     rt, rp, rhow = _timed(reference, clock, scans, align, is_reference=True)
     et, ep, ehow = _timed(estimate, clock, scans, align)
+    if clock is ClockChoice.SCAN and "scans' logger" not in ehow + rhow:
+        clock = ClockChoice.EVENT  # nothing was placed on scans: say so
     if clock is ClockChoice.UTIME and align is Alignment.SEARCH:
         offset_us += search_offset(rt, rp, et, ep, max_gap_us)
         ehow += f" {offset_us / 1000:+.1f} ms (searched: the shift with the least position RMS)"
