@@ -64,7 +64,7 @@ def _run(node, board, t0, t1, step=5000, hook=None):
     return t
 
 
-def test_watchdog_stops_motors_within_half_a_second_of_the_last_command():
+def test_watchdog_stops_motors_within_half_a_second_of_the_last_command(capsys):
     board = FakeBoard()
     node = BridgeNode(RecordingBus(), board)
     last_cmd = None
@@ -84,6 +84,10 @@ def test_watchdog_stops_motors_within_half_a_second_of_the_last_command():
     assert min(zero_after) <= last_cmd + 500_000
     assert node.stats.watchdog_stops == 1
     assert abs(board.speed[0]) < 0.05 and abs(board.speed[1]) < 0.05
+    with capsys.disabled():
+        print(f"\nwatchdog: last command at {last_cmd / 1e6:.3f} s, last non-zero PWM frame at "
+              f"{max(t for t, _, _ in moving) / 1e6:.3f} s, first zero frame at {min(zero_after) / 1e6:.3f} s "
+              f"({(min(zero_after) - last_cmd) / 1e3:.0f} ms after the last command)")
 
 
 def test_watchdog_with_a_silent_board_still_writes_zero():

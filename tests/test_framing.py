@@ -215,7 +215,7 @@ def test_arbitrary_bytes_never_crash_and_bytes_are_conserved(data, chunk):
 
 
 @pytest.mark.slow
-def test_megabytes_of_structured_noise():
+def test_megabytes_of_structured_noise(capsys):
     rnd = random.Random(4)
     stream, frames, expected = build_stream(rnd, 40_000)
     assert len(stream) > 1_000_000
@@ -223,6 +223,8 @@ def test_megabytes_of_structured_noise():
     got = _feed_in_chunks(dec, stream, rnd, 4096)
     _check(stream, frames, expected, dec, got)
     assert len(frames) > 5000
+    with capsys.disabled():
+        print(f"\n{len(stream)} bytes, {len(frames)} valid frames, expected {expected}; got {dec.counters}")
 
 
 # ---------------------------------------------------------------- unrestricted random bytes
@@ -271,7 +273,7 @@ def reference_decode(stream: bytes, known: set[int], sizes: dict[int, int]):
     return frames, counts
 
 
-def test_megabytes_of_random_bytes_mixed_with_frames_match_reference():
+def test_megabytes_of_random_bytes_mixed_with_frames_match_reference(capsys):
     rnd = random.Random(11)
     parts, inserted = [], []
     total = 0
@@ -302,6 +304,9 @@ def test_megabytes_of_random_bytes_mixed_with_frames_match_reference():
     assert c.bad_header_checksum > 100 and c.bad_payload_checksum + c.truncated > 10
     dec.flush()
     assert c.bytes_skipped + sum(len(p) + 8 for _, p in got) == len(stream)
+    with capsys.disabled():
+        print(f"\n{len(stream)} bytes, {len(inserted)} valid frames inserted, {len(got)} decoded; counters "
+              f"(= reference decoder): {c}")
 
 
 def test_resync_after_garbage_and_split_frame():
