@@ -151,20 +151,27 @@ def save_calibration(cal: Calibration, path: str | Path, comment: str = "") -> N
     tmp.replace(path)  # never leave a half-written calibration
 
 
+def validate_calibration(cal: Calibration, where: str) -> None:
+    """BotlabError unless all coefficients are finite and the polarities are two of +1 / -1."""
+    from botlab.errors import BotlabError
+
+    for name in ("left", "right"):
+        w = getattr(cal, name)
+        values = [getattr(w, f.name) for f in dataclasses.fields(WheelCalibration)]
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise BotlabError(f"{where}: [calibration.{name}] needs finite pos_slope, "
+                              "pos_intercept, neg_slope and neg_intercept")
+    for key in ("motor_polarity", "encoder_polarity"):
+        v = getattr(cal, key)
+        if len(v) != 2 or any(p not in (1, -1) for p in v):
+            raise BotlabError(f"{where}: {key} must be two of 1 / -1, got {v}")
+
+
 def load_calibration(path: str | Path | None) -> Calibration:
     """The [calibration] table of a TOML file (defaults when None); BotlabError when malformed."""
     from botlab.config import load_section
     from botlab.errors import BotlabError
 
     cal = load_section(Calibration, path, "calibration")
-    for name in ("left", "right"):
-        w = getattr(cal, name)
-        values = [getattr(w, f.name) for f in dataclasses.fields(WheelCalibration)]
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
-            raise BotlabError(f"calibration file {path}: [calibration.{name}] needs finite pos_slope, "
-                              "pos_intercept, neg_slope and neg_intercept")
-    for key in ("motor_polarity", "encoder_polarity"):
-        v = getattr(cal, key)
-        if len(v) != 2 or any(p not in (1, -1) for p in v):
-            raise BotlabError(f"calibration file {path}: {key} must be two of 1 / -1, got {v}")
+    validate_calibration(cal, f"calibration file {path}")
     return cal

@@ -283,3 +283,20 @@ def test_cli_calibrate_from_a_log_without_wheel_ctrl(tmp_path):
     assert r.returncode == 2 and "no MBOT_WHEEL_CTRL" in r.stderr
     r = _botlab("calibrate", "--from-log", str(tmp_path / "missing.log"))
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_bridge_config_with_a_partial_calibration_table_is_refused(tmp_path):
+    from botlab.cli.bridge import load_params
+
+    cfg = tmp_path / "bridge.toml"
+    cfg.write_text("[bridge.calibration.left]\npos_slope = 0.08\n")
+
+    class Args:
+        config = str(cfg)
+        calibration = None
+        lowpass_hz = None
+        no_feed_forward = False
+        no_gyrodometry = False
+
+    with pytest.raises(BotlabError, match="needs finite"):
+        load_params(Args)
