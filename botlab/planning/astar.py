@@ -112,25 +112,45 @@ class Planner:
         self.width, self.height = dg.width, dg.height
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
-        per_meter = cost_per_meter(dg.distances, self.params)
-        self.safe = np.isfinite(per_meter)  # (height, width) cells the robot may occupy
-        self.cost_flat = (per_meter * self.mpc).ravel()  # cost of entering each cell with a straight step
-        self.pw = self.width + 2
-        self.cost_padded = kern.pad_grid(per_meter * self.mpc)
-        self._work = SearchWork(len(self.cost_padded))
-        # connected regions of safe cells (8-connected, like the search): different regions -> unreachable at once
-        import cv2
-
-        _, labels = cv2.connectedComponents(self.safe.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-        self.region_flat = labels.ravel()
         self.safe_threshold = self.params.robot_radius + SAFETY_EPS
+        p = self.params
+        self.pw = self.width + 2
+        # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
+        self.cost_padded = kern.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
+                                          p.robot_radius,
+                                          p.max_distance_with_cost, p.obstacle_cost_weight,
+                                          p.distance_cost_exponent, self.mpc)
+        self._work = SearchWork(len(self.cost_padded))
+        self._regions = None
+        self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
+            np.asarray(grid_or_distances.cells) > 0).ravel()
+
+    @property
+    def cost_flat(self) -> np.ndarray:
+        """Unpadded flat step costs (a copy): for checks and comparisons."""
+        return self.cost_padded.reshape(self.height + 2, self.pw)[1:-1, 1:-1].ravel()
+
+    @property
+    def safe(self) -> np.ndarray:
+        """(height, width) bool: cells the robot may occupy."""
+        return np.isfinite(self.cost_padded.reshape(self.height + 2, self.pw)[1:-1, 1:-1])
+
+    @property
+    def region_flat(self) -> np.ndarray:
+        """Labels of the 8-connected regions of safe cells (computed on first use): unreachable goals fail at once."""
+        if self._regions is None:
+            import cv2
+
+            _, labels = cv2.connectedComponents(self.safe.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+            self._regions = labels.ravel()
+        return self._regions
 
     def padded_index(self, cx: int, cy: int) -> int:
         return (cy + 1) * self.pw + cx + 1
 
     # --- queries ---------------------------------------------------------------------------
     def is_safe_cell(self, cx: int, cy: int) -> bool:
-        return self.dgrid.in_bounds(cx, cy) and self.dist_flat[cy * self.width + cx] > self.safe_threshold
+        return self.dgrid.in_bounds(cx, cy) and bool(self.cost_padded[self.padded_index(cx, cy)] < math.inf)
 
     def is_safe_xy(self, x: float, y: float) -> bool:
         cx, cy = self.dgrid.world_to_cell(x, y)
@@ -155,6 +175,40 @@ class Planner:
     def path_cost(self, cells) -> float:
         """Cost of a cell path under this planner's cost (diagonal steps sqrt 2): for checks and comparisons."""
         return cell_path_cost(self.cost_flat, self.width, cells, SQRT2)
+
+    def sweep(self, start_cell: tuple[int, int]) -> int:
+        """One exact Dijkstra sweep (bucket queue) from start_cell; returns the cells settled.
+
+        Read the costs with swept_costs(); the parent tree stays in the work arrays for
+        swept_path(), until the next search.
+        """
+        w = self._work
+        gen = w.next_gen()
+        self._swept_gen = gen
+        if not self.is_safe_cell(*start_cell):
+            return 0
+        # bucket width: the cheapest step (one cell at cost 1 per meter); enough buckets for the dearest diagonal
+        delta = self.mpc
+        dearest = self.mpc * (1.0 + max(0.0, self.params.obstacle_cost_weight)) * SQRT2
+        nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
+        settled = kern.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
+                                        w.g, w.parent, w.pos, w.items, w.stamp, gen)
+        self._swept_gen = gen
+        return settled
+
+    def swept_costs(self, x0: int = 0, y0: int = 0, x1: int | None = None, y1: int | None = None) -> np.ndarray:
+        """Costs of the last sweep on cells [y0:y1, x0:x1] (+inf where not reached); all cells by default."""
+        x1 = self.width if x1 is None else x1
+        y1 = self.height if y1 is None else y1
+        w = self._work
+        shape = (self.height + 2, self.pw)
+        g = w.g.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
+        reached = w.stamp.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1] == 2 * self._swept_gen + 1
+        return np.where(reached, g, np.inf)
+
+    def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
+        """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""
+        return kern.trace_back(self._work.parent, self.padded_index(*cell), self.pw)
 
     # --- planning --------------------------------------------------------------------------
     def plan(self, start_xy, goal_xy, goal_theta: float | None = None, prune: bool = True) -> PlanResult:

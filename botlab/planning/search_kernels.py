@@ -319,3 +319,146 @@ def prune_path(cells_x, cells_y, dist, width, radius, tolerance, cap, min_spacin
         out[k] = keep[m - 1]
         k += 1
     return out[:k]
+
+
+@njit(cache=True)
+def dijkstra_buckets(step_cost, pw, start, diag_factor, delta, nbuckets, g, parent, nxt, prv, stamp, gen):
+    """Exact Dijkstra sweep with a bucket queue (Dinitz): bucket width `delta` <= the cheapest step.
+
+    A cell in the bucket being emptied cannot be improved by another cell of the same
+    bucket (that would add at least delta), so each bucket's cells are final in any
+    order: O(1) per queue operation instead of a heap's O(log n). Cells live in
+    doubly-linked lists (nxt/prv) so an improvement moves a cell between buckets.
+    `nbuckets` must be a power of two above (max step cost * diag_factor) / delta + 1
+    (a mask, not a division, picks the bucket). Results as dijkstra().
+    """
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DY[k] * pw + DX[k]
+    head = np.full(nbuckets, -1, np.int64)
+    mask = nbuckets - 1
+    inv = 1.0 / delta
+    open_mark = 2 * gen
+    closed_mark = open_mark + 1
+    stamp[start] = open_mark
+    g[start] = 0.0
+    parent[start] = -1
+    nxt[start] = -1
+    prv[start] = -1
+    head[0] = start
+    queued = 1
+    settled = 0
+    k = 0
+    while queued > 0:
+        b = k & mask
+        while head[b] >= 0:
+            cur = head[b]
+            nh = nxt[cur]
+            head[b] = nh
+            if nh >= 0:
+                prv[nh] = -1
+            stamp[cur] = closed_mark
+            queued -= 1
+            settled += 1
+            gc = g[cur]
+            for q in range(8):
+                nb = cur + off[q]
+                c = step_cost[nb]
+                if not c < np.inf:
+                    continue
+                s = stamp[nb]
+                if s == closed_mark:
+                    continue
+                if q >= 4:
+                    c *= diag_factor
+                ng = gc + c
+                if s == open_mark:
+                    if ng >= g[nb]:
+                        continue
+                    # unlink from its current bucket
+                    p = prv[nb]
+                    n2 = nxt[nb]
+                    if p >= 0:
+                        nxt[p] = n2
+                    else:
+                        head[np.int64(g[nb] * inv) & mask] = n2
+                    if n2 >= 0:
+                        prv[n2] = p
+                else:
+                    stamp[nb] = open_mark
+                    queued += 1
+                g[nb] = ng
+                parent[nb] = cur
+                nbk = np.int64(ng * inv) & mask
+                h0 = head[nbk]
+                nxt[nb] = h0
+                prv[nb] = -1
+                if h0 >= 0:
+                    prv[h0] = nb
+                head[nbk] = nb
+        k += 1
+    return settled
+
+
+@njit(cache=True)
+def cost_grid(dist, safe_threshold, radius, max_cost_distance, weight, exponent, meters_per_cell):
+    """Padded flat step costs (meters x cost per meter; +inf forbidden or border) from (height, width) distances.
+
+    Cost per meter: 1 + weight * ((max - d) / (max - radius)) ** exponent where d < max; +inf where d <= safe_threshold.
+    """
+    h, w = dist.shape
+    pw = w + 2
+    out = np.full((h + 2) * pw, np.inf)
+    span = max_cost_distance - radius
+    for y in range(h):
+        row = (y + 1) * pw + 1
+        for x in range(w):
+            d = dist[y, x]
+            if d <= safe_threshold:
+                continue
+            c = 1.0
+            if d < max_cost_distance and span > 0.0 and weight > 0.0:
+                frac = (max_cost_distance - d) / span
+                if frac > 1.0:
+                    frac = 1.0
+                c += weight * (frac if exponent == 1.0 else frac ** exponent)
+            out[row + x] = c * meters_per_cell
+    return out
+
+
+@njit(cache=True)
+def frontier_cells(cells):
+    """uint8 (height, width): free cells (< 0) with an unknown (== 0) 8-neighbour inside the map,
+    and the bounding box (x0, y0, x1, y1), exclusive ends, of those cells (x1 = 0 when there are none)."""
+    h, w = cells.shape
+    out = np.zeros((h, w), np.uint8)
+    x0 = w
+    y0 = h
+    x1 = 0
+    y1 = 0
+    for y in range(h):
+        for x in range(w):
+            if cells[y, x] >= 0:
+                continue
+            found = False
+            for dy in range(-1, 2):
+                yy = y + dy
+                if yy < 0 or yy >= h:
+                    continue
+                for dx in range(-1, 2):
+                    xx = x + dx
+                    if 0 <= xx < w and cells[yy, xx] == 0:
+                        found = True
+                        break
+                if found:
+                    break
+            if found:
+                out[y, x] = 1
+                if x < x0:
+                    x0 = x
+                if x + 1 > x1:
+                    x1 = x + 1
+                if y < y0:
+                    y0 = y
+                y1 = y + 1
+    return out, x0, y0, x1, y1
