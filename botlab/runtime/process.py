@@ -74,12 +74,7 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
             now = wall_utime()
             wait_ms = max(0, (next_tick - now) // 1000)
             try:
-                try:
                 lc.handle_timeout(int(min(wait_ms, 50)))
-            except OSError:
-                # A signal (Ctrl-C, SIGTERM) interrupted LCM's wait: the flag set by
-                # the handler ends the loop on the next check.
-                continue
                 errors = 0
             except OSError:
                 # a signal interrupting the wait (EINTR) raises before its handler has run:
