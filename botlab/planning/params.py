@@ -40,14 +40,26 @@ class FrontierParams:
     """When no cell of a region is safe, look this far (m) around it for a safe, reachable target."""
 
 
+def _explorer_planner() -> PlannerParams:
+    return PlannerParams(robot_radius=0.15)
+
+
 @dataclass(frozen=True)
 class ExplorerParams:
-    planner: PlannerParams = field(default_factory=PlannerParams)
+    planner: PlannerParams = field(default_factory=_explorer_planner)
+    """Planner for exploring: radius 0.15 m, a margin over the MBot's 0.1 m for tracking error and the
+    half-cell error of a rasterised wall (the original explorer planned with a larger radius than its test)."""
     frontiers: FrontierParams = field(default_factory=FrontierParams)
     goal_tolerance: float = 0.05
     """A goal counts as reached within this distance (m); returning home must end within 5 cm."""
     frontier_reached_distance: float = 0.15
     """A frontier goal counts as reached (and is dropped) within this distance (m)."""
+    frontier_keep_radius: float = 0.3
+    """A frontier goal is kept while frontier cells remain within this distance (m) of it."""
+    blacklist_radius: float = 0.25
+    """Frontier targets within this distance (m) of a blacklisted one are skipped."""
+    escape_radius: float = 0.3
+    """When the robot's cell is unsafe, plan from the nearest safe cell within this distance (m)."""
     replan_period_us: int = 1_000_000
     """How often the current path is re-checked against the newest map (us of message time)."""
     stuck_timeout_us: int = 30_000_000
