@@ -82,7 +82,8 @@ def drive(node: SlamNode, seconds: float, start_us: int = T0, clockwise: bool = 
 
 def make_node(mode="full", particles=100, **kw) -> tuple[SlamNode, RecordingBus]:
     bus = RecordingBus()
-    node = SlamNode(bus, SlamParams(num_particles=particles), kw.pop("profile", F24), mode,
+    # the scans here are instantaneous (every ray at utime, the robot where truth() says): no ray-time spreading
+    node = SlamNode(bus, SlamParams(num_particles=particles, synthetic_scan_duration_us=0), kw.pop("profile", F24), mode,
                     initial_pose=truth(T0), **kw)
     return node, bus
 
@@ -162,13 +163,17 @@ def test_clockwise_scans_are_detected_and_map_like_counter_clockwise_ones():
     drive(ccw, 1.0)
     drive(cw, 1.0, clockwise=True)
     assert ccw.lidar_clockwise is False and cw.lidar_clockwise is True
-    same = np.mean(ccw.core.grid.cells == cw.core.grid.cells)
+    # compared by class (occupied / free / unknown): float32 thetas move ray ends by ~1e-7 m, which
+    # the continuous (sub-cell) likelihood and resampling turn into mm pose differences and so
+    # different miss counts in free cells, not different classes
+    cls = lambda node: np.sign(node.core.grid.cells)  # noqa: E731
+    same = np.mean(cls(ccw) == cls(cw))
     assert ccw.core.grid.counts()["occupied"] > 50
     assert same > 0.995  # float32 thetas round a few rays into neighbouring cells
     # forcing the wrong direction mirrors the scan: a visibly different map
     wrong, _ = make_node(node_params=SlamNodeParams(lidar_direction="ccw"))
     drive(wrong, 1.0, clockwise=True)
-    assert np.mean(wrong.core.grid.cells == ccw.core.grid.cells) < same - 0.005
+    assert np.mean(cls(wrong) == cls(ccw)) < same - 0.005
 
 
 def test_mode_switch_by_system_reset(tmp_path):

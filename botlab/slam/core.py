@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from botlab.geometry import compose, relative
 from botlab.maps import OccupancyGrid
 from botlab.slam.action_model import ActionModel
 from botlab.slam.mapping import Mapper
@@ -80,6 +81,7 @@ class SlamCore:
 
     def _reset_pose(self, pose) -> None:
         self._pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+        self._anchor = None
         self._particles.set_all(self._pose, self.rng, self.params.initial_spread_xy, self.params.initial_spread_theta)
         self.action.reset()
         self.w_slow = self.w_fast = 0.0
@@ -88,6 +90,7 @@ class SlamCore:
         """Switch mode at run time (MBOT_SYSTEM_RESET). A given map replaces ours; retain_pose=False
         restarts at (0, 0, 0), and in a mapping mode without a given map also restarts the map."""
         self.mode = SlamMode(mode)
+        self._anchor = None
         if map_grid is not None:
             self._grid = map_grid.copy()
             self._map_has_data = True
@@ -112,6 +115,7 @@ class SlamCore:
         self._sample_free(np.arange(n))
         self._particles.weight[:] = 1.0 / n
         self.action.reset()
+        self._anchor = None
         self._pose = self._particles.estimate(1.0)
 
     def _sample_free(self, idx: np.ndarray) -> None:
@@ -177,6 +181,7 @@ class SlamCore:
         x1 = pose[0] + c * ex - s * ey
         y1 = pose[1] + s * ex + c * ey
         box = self.mapper.update(self._grid, x0, y0, x1, y1, hit)
+        self.field.add_hits(self._grid, x1[hit], y1[hit])
         self.field.update(self._grid, box)
         self.timings["mapping"] += time.perf_counter() - t0
         self._map_has_data = True
@@ -276,6 +281,15 @@ class SlamCore:
 
         if moved:
             self._filter_update(ex, ey, hit)
+            self._anchor = (self._pose, self.action.prev)
+        elif have_odom and self.action.prev is not None:
+            # below the motion thresholds: the last estimate plus the odometry since it (the scan is
+            # mapped where the robot is, not where it was at the last filter update)
+            if self._anchor is None:
+                self._anchor = (self._pose, self.action.prev)
+            else:
+                p = compose(self._anchor[0], relative(self._anchor[1], odom_ref))
+                self._pose = (float(p[0]), float(p[1]), float(p[2]))
         if mode == SlamMode.FULL_SLAM:
             self._map_scan(self._pose, rx, ry, ex, ey, hit)
         st["scans_processed"] += 1

@@ -70,6 +70,9 @@ class SlamParams:
     waking threads on a loaded 2-core machine costs milliseconds; measured by `botlab bench slam`)."""
     interpolate_likelihood: bool = False
     """Bilinear interpolation of the likelihood table (smoother scores, ~2x slower)."""
+    subcell_likelihood: bool = True
+    """Score the exact distance from each ray end to the mean hit point of the nearest occupied cell
+    (sub-cell precision; False: the cell-centre distance table, quantised to meters_per_cell)."""
 
     # --- particle injection (augmented MCL, localization on a given map) ---
     alpha_slow: float = 0.05
@@ -102,7 +105,8 @@ class SlamParams:
     # --- moving laser scan ---
     synthetic_scan_duration_us: int = 100_000
     """When > 0 and a scan's ray times span under 1 ms (the 2017 logs stamp every ray alike),
-    spread its rays evenly over this duration for the moving-laser correction."""
+    spread its rays evenly over this duration for the moving-laser correction. F23+ scans
+    (RPLidar, the simulator) carry real per-ray times spanning the scan and are never spread."""
     synthetic_scan_ends_at_utime: bool = True
     """With synthetic ray times: the scan's utime is its last ray (True) or its first (False)."""
 

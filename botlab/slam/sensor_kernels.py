@@ -88,3 +88,53 @@ def score_particles_bilinear_serial(px, py, ptheta, ex, ey, table, ox, oy, inv_r
     """score_particles_bilinear on one thread."""
     for i in range(px.size):
         out[i] = _bilinear(px[i], py[i], ptheta[i], ex, ey, table, ox, oy, inv_res, floor_ll)
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2, floor_ll):
+    height, width = nearest.shape
+    c = math.cos(ptheta)
+    s = math.sin(ptheta)
+    bx = (px - ox) * inv_res
+    by = (py - oy) * inv_res
+    cr = c * inv_res
+    sr = s * inv_res
+    acc = 0.0
+    for j in range(ex.size):
+        fx = bx + cr * ex[j] - sr * ey[j]
+        fy = by + sr * ex[j] + cr * ey[j]
+        if fx >= 0.0 and fy >= 0.0 and fx < width and fy < height:
+            k = nearest[int(fy), int(fx)]
+            if k >= 0:
+                dx = fx - mean_x[k]
+                dy = fy - mean_y[k]
+                d2 = dx * dx + dy * dy
+                acc += coef * (d2 if d2 < clip2 else clip2)
+            else:
+                acc += floor_ll
+        else:
+            acc += floor_ll
+    return acc
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def score_particles_subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
+                            floor_ll, out):
+    """out[i] = sum over rays of coef * min(d^2, clip2), d (cells) from the ray's end point to the
+    obstacle point (mean hit position) of the occupied cell nearest to the end point's cell.
+
+    nearest[cy, cx] is the flat index of that occupied cell (-1: none within the clip distance:
+    floor_ll); mean_x/mean_y (flat, cell units) its obstacle point. Parallel over particles.
+    """
+    for i in numba.prange(px.size):
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
+                          floor_ll)
+
+
+@numba.njit(cache=True, fastmath=True)
+def score_particles_subcell_serial(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
+                                   floor_ll, out):
+    """score_particles_subcell on one thread."""
+    for i in range(px.size):
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
+                          floor_ll)

@@ -5,6 +5,15 @@ occupied cell clipped at sensor_max_distance (cv2.distanceTransform, exact L2). 
 map changes only the window around the cells whose classification flipped is recomputed:
 a distance clipped at R depends only on obstacles within R, so recomputing a window
 grown by 2R and writing back the part grown by R is exact.
+
+Sub-cell model (SlamParams.subcell_likelihood, the default): a cell-centre distance is
+quantised to the 5 cm cells, so the score is flat over a cell and the filter random-walks
+by a few cm (measured in the simulator with perfect odometry: python -m botlab.slam.simcheck).
+So each occupied cell also keeps the mean position of the ray end points that hit it (the
+wall's true place inside the cell), each cell the index of its nearest occupied cell
+(cv2.distanceTransformWithLabels, recomputed in the same windows as the table), and a ray
+scores -0.5 (d / sigma)^2 with d the exact distance from its end point to that mean point.
+A map given from a file has no hits: its obstacle points are the cell centres.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import numpy as np
 from botlab.slam.params import SlamParams
 from botlab.slam.sensor_kernels import (
     score_particles, score_particles_bilinear, score_particles_bilinear_serial, score_particles_serial,
+    score_particles_subcell, score_particles_subcell_serial,
 )
 
 
@@ -28,6 +38,13 @@ class LikelihoodField:
         self.full_rebuilds = 0
         self.partial_rebuilds = 0
         self.floor_ll = -0.5 * (params.sensor_max_distance / params.sensor_sigma) ** 2
+        # sub-cell model: nearest occupied cell (flat index, -1 none) and each cell's obstacle point
+        self.nearest: np.ndarray | None = None
+        self.mean_x: np.ndarray | None = None  # flat float32, cell units (cell centre when no hits)
+        self.mean_y: np.ndarray | None = None
+        self._hit_sx: np.ndarray | None = None  # flat float64 sums of hit offsets inside the cell
+        self._hit_sy: np.ndarray | None = None
+        self._hit_n: np.ndarray | None = None
 
     def _ll(self, dist_cells: np.ndarray) -> np.ndarray:
         d = np.minimum(dist_cells * self.meters_per_cell, self.params.sensor_max_distance)
@@ -48,7 +65,56 @@ class LikelihoodField:
             self.table = np.full(grid.cells.shape, self.floor_ll, dtype=np.float32)
         else:
             self.table = self._ll(self._distances(occupied)).astype(np.float32)
+        if self.params.subcell_likelihood:
+            self._reset_hits(grid.cells.shape)
+            self.nearest = self._labels(occupied, 0, 0, grid.cells.shape[1])
         self.full_rebuilds += 1
+
+    def _reset_hits(self, shape) -> None:
+        h, w = shape
+        n = h * w
+        cy, cx = np.divmod(np.arange(n, dtype=np.int64), w)
+        self.mean_x = (cx + 0.5).astype(np.float32)
+        self.mean_y = (cy + 0.5).astype(np.float32)
+        self._hit_sx = np.zeros(n)
+        self._hit_sy = np.zeros(n)
+        self._hit_n = np.zeros(n)
+
+    def _label_radius(self) -> float:
+        """Cells farther than this (cell units) from every occupied cell centre score the floor."""
+        return self.params.sensor_max_distance / self.meters_per_cell + 1.0
+
+    def _labels(self, occupied: np.ndarray, x0: int, y0: int, full_width: int) -> np.ndarray:
+        """Flat index (in the full grid) of the nearest occupied cell of each cell of the window at (x0, y0)."""
+        if not occupied.any():
+            return np.full(occupied.shape, -1, dtype=np.int32)
+        src = np.where(occupied, 0, 255).astype(np.uint8)
+        dist, labels = cv2.distanceTransformWithLabels(src, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
+        oy, ox = np.nonzero(occupied)  # row-major: label k (1-based) is the k-th zero pixel
+        flat = ((oy + y0) * full_width + (ox + x0)).astype(np.int32)
+        out = flat[labels - 1]
+        out[dist > self._label_radius()] = -1
+        return out
+
+    def add_hits(self, grid, x, y) -> None:
+        """Accumulate ray end points (world frame) into their cells' obstacle points (sub-cell model)."""
+        if not self.params.subcell_likelihood or self._hit_n is None or x.size == 0:
+            return
+        inv = 1.0 / self.meters_per_cell
+        fx = (np.asarray(x, dtype=np.float64) - self.origin_x) * inv
+        fy = (np.asarray(y, dtype=np.float64) - self.origin_y) * inv
+        h, w = grid.cells.shape
+        ok = (fx >= 0) & (fy >= 0) & (fx < w) & (fy < h)
+        fx, fy = fx[ok], fy[ok]
+        ix, iy = fx.astype(np.int64), fy.astype(np.int64)
+        flat = iy * w + ix
+        np.add.at(self._hit_sx, flat, fx - ix)
+        np.add.at(self._hit_sy, flat, fy - iy)
+        np.add.at(self._hit_n, flat, 1.0)
+        cells = np.unique(flat)
+        n = self._hit_n[cells]
+        self.mean_x[cells] = (cells % w + self._hit_sx[cells] / n).astype(np.float32)
+        self.mean_y[cells] = (cells // w + self._hit_sy[cells] / n).astype(np.float32)
 
     def update(self, grid, box) -> None:
         """Recompute the table around box (minx, miny, maxx, maxy) of cells whose occupancy flipped."""
@@ -58,7 +124,7 @@ class LikelihoodField:
         minx, miny, maxx, maxy = (int(v) for v in box)
         if maxx < minx:
             return
-        r = int(np.ceil(self.params.sensor_max_distance / self.meters_per_cell)) + 1
+        r = int(np.ceil(self.params.sensor_max_distance / self.meters_per_cell)) + 2
         h, w = grid.cells.shape
         ax0, ay0 = max(minx - 2 * r, 0), max(miny - 2 * r, 0)
         ax1, ay1 = min(maxx + 2 * r + 1, w), min(maxy + 2 * r + 1, h)
@@ -70,6 +136,12 @@ class LikelihoodField:
         bx0, by0 = max(minx - r, 0), max(miny - r, 0)
         bx1, by1 = min(maxx + r + 1, w), min(maxy + r + 1, h)
         self.table[by0:by1, bx0:bx1] = ll[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
+        if self.params.subcell_likelihood:
+            if self.nearest is None or self.nearest.shape != grid.cells.shape:
+                self.rebuild(grid)
+                return
+            lab = self._labels(occupied, ax0, ay0, w)
+            self.nearest[by0:by1, bx0:bx1] = lab[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
         self.partial_rebuilds += 1
 
     def score(self, x, y, theta, ex, ey, out=None) -> np.ndarray:
@@ -79,6 +151,13 @@ class LikelihoodField:
         if out is None:
             out = np.empty(x.size, dtype=np.float64)
         parallel = x.size * ex.size >= self.params.parallel_min_work
+        if self.params.subcell_likelihood and self.nearest is not None:
+            kernel = score_particles_subcell if parallel else score_particles_subcell_serial
+            clip = self.params.sensor_max_distance / self.meters_per_cell
+            coef = -0.5 * (self.meters_per_cell / self.params.sensor_sigma) ** 2
+            kernel(x, y, theta, ex, ey, self.nearest, self.mean_x, self.mean_y, self.origin_x, self.origin_y,
+                   1.0 / self.meters_per_cell, coef, clip * clip, self.floor_ll, out)
+            return out
         if self.params.interpolate_likelihood:
             kernel = score_particles_bilinear if parallel else score_particles_bilinear_serial
         else:
