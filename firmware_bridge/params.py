@@ -98,7 +98,10 @@ class BridgeParams:
     odometry: OdometryParams = field(default_factory=OdometryParams)
     calibration: Calibration = field(default_factory=Calibration)
     command_timeout_s: float = 0.5  # motors to zero when no drive command for this long
-    timesync_period_s: float = 1.0  # MBOT_TIMESYNC to the board (the firmware stops after 1 s without)
+    # MBOT_TIMESYNC to the board, about 1 Hz (COMPAT.md). Not exactly 1.0 s: the firmware cuts the
+    # motors when none arrived for over 1 s, so an exact 1 s period trips it whenever a timesync is a
+    # millisecond late (serial or scheduling jitter). 0.9 s leaves 100 ms of margin.
+    timesync_period_s: float = 0.9
     reconnect_period_s: float = 0.5  # how often to try reopening a lost port
     max_step_s: float = 0.25  # encoder steps longer than this (a stall) do not run the controller
     baudrate: int = 115200

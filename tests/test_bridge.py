@@ -125,13 +125,13 @@ def test_raw_mode_passes_pwm_through_every_encoder_frame_and_clamps():
     assert len(board.pwm_log) > 15  # once per command and once per encoder frame (50 Hz)
 
 
-def test_timesync_at_one_hertz():
+def test_timesync_at_about_one_hertz_inside_the_firmware_timeout():
     board = FakeBoard()
     node = BridgeNode(RecordingBus(), board)
-    _run(node, board, 0, 10_000_000)
+    _run(node, board, 0, 9_000_000)
     assert 10 <= len(board.timesyncs) <= 11
     gaps = [b - a for a, b in zip(board.timesyncs, board.timesyncs[1:])]
-    assert all(abs(g - 1_000_000) <= 5_000 for g in gaps)
+    assert all(abs(g - 900_000) <= 5_000 for g in gaps)  # < the firmware's 1 s, with margin for jitter
 
 
 def test_shutdown_writes_zero():

@@ -99,3 +99,63 @@ def test_bridge_and_sim_as_processes_over_a_pty_driven_over_lcm(tmp_path):
     assert result["max_pwm_during"] > 0.2
     assert result["max_pwm_after"] == 0.0, result  # watchdog: zero duty 0.7 s after the last command
     assert abs(true[0] - result["true_mid"][0]) < 0.01, result  # and the robot is standing still
+
+
+CTRL_C_DRIVER = textwrap.dedent('''
+    import sys, time, lcm
+    from botlab.msgs.mbot_lcm_msgs import twist2D_t
+    lc = lcm.LCM(sys.argv[1])
+    seen = []
+    lc.subscribe("MBOT_ODOMETRY", lambda c, d: seen.append(1))
+    deadline = time.time() + 40
+    while not seen and time.time() < deadline:
+        lc.handle_timeout(50)
+    cmd = twist2D_t(); cmd.vx = 0.25
+    t0 = time.time()
+    while time.time() < t0 + 8.0:  # keeps commanding: only the bridge's exit can stop the motors
+        lc.publish("MBOT_VEL_CMD", cmd.encode())
+        if time.time() > t0 + 1.5:
+            open(sys.argv[2], "w").close()  # tell the script the robot is driving
+        time.sleep(0.05)
+''')
+
+CTRL_C_SCRIPT = r'''
+set -e
+ip link set lo up
+ip route add 224.0.0.0/4 dev lo
+URL='udpm://239.255.76.67:7667?ttl=0'
+PY="$1"; DRIVER="$2"; OUT="$3"
+$PY -m botlab sim --world arena --no-lidar --speed 1 --lcm-url "$URL" --status 0 > "$OUT/sim.out" 2> "$OUT/sim.err" &
+SIM=$!
+for i in $(seq 100); do grep -q '^pty: ' "$OUT/sim.out" 2>/dev/null && break; sleep 0.1; done
+PTY=$(sed -n 's/^pty: //p' "$OUT/sim.out")
+$PY -m botlab bridge --port "$PTY" --lcm-url "$URL" --status 0 2> "$OUT/bridge.err" &
+BRIDGE=$!
+$PY "$DRIVER" "$URL" "$OUT/driving" > "$OUT/driver.out" 2> "$OUT/driver.err" &
+DRV=$!
+for i in $(seq 400); do [ -e "$OUT/driving" ] && break; sleep 0.1; done
+kill -INT $BRIDGE; wait $BRIDGE; echo "bridge exit $?" >> "$OUT/rc"
+# at once: the board's own watchdog (1 s without timesync) cannot have fired yet
+kill -INT $SIM; wait $SIM; echo "sim exit $?" >> "$OUT/rc"
+kill $DRV 2>/dev/null || true
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.netns
+def test_ctrl_c_on_the_bridge_stops_the_motors_at_once(tmp_path):
+    """The driver never stops commanding; SIGINT on the bridge must leave the board at zero duty."""
+    if not _netns_available():
+        pytest.skip("no private network namespaces here (unshare -rn)")
+    driver = tmp_path / "driver.py"
+    driver.write_text(CTRL_C_DRIVER)
+    r = subprocess.run(["unshare", "-rn", "bash", "-c", CTRL_C_SCRIPT, "bash", sys.executable, str(driver),
+                        str(tmp_path)], cwd=REPO, capture_output=True, text=True, timeout=120)
+    logs = {p.name: p.read_text() for p in tmp_path.iterdir() if p.suffix in (".out", ".err") or p.name == "rc"}
+    assert r.returncode == 0, (r.stderr, logs)
+    assert "bridge exit 0" in logs["rc"] and "sim exit 0" in logs["rc"], logs
+    assert "motors zeroed" in logs["bridge.err"], logs
+    final = logs["sim.err"].strip().splitlines()[-1]  # the simulator's last status line
+    print(final)
+    assert "duty=(+0.00, +0.00)" in final, final
+    assert "pose=(+0.00" not in final, final  # and it had been driving
