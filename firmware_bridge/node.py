@@ -175,7 +175,7 @@ class BridgeNode(Node):
         self._next_reconnect = self.now + int(self.params.reconnect_period_s * 1e6)
 
     def shutdown(self) -> None:
-        """Motors to zero, then close the port (run_node calls this on SIGINT/SIGTERM and at exit)."""
+        """Motors to zero, then close the port if we opened it (run_node calls this on SIGINT/SIGTERM and at exit)."""
         self.mode = MODE_STOP
         if self._pending is not None:
             self._finish_step()
@@ -187,7 +187,8 @@ class BridgeNode(Node):
                 port.flush()
             except Exception:  # noqa: BLE001 - the port may already be gone
                 pass
-        self.link.close()
+        if self.link.spec is not None:  # a port object handed to us (the simulator's board) stays its owner's
+            self.link.close()
 
     # ------------------------------------------------------------------ board side
     def _write(self, topic: int, payload: bytes) -> bool:
