@@ -32,12 +32,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--from-log", nargs="+", metavar="LOG", help="fit from the MBOT_WHEEL_CTRL channel of these logs")
     parser.add_argument("--output", default=DEFAULT_OUTPUT, help=f"calibration file to write (default {DEFAULT_OUTPUT})")
     parser.add_argument("--no-save", action="store_true", help="print the result, write nothing")
-    parser.add_argument("--trials", type=int, default=5, help="repeated ramps (default 5, as Table II)")
-    parser.add_argument("--pattern", choices=("spin", "straight"), default="spin",
+    parser.add_argument("--config", default=None,
+                        help="TOML file with a [calibrate] table (firmware_bridge.calibration_routine.CalibrateParams)")
+    parser.add_argument("--trials", type=int, default=None, help="repeated ramps (default 5, as Table II)")
+    parser.add_argument("--pattern", choices=("spin", "straight"), default=None,
                         help="spin: wheels opposite, the robot turns in place (default); straight: the firmware's "
                              "routine, the robot drives about 2.5 m forward and back")
     parser.add_argument("--baudrate", type=int, default=115200)
-    parser.add_argument("--ticks-per-rev", type=float, default=3744.0,
+    parser.add_argument("--ticks-per-rev", type=float, default=None,
                         help="encoder ticks per wheel turn (default 3744, the MBot Classic)")
     parser.add_argument("--wheel-radius", type=float, default=None,
                         help="--from-log: wheel radius converting the log's m/s to rad/s (default 0.04, the F22 MBot "
@@ -50,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
 
-    if args.trials < 1:
+    if args.trials is not None and args.trials < 1:
         raise BotlabError("--trials must be at least 1")
     if args.from_log:
         return _from_log(args)
@@ -73,10 +75,18 @@ def _from_port(args) -> int:
         port = open_port(args.port, args.baudrate)
     except PortError as exc:
         raise BotlabError(f"{exc}; is the board plugged in (or `botlab sim` running) and the path right?") from None
-    params = CalibrateParams(trials=args.trials, pattern=args.pattern, ticks_per_rev=args.ticks_per_rev)
-    routine = CalibrationRoutine(params, log=_log)
+    from botlab.config import load_section, override
+
+    params = override(load_section(CalibrateParams, args.config, "calibrate"), trials=args.trials,
+                      pattern=args.pattern, ticks_per_rev=args.ticks_per_rev)
+    if params.trials < 1 or params.steps < 2 or params.step_s <= 0:
+        raise BotlabError("calibration needs trials >= 1, steps >= 2 and step_s > 0")
+    try:
+        routine = CalibrationRoutine(params, log=_log)
+    except ValueError as exc:
+        raise BotlabError(f"[calibrate] {exc}") from None
     n_segments = len(routine._plan)
-    _log(f"botlab calibrate: {args.trials} trial(s), pattern {args.pattern}, about "
+    _log(f"botlab calibrate: {params.trials} trial(s), pattern {params.pattern}, about "
          f"{sum(s.duration_us for s in routine._plan) / 1e6:.0f} s of board time; keep the robot clear")
     try:
         run_routine(port, routine, lambda: time.sleep(0.001), idle_limit=3000)
