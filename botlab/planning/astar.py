@@ -86,7 +86,7 @@ class SearchWork:
     """Work arrays for the search kernels, reused from search to search (generation stamps, no reset)."""
 
     def __init__(self, n: int):
-        self.g = np.empty(n, np.float64)
+        self.g = np.empty(n, np.float32)
         self.parent = np.empty(n, np.int32)
         self.pos = np.empty(n, np.int32)
         self.stamp = np.zeros(n, np.int32)
@@ -128,7 +128,7 @@ class Planner:
     @property
     def cost_flat(self) -> np.ndarray:
         """Unpadded flat step costs (a copy): for checks and comparisons."""
-        return self.cost_padded.reshape(self.height + 2, self.pw)[1:-1, 1:-1].ravel()
+        return self.cost_padded.reshape(self.height + 2, self.pw)[1:-1, 1:-1].astype(np.float64).ravel()
 
     @property
     def safe(self) -> np.ndarray:
@@ -204,7 +204,7 @@ class Planner:
         shape = (self.height + 2, self.pw)
         g = w.g.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
         reached = w.stamp.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1] == 2 * self._swept_gen + 1
-        return np.where(reached, g, np.inf)
+        return np.where(reached, g.astype(np.float64), np.inf)
 
     def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
         """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""

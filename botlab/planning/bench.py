@@ -76,13 +76,12 @@ def run(args: argparse.Namespace) -> int:
     jit_s = warm_up()
     print(f"kernel warm-up (numba compile or cache load): {jit_s * 1000:.0f} ms", file=sys.stderr)
     params = PlannerParams()
-    header = (f"{'map':<8}{'cases':>6}{'botlab plan':>13}{'botlab':>10}{'pyastar2d':>11}{'pyastar2d':>11}"
-              f"{'speed-up':>10}{'max |cost diff|':>17}")
-    sub = (f"{'':<8}{'':>6}{'mean us':>13}{'race us':>10}{'api us':>11}{'core us':>11}{'vs core':>10}{'':>17}")
-    print("A* on the shared cases (should-exist cases; means in microseconds)")
-    print(header)
-    print(sub)
-    all_ok = True
+    flush = np.ones(1 << 20)  # 8 MB: written before each "cold" plan, so no planner finds its arrays in L1/L2
+    print("A* on the shared cases (should-exist cases), microseconds per plan, mean (median)")
+    print(f"{'':<14}{'botlab':>16}{'race, warm caches':>44}{'race, cold caches':>46}")
+    print(f"{'map':<8}{'cases':>6}{'plan':>16}{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}"
+          f"{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}{'|cost diff|':>12}")
+    verdicts = []
     for name, map_path, poses_path in harness.find_maps(args.dir):
         grid = load_map(map_path)
         cases = [c for c in harness.read_cases(poses_path) if c.should_exist]
@@ -91,64 +90,76 @@ def run(args: argparse.Namespace) -> int:
         planner = Planner(grid, params)
         w = race_weights(planner)
         w_flat = np.ascontiguousarray(w.astype(np.float64))
-        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width).astype(np.float64))
+        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
         h_scale = float(w[np.isfinite(w)].min())
         w2d = w.reshape(planner.height, planner.width)
         work = planner._work
-        plan_times, ours_times, api_times, core_times = [], [], [], []
+        times = {k: [] for k in ("plan", "ours", "core", "ours_cold", "core_cold")}
         max_diff = 0.0
         for c in cases:
             s = planner.dgrid.world_to_cell(*c.start)
             g = planner.dgrid.world_to_cell(*c.goal)
             si, gi = s[1] * planner.width + s[0], g[1] * planner.width + g[0]
-
             sp, gp = planner.padded_index(*s), planner.padded_index(*g)
 
-            def ours():
+            def ours(sp=sp, gp=gp):
                 cost, _ = kern.astar(w_padded, planner.pw, sp, gp, 1.0, h_scale, work.g, work.parent, work.pos,
                                      work.stamp, work.next_gen(), work.keys, work.items)
                 return cost, kern.trace_back(work.parent, gp, planner.pw)
 
-            ours()
-            for _ in range(args.repeats):
-                _, t = _time(lambda: planner.plan(c.start, c.goal), 1)
-                plan_times += t
-                (cost, cells), t = _time(ours, 1)
-                ours_times += t
-                if pyastar is not None:
-                    path_api, t = _time(lambda: pyastar.astar_path(w2d, (s[1], s[0]), (g[1], g[0]), allow_diagonal=True), 1)
-                    api_times += t
-                    _, t = _time(lambda: pyastar_core.astar(w, planner.height, planner.width, si, gi, True, 0), 1)
-                    core_times += t
+            runs = {"plan": lambda c=c: planner.plan(c.start, c.goal), "ours": ours}
             if pyastar is not None:
-                if path_api is None:
+                runs["core"] = lambda si=si, gi=gi: pyastar_core.astar(w, planner.height, planner.width, si, gi, True, 0)
+            out = {}
+            for key, fn in runs.items():  # warm: a block of consecutive plans each
+                out[key] = fn()
+                out[key], t = _time(fn, args.repeats)
+                times[key] += t
+            if pyastar is not None:
+                for _ in range(args.repeats):  # cold: interleaved, the caches flushed before each plan
+                    for key in ("ours", "core"):
+                        flush += 1.0
+                        _, t = _time(runs[key], 1)
+                        times[key + "_cold"] += t
+                cost, cells = out["ours"]
+                path_api = pyastar.astar_path(w2d, (s[1], s[0]), (g[1], g[0]), allow_diagonal=True)
+                if path_api is None or out["core"] is None:
                     print(f"  {name} line {c.line}: pyastar2d found no path", file=sys.stderr)
-                    all_ok = False
+                    verdicts.append(False)
                     continue
                 theirs = np.asarray(path_api)[:, ::-1]  # (i, j) = (y, x) -> (x, y)
                 c_ours = cell_path_cost(w_flat, planner.width, cells, 1.0)
                 c_theirs = cell_path_cost(w_flat, planner.width, theirs, 1.0)
+                c_core = cell_path_cost(w_flat, planner.width, np.asarray(out["core"])[:, ::-1], 1.0)
                 if not (math.isfinite(c_ours) and math.isfinite(c_theirs)):
-                    all_ok = False
-                max_diff = max(max_diff, abs(c_ours - c_theirs), abs(c_ours - cost))
-        plan_mean = float(np.mean(plan_times))
-        ours_mean = float(np.mean(ours_times))
+                    verdicts.append(False)
+                max_diff = max(max_diff, abs(c_ours - c_theirs), abs(c_ours - c_core), abs(c_ours - cost))
+
+        def cell(key):
+            t = times[key]
+            return f"{np.mean(t):>8.1f} ({np.median(t):>4.0f})" if t else f"{'-':>15}"
+
+        plan_mean = float(np.mean(times["plan"]))
+        verdicts.append(plan_mean < 2000)
+        line = f"{name:<8}{len(cases):>6}{cell('plan'):>16}{cell('ours'):>15}"
         if pyastar is not None:
-            api_mean, core_mean = float(np.mean(api_times)), float(np.mean(core_times))
-            speed = core_mean / ours_mean
-            all_ok &= max_diff <= 1e-6 and ours_mean <= core_mean and plan_mean < 2000
-            print(f"{name:<8}{len(cases):>6}{plan_mean:>13.1f}{ours_mean:>10.1f}{api_mean:>11.1f}{core_mean:>11.1f}"
-                  f"{speed:>9.2f}x{max_diff:>17.2e}")
-        else:
-            all_ok &= plan_mean < 2000
-            print(f"{name:<8}{len(cases):>6}{plan_mean:>13.1f}{ours_mean:>10.1f}{'-':>11}{'-':>11}{'-':>10}{'-':>17}")
-    print("(botlab plan: full plan with botlab's cost incl. pruning; race: both planners on one integer weight grid)")
+            warm = float(np.mean(times["core"]) / np.mean(times["ours"]))
+            cold = float(np.mean(times["core_cold"]) / np.mean(times["ours_cold"]))
+            verdicts.append(max_diff <= 1e-6 and warm >= 1.0 and cold >= 1.0)
+            line += (f"{cell('core'):>15}{warm:>10.2f}x{cell('ours_cold'):>15}{cell('core_cold'):>15}{cold:>10.2f}x"
+                     f"{max_diff:>12.1e}")
+        print(line)
+    print("plan: botlab's full plan under its own cost (octile moves, obstacle cost, pruning, headings).")
+    print("race: botlab's A* kernel vs pyastar2d's C++ core on one integer weight grid with pyastar2d's move cost")
+    print("(the weight of the cell entered, straight or diagonal); |cost diff|: both paths re-costed in float64.")
+    print(f"verdict: {'met: every map plan mean < 2 ms' + (', botlab at least as fast warm and cold, same optimum' if pyastar else '') if all(verdicts) else 'NOT MET on some map'}")
     _bench_frontiers(args)
-    return 0 if all_ok else 1
+    return 0 if all(verdicts) else 1
 
 
-def synthetic_exploration_grid(size: int = 400, seed: int = 0):
-    """A size x size grid at 0.05 m that looks mid-exploration: rooms and walls, a known disc around the robot."""
+def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: float = 0.35):
+    """A size x size grid at 0.05 m that looks mid-exploration: a grid of 4 m rooms with doors, known within a
+    disc around the centre of radius known_fraction * size (the rest unknown)."""
     from botlab.maps.grid import OccupancyGrid
 
     rng = np.random.default_rng(seed)
@@ -166,32 +177,41 @@ def synthetic_exploration_grid(size: int = 400, seed: int = 0):
             d = int(rng.integers(m + 10, m + 60))
             truth[d:d + 12, k] = -100
     yy, xx = np.mgrid[0:size, 0:size]
-    known = (xx - size / 2) ** 2 + (yy - size / 2) ** 2 < (0.35 * size) ** 2
+    known = (xx - size / 2) ** 2 + (yy - size / 2) ** 2 < (known_fraction * size) ** 2
     cells[known] = truth[known]
-    grid = OccupancyGrid(cells, -size * 0.025, -size * 0.025, 0.05)
-    return grid
+    return OccupancyGrid(cells, -size * 0.025, -size * 0.025, 0.05)
 
 
 def _bench_frontiers(args) -> None:
-    try:
-        from botlab.planning.frontiers import find_frontiers
-    except ImportError:
-        return
+    from botlab.planning.astar import Planner
+    from botlab.planning.frontiers import find_frontiers
     from botlab.planning.params import FrontierParams, PlannerParams
 
-    grid = synthetic_exploration_grid()
+    print("\nFrontier detection + ranking (one Dijkstra sweep) on a 400 x 400 grid at 0.05 m, microseconds: "
+          "mean (median)")
+    print(f"{'known radius':>13}{'free cells':>11}{'swept':>8}{'frontiers':>10}{'distances+costs':>18}"
+          f"{'detect+rank':>16}{'total':>16}")
     robot = (0.3, 0.3)
-    find_frontiers(grid, robot, PlannerParams(), FrontierParams())
-    times = []
-    result = None
-    for _ in range(max(1, args.frontier_repeats)):
-        t0 = time.perf_counter_ns()
-        result = find_frontiers(grid, robot, PlannerParams(), FrontierParams())
-        times.append((time.perf_counter_ns() - t0) / 1000.0)
-    t = np.asarray(times)
-    counts = grid.counts() if hasattr(grid, "counts") else {}
-    print(f"\nfrontiers on a 400 x 400 grid ({counts.get('free', 0)} free, {counts.get('occupied', 0)} occupied cells): "
-          f"{len(result.frontiers)} frontiers ranked, {result.reachable_cells} cells swept; "
-          f"detection + ranking mean {t.mean():.0f} us, median {np.median(t):.0f} us, min {t.min():.0f} us "
-          f"(distances {result.timing_us.get('distances', 0):.0f}, detect {result.timing_us.get('detect', 0):.0f}, "
-          f"sweep {result.timing_us.get('sweep', 0):.0f} us in the last run)")
+    for frac in (0.1, 0.2, 0.3, 0.45):
+        grid = synthetic_exploration_grid(known_fraction=frac)
+        setup, rank, total = [], [], []
+        result = None
+        find_frontiers(grid, robot, PlannerParams(), FrontierParams())  # warm
+        for _ in range(max(1, args.frontier_repeats)):
+            t0 = time.perf_counter_ns()
+            planner = Planner(grid, PlannerParams())
+            t1 = time.perf_counter_ns()
+            result = find_frontiers(grid, robot, params=FrontierParams(), planner=planner)
+            t2 = time.perf_counter_ns()
+            setup.append((t1 - t0) / 1000)
+            rank.append((t2 - t1) / 1000)
+            total.append((t2 - t0) / 1000)
+
+        def cell(t):
+            return f"{np.mean(t):>9.0f} ({np.median(t):>4.0f})"
+
+        counts = grid.counts()
+        print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{result.reachable_cells:>8}{len(result.frontiers):>10}"
+              f"{cell(setup):>18}{cell(rank):>16}{cell(total):>16}")
+    print("distances+costs: the obstacle distance grid and cost grid (built once per map for planning too);")
+    print("detect+rank: frontier cells, regions, the sweep from the robot, targets, ranking.")

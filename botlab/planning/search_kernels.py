@@ -9,7 +9,8 @@ h_scale * (max + (diag - 1) * min) of |dx|, |dy| is admissible and consistent.
 Ties in f go to the smaller h (the deeper node), which keeps open regions from being
 flooded: the heap key is g + (1 + TIE_EPS) * h, a weighted A* whose result is within a
 factor 1 + TIE_EPS (1e-12) of the optimum, far below any tolerance that matters.
-Per-cell work arrays carry a generation stamp (2 gen = open, 2 gen + 1 = closed), so a
+Step costs and g are float32 (a cell's data in fewer cache lines: searches mostly run
+on cold caches); heap keys are float64. Per-cell work arrays carry a generation stamp (2 gen = open, 2 gen + 1 = closed), so a
 new search costs nothing per cell of the map.
 """
 
@@ -26,9 +27,9 @@ MAX_GEN = 1 << 29  # stamps are int32: renew the arrays before 2 * gen + 1 overf
 
 
 def pad_grid(values: np.ndarray, fill: float = np.inf) -> np.ndarray:
-    """Flat float64 copy of a (height, width) grid with a one-cell border of `fill`."""
+    """Flat float32 copy of a (height, width) grid with a one-cell border of `fill`."""
     h, w = values.shape
-    out = np.full((h + 2, w + 2), fill, np.float64)
+    out = np.full((h + 2, w + 2), fill, np.float32)
     out[1:-1, 1:-1] = values
     return out.ravel()
 
@@ -389,7 +390,7 @@ def dijkstra_buckets(step_cost, pw, start, diag_factor, delta, nbuckets, g, pare
                     queued += 1
                 g[nb] = ng
                 parent[nb] = cur
-                nbk = np.int64(ng * inv) & mask
+                nbk = np.int64(g[nb] * inv) & mask  # from the stored (float32) value, as the unlink above
                 h0 = head[nbk]
                 nxt[nb] = h0
                 prv[nb] = -1
@@ -408,7 +409,7 @@ def cost_grid(dist, safe_threshold, radius, max_cost_distance, weight, exponent,
     """
     h, w = dist.shape
     pw = w + 2
-    out = np.full((h + 2) * pw, np.inf)
+    out = np.full((h + 2) * pw, np.inf, np.float32)
     span = max_cost_distance - radius
     for y in range(h):
         row = (y + 1) * pw + 1
