@@ -71,10 +71,8 @@ class BridgeNode(Node):
         self._last_imu_utime: int | None = None
         self._yaw_ref: float | None = None
         self._pending: tuple | None = None  # an encoder step whose odometry waits for its IMU frame
-        self._was_connected = False
-        self._ever_connected = False
-        if self.link.connected:
-            self._on_connect()
+        self._was_connected = False  # the first on_time greets an open port (zero PWM, timesync), so that
+        self._ever_connected = False  # a slow start-up between here and there cannot starve the board
 
     # ------------------------------------------------------------------ LCM side
     def subscriptions(self):
@@ -133,6 +131,8 @@ class BridgeNode(Node):
                     self._on_connect()
             if not self.link.connected:
                 return
+        elif not self._was_connected:
+            self._on_connect()
         if self.mode != MODE_STOP and not self.command_fresh():
             self._stop()
         if utime >= self._next_timesync:
