@@ -85,6 +85,18 @@ def test_obstacle_distances_match_brute_force_on_random_grids():
         np.testing.assert_allclose(obstacle_distances(grid), reference_distances(grid.cells, 0.05), atol=1e-5)
 
 
+def test_obstacle_distances_on_a_small_known_island_in_a_large_unknown_grid():
+    """Only the box of known cells is transformed: the result equals the whole-grid brute force."""
+    rng = np.random.default_rng(5)
+    cells = np.zeros((120, 150), np.int8)
+    island = np.full((14, 19), -60, np.int8)
+    island[rng.random(island.shape) < 0.1] = 70
+    cells[40:54, 90:109] = island
+    grid = OccupancyGrid(cells, 0, 0, 0.05)
+    np.testing.assert_allclose(obstacle_distances(grid), reference_distances(cells, 0.05), atol=1e-5)
+    assert not obstacle_distances(OccupancyGrid(np.zeros((5, 5), np.int8), 0, 0, 0.05)).any()
+
+
 def test_no_obstacle_gives_infinite_distance_on_free_cells():
     cells = np.full((5, 6), -10, np.int8)
     cells[0, 0] = 0

@@ -204,7 +204,9 @@ class Planner:
         shape = (self.height + 2, self.pw)
         g = w.g.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
         reached = w.stamp.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1] == 2 * self._swept_gen + 1
-        return np.where(reached, g.astype(np.float64), np.inf)
+        out = np.full(reached.shape, np.inf)
+        out[reached] = g[reached]  # unreached cells hold stale or uninitialised values
+        return out
 
     def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
         """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""

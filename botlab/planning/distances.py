@@ -15,20 +15,29 @@ import numpy as np
 
 
 def obstacle_distances(grid) -> np.ndarray:
-    """float32 (height, width) meters to the nearest occupied cell centre; 0 on unknown and occupied cells."""
-    cells = np.asarray(grid.cells)
-    occupied = cells > 0
-    free = cells < 0
+    """float32 (height, width) meters to the nearest occupied cell centre; 0 on unknown and occupied cells.
+
+    Only the bounding box of the known cells is transformed: every free cell and every
+    occupied cell lies inside it, so the result is the same as over the whole grid.
+    """
+    from botlab.planning import grid_kernels as gk
+
+    cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
+    out = np.zeros(cells.shape, np.float32)
+    x0, y0, x1, y1 = gk.known_bbox(cells)
+    if x1 <= x0:
+        return out
+    box = cells[y0:y1, x0:x1]
+    occupied = box > 0
     if not occupied.any():
-        out = np.zeros(cells.shape, np.float32)
-        out[free] = np.inf
+        out[y0:y1, x0:x1][box < 0] = np.inf
         return out
     # distanceTransform measures to the nearest zero pixel: zero exactly on the occupied cells
-    src = np.where(occupied, 0, 1).astype(np.uint8)
+    src = (~occupied).view(np.uint8)
     dist = cv2.distanceTransform(src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    dist *= np.float32(grid.meters_per_cell)
-    dist[~free] = 0.0
-    return dist
+    gk.finish_distances(dist, np.ascontiguousarray(box), float(grid.meters_per_cell))
+    out[y0:y1, x0:x1] = dist
+    return out
 
 
 @dataclass(eq=False)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from botlab.planning import grid_kernels as gk
 from botlab.planning import search_kernels as kern
 from botlab.planning.astar import Planner
 from botlab.planning.params import FrontierParams, PlannerParams
@@ -74,17 +75,26 @@ def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
     timing["distances"] = (t1 - t0) * 1e6
     cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
     h, w = cells.shape
-    mask, bx0, by0, bx1, by1 = kern.frontier_cells(cells)
+    # frontier cells are free, so inside the box of known cells; their unknown neighbours at most one cell out
+    kx0, ky0, kx1, ky1 = gk.known_bbox(cells)
+    kx0, ky0, kx1, ky1 = max(0, kx0 - 1), max(0, ky0 - 1), min(w, kx1 + 1), min(h, ky1 + 1)
+    mask = np.zeros((h, w), np.uint8)
+    bx0 = bx1 = by0 = by1 = 0
+    if kx1 > kx0:
+        sub, bx0, by0, bx1, by1 = kern.frontier_cells(np.ascontiguousarray(cells[ky0:ky1, kx0:kx1]))
+        mask[ky0:ky1, kx0:kx1] = sub
+        bx0, bx1, by0, by1 = bx0 + kx0, bx1 + kx0, by0 + ky0, by1 + ky0
     labels = np.zeros((h, w), np.int32)
     n_labels = 1
+    stats = np.zeros((1, 7), np.int64)
     if bx1 > bx0:
         # label only the bounding box of the frontier cells (much smaller than the map early on)
-        n_labels, crop, stats, centroids = cv2.connectedComponentsWithStats(
-            mask[by0:by1, bx0:bx1], connectivity=params.connectivity, ltype=cv2.CV_32S)
+        n_labels, crop = cv2.connectedComponents(mask[by0:by1, bx0:bx1], connectivity=params.connectivity,
+                                                 ltype=cv2.CV_32S)
         labels[by0:by1, bx0:bx1] = crop
-        stats[:, cv2.CC_STAT_LEFT] += bx0
-        stats[:, cv2.CC_STAT_TOP] += by0
-        centroids = centroids + (bx0, by0)
+        stats = gk.label_stats(crop, n_labels)
+        stats[:, [3, 5]] += bx0
+        stats[:, [4, 6]] += by0
     t2 = time.perf_counter()
     timing["detect"] = (t2 - t1) * 1e6
     if start_cell is None:
@@ -98,10 +108,10 @@ def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
     reachable, unreachable = [], []
     radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
     for label in range(1, n_labels):
-        size = int(stats[label, cv2.CC_STAT_AREA])
+        size = int(stats[label, 0])
         if size < params.min_frontier_cells:
             continue
-        fx, fy = centroids[label]
+        fx, fy = stats[label, 1] / size + bx0, stats[label, 2] / size + by0
         centroid_world = (float(grid.origin_x + (fx + 0.5) * planner.mpc), float(grid.origin_y + (fy + 0.5) * planner.mpc))
         target = None
         if swept:
@@ -134,8 +144,7 @@ def _target_cell(planner: Planner, labels, label, stat, centroid, radius_cells):
         c = planner.swept_costs(cx, cy, cx + 1, cy + 1)[0, 0]
         if np.isfinite(c):
             return (cx, cy), float(c)
-    x0, y0 = int(stat[cv2.CC_STAT_LEFT]), int(stat[cv2.CC_STAT_TOP])
-    x1, y1 = x0 + int(stat[cv2.CC_STAT_WIDTH]), y0 + int(stat[cv2.CC_STAT_HEIGHT])
+    x0, y0, x1, y1 = (int(v) for v in stat[3:7])
     costs = planner.swept_costs(x0, y0, x1, y1)
     ok = (labels[y0:y1, x0:x1] == label) & np.isfinite(costs)
     if not ok.any():
