@@ -31,10 +31,16 @@ class SlamParams:
     # --- particle filter ---
     num_particles: int = 1000
     """Particles in the filter (the original ran 200-1000; this one does 1000 in well under 2 ms)."""
-    estimate_top_fraction: float = 0.1
-    """The pose estimate is the weighted mean of this fraction of the best particles (report, II.D)."""
-    resample_neff_ratio: float = 1.0
-    """Resample after a sensor update when N_eff / N is below this (1.0 = always, as the original)."""
+    estimate_top_fraction: float = 0.5
+    """The pose estimate is the weighted mean of this fraction of the best particles. The report (II.D)
+    used the best 10 %; measured in the simulator (python -m botlab.slam.simcheck, 60 s, bridge
+    odometry, seed 0) the top 10 % sit 1-1.5 cm off the truth: maze / arena RMS 2.3 / 1.5 cm (top 10 %),
+    1.8 / 0.8 (top 50 %), 1.5 / 0.8 (all). All particles track biased odometry worse in heading
+    (tests/test_slam_core.py drifting-odometry circles: 0.061 rad worst vs 0.06 allowed): 0.5."""
+    resample_neff_ratio: float = 0.5
+    """Resample after a sensor update when N_eff / N is below this (1.0 = always, as the original;
+    0.5 keeps the particle diversity between informative scans, measured equal or better in the sim
+    and on the 2017 drive-square log)."""
     initial_spread_xy: float = 0.0
     """Std dev (m) of the particles around the initial pose (0: all at the initial pose, as the original)."""
     initial_spread_theta: float = 0.0
