@@ -23,6 +23,9 @@ from botlab.planning import search_kernels as kern
 from botlab.planning.astar import Planner
 from botlab.planning.params import FrontierParams, PlannerParams
 
+MAX_LOS_CANDIDATES = 16  # nearest reached cells tried for line of sight when a region has no reached cell
+
+
 @dataclass(frozen=True)
 class Frontier:
     size: int  # cells in the region
@@ -128,11 +131,15 @@ def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
 
 
 def _clear_flat(planner: Planner) -> np.ndarray:
-    """float32 flat: 0 on occupied cells (distance 0 and not unknown-free), 1 elsewhere; for line-of-sight checks."""
-    occ = planner.occupied_flat
-    if occ is None:  # a planner built from distances only: unknown cells block the view too
-        occ = planner.dist_flat <= 0
-    return np.where(occ, np.float32(0), np.float32(1)).astype(np.float32)
+    """float32 flat: 0 on occupied cells, 1 elsewhere, for line-of-sight checks (kept on the planner: one map)."""
+    clear = getattr(planner, "_clear_flat", None)
+    if clear is None:
+        occ = planner.occupied_flat
+        if occ is None:  # a planner built from distances only: unknown cells block the view too
+            occ = planner.dist_flat <= 0
+        clear = (~occ).astype(np.float32)
+        planner._clear_flat = clear
+    return clear
 
 
 def _target_cell(planner: Planner, labels, label, stat, centroid, radius_cells):
@@ -163,7 +170,7 @@ def _target_cell(planner: Planner, labels, label, stat, centroid, radius_cells):
         order = np.argsort((xs + x0 - centroid[0]) ** 2 + (ys + y0 - centroid[1]) ** 2)
         clear = _clear_flat(planner)
         rys, rxs = np.nonzero(region)
-        for i in order[:64]:
+        for i in order[:MAX_LOS_CANDIDATES]:
             tx, ty = int(xs[i] + x0), int(ys[i] + y0)
             j = int(np.argmin((rxs + x0 - tx) ** 2 + (rys + y0 - ty) ** 2))
             if kern.line_min_distance(clear, w, tx, ty, int(rxs[j] + x0), int(rys[j] + y0)) > 0:
