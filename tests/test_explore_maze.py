@@ -111,3 +111,46 @@ def test_explores_the_maze_and_returns_home():
     # no re-planning oscillation: a handful of paths per frontier, not one per map
     frontiers = sum("frontier (" in e for _, e in explorer.events)
     assert explorer.paths_sent <= 3 * frontiers + 5
+
+
+@pytest.mark.slow
+def test_full_chain_with_bridge_and_full_slam_explores_the_maze():
+    """Beyond the perfect sensor: the simulated board + firmware bridge (motor models, wheel PID, odometry),
+    noisy lidar, full SLAM (particle filter) for the pose the explorer and controller use."""
+    bridge = pytest.importorskip("firmware_bridge.node")
+    from botlab.control.node import ControllerNode
+    from botlab.control.params import ControllerParams
+    from botlab.planning.explorer import COMPLETED, FAILED, STATE_NAMES, STATUS_NAMES, ExplorerNode
+    from botlab.planning.params import ExplorerParams
+    from botlab.sim import load_world
+    from botlab.sim.node import SimulatorNode
+    from botlab.sim.params import SimParams
+    from botlab.slam.node import SlamNode
+    from botlab.slam.params import SlamParams
+
+    world = load_world("maze")
+    rt = InProcessRuntime()
+    sim = rt.add(SimulatorNode(rt.bus, world, SimParams(), seed=1))
+    rt.add(bridge.BridgeNode(rt.bus, sim.board, None))
+    rt.add(SlamNode(rt.bus, SlamParams(), mode="full"))
+    rt.add(ControllerNode(rt.bus, ControllerParams()))
+    explorer = rt.add(ExplorerNode(rt.bus, ExplorerParams()))
+    rec = rt.add(TruePoseRecorder(rt.bus))
+    t = 0
+    while t < 400e6 and explorer.state not in (COMPLETED, FAILED):
+        t += 100_000
+        rt.advance_to(t)
+    rt.advance_to(t + 3_000_000)
+    rt.shutdown()
+    assert explorer.state == COMPLETED, (explorer.reason, explorer.events[-5:])
+    assert [(STATE_NAMES[a], STATUS_NAMES[b]) for a, b in rec.statuses] == EXPECTED_STATUSES
+    grid = explorer.grid
+    reachable = world.reachable_free_cells(grid, 0.1)
+    assert np.mean(grid.cells[reachable] < 0) >= 0.99
+    poses = np.array(rec.poses)
+    home_error = math.hypot(poses[-1, 1] - world.start.x, poses[-1, 2] - world.start.y)
+    clearance = np.asarray(world.distance_to_walls(poses[:, 1], poses[:, 2]))
+    print(f"\nfull chain: {t / 1e6:.1f} s simulated, true home error {home_error * 100:.1f} cm, "
+          f"min clearance {clearance.min():.3f} m, collisions {sim.physics.collisions}")
+    assert home_error <= 0.05  # the true pose, not SLAM's
+    assert sim.physics.collisions == 0 and clearance.min() > sim.params.physics.robot_radius
