@@ -28,6 +28,7 @@ class DemoMonitor(Node):
         self.scan_poses: list[tuple[int, float, float, float]] = []  # SLAM_POSE carrying a scan's utime
         self.states: list[tuple[int, int, int]] = []  # (utime, state, status), consecutive duplicates dropped
         self.paths = 0
+        self.targets: list[tuple[float, float]] = []  # end point of each new CONTROLLER_PATH
 
     def subscriptions(self):
         p = self.profile
@@ -49,8 +50,12 @@ class DemoMonitor(Node):
         if not self.states or self.states[-1][1:] != entry[1:]:
             self.states.append(entry)
 
-    def _on_path(self, _msg) -> None:
+    def _on_path(self, msg) -> None:
         self.paths += 1
+        if msg.path_length > 1:
+            end = (round(float(msg.path[-1].x), 3), round(float(msg.path[-1].y), 3))
+            if not self.targets or self.targets[-1] != end:
+                self.targets.append(end)
 
     @property
     def state(self) -> int | None:

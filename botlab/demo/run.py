@@ -29,11 +29,17 @@ class DemoParams:
     world: str = "maze"
     seed: int = 0
     max_sim_s: float = 600.0  # give up (FAILED) after this much simulated time
-    particles: int = 300  # SLAM particles
+    particles: int | None = None  # SLAM particles (None: SlamParams' default, as `botlab replay` uses)
     robot_radius: float = 0.1  # m: for the reachable area and the collision check
     step_s: float = 0.05  # simulated time per runtime step (nodes tick inside it at their own rates)
     settle_s: float = 1.0  # simulated time after the final state, so the log holds the stop
     use_bridge: bool = True  # drive through the virtual board and the bridge (else ideal wheel speeds)
+    # The simulated robot is not the nominal one the bridge's odometry assumes (as no real
+    # MBot is): its wheels and wheel base differ by about 1 %, and its wheels slip now and
+    # then, so odometry drifts and SLAM has something to correct.
+    true_wheel_radius: float = 0.0421  # m (nominal 0.04185)
+    true_half_wheel_base: float = 0.0790  # m (nominal 0.07786)
+    slip_rate_hz: float = 0.1  # wheel-slip events per second
 
 
 @dataclass
@@ -73,6 +79,19 @@ class DemoResult:
         return "\n".join(lines)
 
 
+def sim_params(params: DemoParams):
+    """The simulator's parameters with the demo's imperfect robot."""
+    from dataclasses import replace
+
+    from botlab.sim.params import SimParams
+
+    base = SimParams()
+    physics = replace(base.physics, wheel_radius=params.true_wheel_radius,
+                      half_wheel_base=params.true_half_wheel_base,
+                      slip=replace(base.physics.slip, rate_hz=params.slip_rate_hz))
+    return replace(base, physics=physics)
+
+
 def build_stack(rt: InProcessRuntime, params: DemoParams):
     """The demo's nodes, added to the runtime in the order they act within one tick."""
     from botlab.control.node import ControllerNode
@@ -84,12 +103,13 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
     from botlab.slam.params import SlamParams
 
     world = load_world(params.world)
-    sim = rt.add(SimulatorNode(rt.bus, world, seed=params.seed, direct_drive=not params.use_bridge))
+    sim = rt.add(SimulatorNode(rt.bus, world, sim_params(params), seed=params.seed,
+                               direct_drive=not params.use_bridge))
     if params.use_bridge:
         from firmware_bridge.node import BridgeNode
 
         rt.add(BridgeNode(rt.bus, sim.board))
-    slam_params = SlamParams(num_particles=params.particles)
+    slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
     start = world.start
     slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
                            seed=params.seed))
@@ -148,9 +168,8 @@ def _result(params, world, rt, slam, explorer, monitor, wall_s, log_path, map_pa
     clearance = world.distance_to_walls(truth[:, 1], truth[:, 2]) if len(truth) else np.array([np.nan])
     est = np.asarray(monitor.scan_poses, dtype=np.float64).reshape(-1, 4)
     trajectories = [TrajectoryStyle("ground truth", truth[:, 1:4]), TrajectoryStyle("SLAM", est[:, 1:4])]
-    targets = getattr(explorer, "goal_history", None)
-    if targets:
-        trajectories.append(TrajectoryStyle("explorer targets", np.asarray([(g[0], g[1]) for g in targets]), thickness=1))
+    if monitor.targets:
+        trajectories.append(TrajectoryStyle("explorer targets", np.asarray(monitor.targets), points_only=True))
     save_trajectories_png(grid, png_path, trajectories, title=f"botlab demo: {params.world}, seed {params.seed}")
     final = monitor.state
     return DemoResult(

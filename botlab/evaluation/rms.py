@@ -38,6 +38,11 @@ SEARCH_SPAN_US = 1_000_000
 SEARCH_COARSE_STEP_US = 5_000
 SEARCH_FINE_STEP_US = 500
 
+# A log whose ground truth and scans are stamped within this of their logger timestamps
+# (95th percentile) has one clock for everything: botlab's own simulator logs. There
+# `--clock auto` compares on message utimes, with no shift.
+ONE_CLOCK_TOLERANCE_US = 20_000
+
 REFERENCE_SUFFIX = "_REFERENCE"  # what replay renames a log's own SLAM channels to
 
 
@@ -154,6 +159,14 @@ def search_offset(rt, rp, et, ep, max_gap_us: float = DEFAULT_MAX_GAP_US) -> flo
     return float(fine[int(np.argmin([cost(s) for s in fine]))])
 
 
+def one_clock(reference: PoseTrack, scans: ScanTimes | None) -> bool:
+    """True when the reference's utimes and the scans' last-ray times are the logger's own clock."""
+    if scans is None or scans.size == 0 or reference.size == 0:
+        return False
+    lags = (reference.event_times - reference.utimes, scans.event_times - scans.last_ray)
+    return all(float(np.percentile(np.abs(lag), 95)) < ONE_CLOCK_TOLERANCE_US for lag in lags)
+
+
 def evaluate_tracks(
     reference: PoseTrack,
     estimate: PoseTrack,
@@ -165,7 +178,10 @@ def evaluate_tracks(
     max_gap_us: float = DEFAULT_MAX_GAP_US,
     with_floor: bool = True,
 ) -> RmsReport:
-    """Compare two tracks. clock auto = scan when there are scans, else event; frame auto|none|first.
+    """Compare two tracks; frame auto|none|first.
+
+    clock auto: utime with no shift when the log has one clock (one_clock), else scan when
+    there are scans, else event.
 
     with_floor: on the scan clock, also say what a perfect estimate would score (scan_clock_floor).
     """
@@ -177,7 +193,12 @@ def evaluate_tracks(
     if estimate.size == 0:
         raise BotlabError(f"the estimate channel {estimate.channel} has no poses")
     if clock is ClockChoice.AUTO:
-        clock = ClockChoice.SCAN if scans is not None and scans.size else ClockChoice.EVENT
+        if one_clock(reference, scans):
+            clock, align = ClockChoice.UTIME, Alignment.NONE
+            notes.append("one clock: ground truth and scans are stamped at their logger timestamps, "
+                         "so messages are compared at their own utimes")
+        else:
+            clock = ClockChoice.SCAN if scans is not None and scans.size else ClockChoice.EVENT
     if clock is ClockChoice.SCAN and (scans is None or scans.size == 0):
         raise BotlabError("--clock scan needs LIDAR scans in the log; use --clock event or utime")
     rt, rp, rhow = _timed(reference, clock, scans, align, is_reference=True)

@@ -420,13 +420,17 @@ def report_rms(result: ReplayResult) -> str:
     own = profile.slam_pose + REFERENCE_SUFFIX
     reports = []
     try:
-        ours = evaluate_log(path, estimate=profile.slam_pose, clock="scan", lidar_channel=profile.lidar)
+        # auto: the scan clock on a robot's log; message utimes on a one-clock log (botlab's simulator)
+        ours = evaluate_log(path, estimate=profile.slam_pose, clock="auto", lidar_channel=profile.lidar)
     except BotlabError as exc:
         return f"rms: {exc}"
-    reports.append(("botlab SLAM, per scan", ours))
-    rows = [("odometry at each scan", dict(estimate=profile.odometry, clock="scan", estimate_at_scans=True)),
-            ("the log's own SLAM, per scan", dict(estimate=own, clock="scan")),
-            ("raw odometry at its logger timestamps", dict(estimate=profile.odometry, clock="event"))]
+    one_clock = ours.clock == "utime"
+    clock = dict(clock="utime", align="none") if one_clock else dict(clock="scan")
+    reports.append(("botlab SLAM, every pose at its utime" if one_clock else "botlab SLAM, per scan", ours))
+    rows = [("odometry at each scan", dict(estimate=profile.odometry, estimate_at_scans=True, **clock)),
+            ("the log's own SLAM" + ("" if one_clock else ", per scan"), dict(estimate=own, **clock)),
+            ("raw odometry at its " + ("utimes" if one_clock else "logger timestamps"),
+             dict(estimate=profile.odometry, **(clock if one_clock else dict(clock="event"))))]
     for label, kw in rows:
         if kw["estimate"] == ours.reference:
             continue

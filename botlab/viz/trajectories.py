@@ -27,6 +27,7 @@ class TrajectoryStyle:
     poses: np.ndarray  # (n, 3) or (n, 2) world x, y[, theta]
     colour: tuple[int, int, int] | None = None  # BGR; None picks the next of COLOURS
     thickness: int = 2
+    points_only: bool = False  # draw each pose as a marker (goals, targets) instead of a line
 
 
 def _scale_for(grid: OccupancyGrid) -> int:
@@ -82,11 +83,16 @@ def draw_trajectories(grid: OccupancyGrid, trajectories: Sequence[TrajectoryStyl
     for i, t in enumerate(trajectories):
         colour = t.colour if t.colour is not None else COLOURS[i % len(COLOURS)]
         poses = np.asarray(t.poses, dtype=np.float64)
-        legend.append((f"{t.label} ({poses.shape[0] if poses.ndim == 2 else 0} poses)", colour))
+        noun = "points" if t.points_only else "poses"
+        legend.append((f"{t.label} ({poses.shape[0] if poses.ndim == 2 else 0} {noun})", colour))
         if poses.ndim != 2 or poses.shape[0] == 0:
             continue
         finite = np.all(np.isfinite(poses[:, :2]), axis=1)
         px = np.round(world_to_pixels(sub, poses[finite, :2], scale) * (1 << shift)).astype(np.int32)
+        if t.points_only:
+            for p in px:
+                cv2.circle(image, (int(p[0]), int(p[1])), 6 << shift, colour, t.thickness, cv2.LINE_AA, shift)
+            continue
         if px.shape[0] >= 2:
             cv2.polylines(image, [px.reshape(-1, 1, 2)], False, colour, t.thickness, cv2.LINE_AA, shift)
         if px.shape[0]:
