@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="localization: start with particles over the whole map's free space")
     parser.add_argument("--save-map", metavar="FILE.map", help="write the final map here on exit")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--url", help="LCM URL (default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)")
+    parser.add_argument("--lcm-url", "--url", dest="url", help="LCM URL (default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)")
 
 
 def run(args: argparse.Namespace) -> int:
