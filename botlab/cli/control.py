@@ -27,14 +27,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="TOML file with a [controller] table (ControllerParams)")
     parser.add_argument("--profile", default="F24", help="channel profile, F24 or W20 (default F24)")
     parser.add_argument("--pose-channel", help="global pose channel (default SLAM_POSE)")
-    parser.add_argument("--url", help="LCM URL (default $LCM_DEFAULT_URL or the robots' multicast URL)")
+    parser.add_argument("--lcm-url", "--url", dest="url", help="LCM URL (default $LCM_DEFAULT_URL or the robots' multicast URL)")
     sub = parser.add_subparsers(dest="action", metavar="<action>")
 
     def sim_options(p: argparse.ArgumentParser) -> None:
         # the node's options are also accepted after the action (SUPPRESS: only when given there)
         p.add_argument("--config", default=argparse.SUPPRESS, help="as above")
         p.add_argument("--profile", default=argparse.SUPPRESS, help="as above")
-        p.add_argument("--url", default=argparse.SUPPRESS, help="as above")
+        p.add_argument("--lcm-url", "--url", dest="url", default=argparse.SUPPRESS, help="as above")
         p.add_argument("--sim", action="store_true", help="run in-process in the simulator instead of publishing")
         p.add_argument("--run-controller", "-c", dest="sim_controller", default="both",
                        choices=("both", "pp", "rtr"), help="controller(s) to run with --sim (default both)")

@@ -16,7 +16,7 @@ import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
+    parser.add_argument("--lcm-url", "--url", dest="url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
     parser.add_argument("--profile", default="F24", help="channel profile: F24 (default) or W20")
     parser.add_argument("--config", default=None, help="TOML file with an [explorer] table")
     parser.add_argument("--pose-channel", default=None, help="pose channel (default: the profile's SLAM_POSE)")
