@@ -1,13 +1,33 @@
 """Planning and exploration: obstacle distances, A* with pruning, frontiers, the explore-and-return node.
 
-Heavy pieces (numba kernels, OpenCV) load with the modules that use them.
+Public names load on first use (PEP 562), so importing botlab.planning.params does
+not pull in numba or OpenCV.
 """
 
-from botlab.planning.astar import PlanResult, Planner, plan_path
-from botlab.planning.distances import DistanceGrid, obstacle_distances
-from botlab.planning.params import ExplorerParams, FrontierParams, PlannerParams
+from __future__ import annotations
 
-__all__ = [
-    "DistanceGrid", "ExplorerParams", "FrontierParams", "PlanResult", "Planner", "PlannerParams",
-    "obstacle_distances", "plan_path",
-]
+import importlib
+
+_EXPORTS = {
+    "DistanceGrid": "botlab.planning.distances",
+    "obstacle_distances": "botlab.planning.distances",
+    "PlanResult": "botlab.planning.astar",
+    "Planner": "botlab.planning.astar",
+    "plan_path": "botlab.planning.astar",
+    "Frontier": "botlab.planning.frontiers",
+    "FrontierResult": "botlab.planning.frontiers",
+    "find_frontiers": "botlab.planning.frontiers",
+    "ExplorerNode": "botlab.planning.explorer",
+    "ExplorerParams": "botlab.planning.params",
+    "FrontierParams": "botlab.planning.params",
+    "PlannerParams": "botlab.planning.params",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'botlab.planning' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
