@@ -81,3 +81,9 @@ def test_plan_one_path_prints_and_writes_png(tmp_path, capsys):
     assert main(["plan", str(tmp_path / "room.map"), "--start", "0.3", "0.3", "--goal", "9", "9", "--no-png"]) == 1
     assert "goal is outside the map" in capsys.readouterr().out
     assert main(["plan", str(tmp_path / "room.map")]) == 2  # needs --start/--goal
+
+
+def test_explore_command_runs_and_stops(capsys):
+    assert main(["explore", "--url", "memq://", "--duration", "0.3"]) == 0
+    assert "exploring on memq://" in capsys.readouterr().err
+    assert main(["explore", "--url", "memq://", "--duration", "0.1", "--profile", "X"]) == 2

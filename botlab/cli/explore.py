@@ -24,6 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot-radius", type=float, default=None, help="planner robot radius (m)")
     parser.add_argument("--goals-only", action="store_true", help="do not explore; plan to PATH_REQUEST goals only")
     parser.add_argument("--exit", action="store_true", help="exit when exploration completes (0) or fails (1)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall clock)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,8 +54,13 @@ def run(args: argparse.Namespace) -> int:
         return holder["node"]
 
     printed = {"n": 0}
+    import time
+
+    deadline = None if args.duration is None else time.monotonic() + args.duration
 
     def until() -> bool:
+        if deadline is not None and time.monotonic() >= deadline:
+            return True
         node = holder.get("node")
         if node is None:
             return False
