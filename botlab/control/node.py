@@ -6,7 +6,8 @@ or another channel such as TRUE_POSE): correction = global (+) (-) odometry at t
 global pose's utime. When the global pose goes silent for `slam_timeout` the last
 correction is kept, so odometry alone carries on (dead reckoning); with no odometry
 the global pose is used directly. When no pose at all has arrived for `stale_pose`
-seconds of message time, the commands are zero until one does.
+seconds of message time, the commands are zero until one does; so are they when a
+global pose that was once heard stays silent for `slam_lost_stop` (SLAM crashed).
 
 Commands. Each control step (on every pose that is used) asks the active
 controller for (v, w) and moves the last command toward it within the acceleration
@@ -145,6 +146,8 @@ class ControllerNode(Node):
             self._odom.clear()  # time went backwards (log restarted, odometry reset)
         self._touch(odom[0])
         self._odom.append(odom)
+        if self._slam_lost():
+            return  # on_time sends the zero commands
         self._step(odom[0], compose(self.correction, odom[1:]))
 
     def on_time(self, utime: int) -> None:
@@ -169,7 +172,13 @@ class ControllerNode(Node):
     def _touch(self, utime: int) -> None:
         self.now = max(self.now, int(utime))
 
+    def _slam_lost(self) -> bool:
+        limit = self.params.slam_lost_stop
+        return limit > 0 and self._global is not None and self.now - self._global[0] > limit * 1e6
+
     def _latest_pose_utime(self) -> int | None:
+        if self._slam_lost():
+            return self._global[0]  # odometry alone no longer counts as a pose
         times = [t for t in (self._global[0] if self._global else None,
                              self._odom[-1][0] if self._odom else None) if t is not None]
         return max(times) if times else None

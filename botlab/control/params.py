@@ -58,6 +58,10 @@ class ControllerParams:
     use_odometry: bool = True  # control on odometry, corrected by the latest global pose (the original's scheme)
     slam_timeout: float = 0.3  # s of message time without a global pose after which odometry alone is used
     stale_pose: float = 0.5  # s of message time without any pose after which commands are zero
+    # s without the global pose, once one was heard, after which the robot stops until it returns
+    # (a crashed SLAM must not leave the robot dead-reckoning through a map frame it no longer
+    # tracks); 0 keeps driving on odometry alone. Odometry-only runs (no SLAM ever) are unaffected.
+    slam_lost_stop: float = 1.0
     max_linear_accel: float = 1.0  # m/s^2, limit on the change of commanded v (both ways)
     max_angular_accel: float = 8.0  # rad/s^2, limit on the change of commanded w (both ways)
     max_step: float = 0.1  # s, longest time step credited to the acceleration limits (after a gap)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import shutil
 import sys
 import sysconfig
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from botlab.launch.supervisor import ProcessSpec
@@ -83,4 +83,6 @@ def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
                 "--link", str(pty_link), "--lcm-url", cfg.lcm_url),
         RANK["sim"],
     )
-    return [sim, *node_specs(cfg, str(pty_link))]
+    nodes = [replace(spec, wait_for=str(pty_link)) if spec.name == "bridge" else spec
+             for spec in node_specs(cfg, str(pty_link))]
+    return [sim, *nodes]

@@ -27,6 +27,7 @@ class ProcessSpec:
     stop_rank: int = 0
     restart: bool = True
     env: dict[str, str] | None = None
+    wait_for: str | None = None  # start only once this path exists (the simulator's pty link)
 
 
 @dataclass
@@ -35,6 +36,7 @@ class SupervisorParams:
     backoff_max_s: float = 8.0  # back-off doubles per quick crash up to this
     stable_after_s: float = 10.0  # a child up this long resets its back-off
     stop_timeout_s: float = 2.5  # SIGTERM to SIGKILL, within the 3 s stop budget
+    wait_for_s: float = 10.0  # how long a start waits for its `wait_for` path
     poll_s: float = 0.05
 
 
@@ -79,8 +81,19 @@ class Supervisor:
     def start(self) -> None:
         self._running = True
         for child in self.children.values():
+            self._wait_for_path(child.spec)
             self._spawn(child)
             self.log(f"started {child.spec.name} (pid {child.proc.pid}): {' '.join(child.spec.argv)}")
+
+    def _wait_for_path(self, spec: ProcessSpec) -> None:
+        if spec.wait_for is None:
+            return
+        t_end = self._clock() + self.params.wait_for_s
+        while not os.path.exists(spec.wait_for) and self._clock() < t_end:
+            time.sleep(0.02)
+        if not os.path.exists(spec.wait_for):
+            self.log(f"{spec.name}: {spec.wait_for} did not appear within {self.params.wait_for_s:.0f} s; "
+                     "starting it anyway (it retries)")
 
     def poll(self) -> None:
         """Notice exits and restart children whose back-off has passed."""
