@@ -252,3 +252,14 @@ def test_shared_astar_cases_all_pass():
         outcomes += harness.run_map(map_path, poses_path, PlannerParams(), repeats=1)
     failing = [f"{o.map_name} line {o.case.line}: {o.message}" for o in outcomes if not o.passed]
     assert len(outcomes) == 27 and not failing, failing
+
+
+def test_ties_go_deep_on_open_ground():
+    """In open space every octile path is optimal: tie-breaking on h keeps A* on one of them (no flooding)."""
+    cells = np.full((120, 120), -100, np.int8)
+    grid = OccupancyGrid(cells, 0.0, 0.0, 0.05)
+    planner = Planner(grid, PlannerParams())
+    for goal in ((5.5, 1.2), (3.0, 5.9), (0.3, 5.0)):
+        result = planner.plan((0.2, 0.3), goal)
+        assert result.ok and result.expanded <= 2 * len(result.cells), (goal, result.expanded, len(result.cells))
+        assert len(result.poses) == 2  # pruned to a straight segment

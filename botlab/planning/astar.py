@@ -86,7 +86,7 @@ class SearchWork:
     """Work arrays for the search kernels, reused from search to search (generation stamps, no reset)."""
 
     def __init__(self, n: int):
-        self.g = np.empty(n, np.float32)
+        self.g = np.empty(n, np.float64)  # float64: sums of float32 steps stay exact, so f ties stay ties
         self.parent = np.empty(n, np.int32)
         self.pos = np.empty(n, np.int32)
         self.stamp = np.zeros(n, np.int32)
@@ -120,6 +120,9 @@ class Planner:
                                           p.robot_radius,
                                           p.max_distance_with_cost, p.obstacle_cost_weight,
                                           p.distance_cost_exponent, self.mpc)
+        # the cheapest step as stored (float32 of one cell at cost 1 per meter): the heuristic's scale and the
+        # sweep's bucket width; exactly the stored value, so f stays constant along straight free runs (ties)
+        self.min_step = float(np.float32(self.mpc))
         self._work = SearchWork(len(self.cost_padded))
         self._regions = None
         self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
@@ -188,7 +191,7 @@ class Planner:
         if not self.is_safe_cell(*start_cell):
             return 0
         # bucket width: the cheapest step (one cell at cost 1 per meter); enough buckets for the dearest diagonal
-        delta = self.mpc
+        delta = self.min_step
         dearest = self.mpc * (1.0 + max(0.0, self.params.obstacle_cost_weight)) * SQRT2
         nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
         settled = kern.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
@@ -233,7 +236,7 @@ class Planner:
             return PlanResult(False, start_pose, UNREACHABLE)
         w = self._work
         goal = self.padded_index(gcx, gcy)
-        cost, expanded = kern.astar(self.cost_padded, self.pw, self.padded_index(scx, scy), goal, SQRT2, self.mpc,
+        cost, expanded = kern.astar(self.cost_padded, self.pw, self.padded_index(scx, scy), goal, SQRT2, self.min_step,
                                     w.g, w.parent, w.pos, w.stamp, w.next_gen(), w.keys, w.items)
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)

@@ -9,8 +9,8 @@ h_scale * (max + (diag - 1) * min) of |dx|, |dy| is admissible and consistent.
 Ties in f go to the smaller h (the deeper node), which keeps open regions from being
 flooded: the heap key is g + (1 + TIE_EPS) * h, a weighted A* whose result is within a
 factor 1 + TIE_EPS (1e-12) of the optimum, far below any tolerance that matters.
-Step costs and g are float32 (a cell's data in fewer cache lines: searches mostly run
-on cold caches); heap keys are float64. Per-cell work arrays carry a generation stamp (2 gen = open, 2 gen + 1 = closed), so a
+Step costs are float32 (fewer cache lines: searches mostly run on cold caches); g and
+heap keys are float64, so sums of float32 steps stay exact and equal-cost paths tie. Per-cell work arrays carry a generation stamp (2 gen = open, 2 gen + 1 = closed), so a
 new search costs nothing per cell of the map.
 """
 
