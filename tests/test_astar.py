@@ -124,13 +124,13 @@ def test_astar_cost_is_optimal_against_reference_dijkstra(seed):
             assert not result.ok and result.reason == UNREACHABLE
             continue
         assert result.ok, result.reason
-        # float32 step costs and g: optimal to float32 precision (the race in bench uses integers: exact)
-        assert result.cost == pytest.approx(ref, rel=1e-5)
+        # the same float32 step costs, summed in float64 by both: optimal up to the 1e-12 tie-break factor
+        assert result.cost == pytest.approx(ref, rel=1e-9)
         # the cell path is 8-connected, safe, from start to goal, and costs what was reported
         cells = result.cells
         assert tuple(cells[0]) == (sx, sy) and tuple(cells[-1]) == (gx, gy)
         assert np.isfinite(cost2d[cells[:, 1], cells[:, 0]]).all()
-        assert cell_path_cost(planner.cost_flat, grid.width, cells, SQRT2) == pytest.approx(result.cost, rel=1e-5)
+        assert cell_path_cost(planner.cost_flat, grid.width, cells, SQRT2) == pytest.approx(result.cost, rel=1e-9)
 
 
 def test_chebyshev_mode_matches_reference_and_pyastar2d():

@@ -106,14 +106,14 @@ def test_sweep_costs_match_reference_dijkstra(seed):
     ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
     ours = planner.swept_costs()
     np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
-    np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-5)  # float32 g
+    np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
     # the heap Dijkstra kernel agrees
     w = planner._work
     gen = w.next_gen()
     kern.dijkstra(planner.cost_padded, planner.pw, planner.padded_index(20, 20), SQRT2, w.g, w.parent, w.pos,
                   w.stamp, gen, w.keys, w.items)
     heap_costs = kern.swept_costs(w.g, w.stamp, gen, planner.pw, grid.width, grid.height)
-    np.testing.assert_allclose(heap_costs[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-5)
+    np.testing.assert_allclose(heap_costs[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
 
 
 def test_targets_are_safe_reached_and_ranked_by_path_cost():
