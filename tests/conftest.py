@@ -22,3 +22,28 @@ def shared_path(*parts: str) -> Path:
 @pytest.fixture
 def data_dir() -> Path:
     return shared_path("data")
+
+
+def netns_available() -> bool:
+    """Can this machine make a private network namespace (unshare -rn) for multicast tests?"""
+    import shutil
+    import subprocess
+
+    if not shutil.which("unshare") or not shutil.which("ip"):
+        return False
+    return subprocess.run(["unshare", "-rn", "true"], capture_output=True).returncode == 0
+
+
+NETNS_SETUP = "ip link set lo up && ip route add 224.0.0.0/4 dev lo"
+
+
+def run_in_netns(argv: list[str], timeout: float, **kwargs):
+    """Run argv inside a fresh private network namespace with multicast on its loopback (skip if none)."""
+    import shlex
+    import subprocess
+
+    if not netns_available():
+        pytest.skip("no private network namespaces here (unshare -rn)")
+    script = f"{NETNS_SETUP} && exec {shlex.join(argv)}"
+    return subprocess.run(["unshare", "-rn", "bash", "-c", script], capture_output=True, text=True,
+                          timeout=timeout, **kwargs)

@@ -115,8 +115,9 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
         t_kill = t0 + killed["t"]
         gap = [t for t in poses if t > t_kill]
         report["pose_gap_s"] = round(gap[0] - t_kill, 3) if gap else None
-        # drive commands while no pose arrived: between the kill and the first new pose
-        during = [(t, v, w) for t, v, w in drive if t_kill + 0.6 < t < (gap[0] if gap else t_term)]
+        # drive commands while no pose arrived, once the controller's slam_lost_stop (1 s) has passed
+        during = [(t, v, w) for t, v, w in drive if t_kill + 1.2 < t < (gap[0] if gap else t_term)]
+        report["drive_during_gap_count"] = len(during)
         report["drive_during_gap_max_abs"] = max((max(abs(v), abs(w)) for _, v, w in during), default=None)
     log.close()
     os.unlink(log.name)
