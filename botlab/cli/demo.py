@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("logs"), help="output folder (default: logs/)")
     parser.add_argument("--particles", type=int, default=None, help="SLAM particles")
     parser.add_argument("--max-sim-s", type=float, default=None, help="give up after this much simulated time")
+    parser.add_argument("--controller", choices=["auto", "pp", "rtr"], default=None,
+                        help="motion controller (default auto: pure pursuit on multi-pose paths)")
     parser.add_argument("--direct-drive", action="store_true",
                         help="ideal wheel speeds instead of the virtual board and the bridge")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
@@ -34,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.demo.run import print_progress
 
     params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
-                      max_sim_s=args.max_sim_s, use_bridge=False if args.direct_drive else None)
+                      max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
     result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
     if not args.quiet:
         print(file=sys.stderr)

@@ -33,6 +33,7 @@ class DemoParams:
     robot_radius: float = 0.1  # m: for the reachable area and the collision check
     step_s: float = 0.05  # simulated time per runtime step (nodes tick inside it at their own rates)
     settle_s: float = 1.0  # simulated time after the final state, so the log holds the stop
+    controller: str = "auto"  # "auto" (pure pursuit for paths of more than two poses), "pp" or "rtr"
     use_bridge: bool = True  # drive through the virtual board and the bridge (else ideal wheel speeds)
     # The simulated robot is not the nominal one the bridge's odometry assumes (as no real
     # MBot is): its wheels and wheel base differ by about 1 %, and its wheels slip now and
@@ -114,7 +115,7 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
     slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
                            seed=params.seed))
     explorer = rt.add(ExplorerNode(rt.bus, profile=F24))
-    controller = rt.add(ControllerNode(rt.bus, ControllerParams(), F24))
+    controller = rt.add(ControllerNode(rt.bus, ControllerParams(controller=params.controller), F24))
     monitor = rt.add(DemoMonitor(rt.bus, F24))
     return world, sim, slam, explorer, controller, monitor
 
