@@ -125,6 +125,9 @@ def test_returns_home_when_no_frontier_is_left_then_completes():
     h.step(room(60), (0.5, 1.0))
     full = room(79)  # everything known
     h.step(full, (2.5, 1.2))
+    assert h.node.state == EXPLORING_MAP  # confirmed on newer maps first
+    h.step(full, (2.5, 1.2))
+    h.step(full, (2.5, 1.2))
     assert h.node.state == RETURNING_HOME
     home_path = h.paths()[-1]
     hx, hy = last_xy(home_path)
@@ -161,7 +164,7 @@ def test_fails_with_a_reason_when_home_cannot_be_reached():
     h.step(room(60), (0.5, 1.0))
     walled = room(79)
     walled.cells[:, 40] = 100  # the robot is now on the far side of a wall from home
-    for _ in range(6):
+    for _ in range(8):
         h.step(walled, (3.0, 1.0))
     node = h.node
     assert node.state == FAILED and "home" in node.reason

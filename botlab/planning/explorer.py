@@ -32,6 +32,7 @@ IN_PROGRESS, COMPLETE, STATUS_FAILED = 0, 1, 2
 STATE_NAMES = {0: "INITIALIZING", 1: "EXPLORING_MAP", 2: "RETURNING_HOME", 3: "COMPLETED_EXPLORATION",
                4: "FAILED_EXPLORATION"}
 STATUS_NAMES = {0: "IN_PROGRESS", 1: "COMPLETE", 2: "FAILED"}
+MAX_TRANSITIONS_PER_UPDATE = 4  # an update runs on through state changes (as the original), at most this many
 
 
 @dataclass
@@ -96,6 +97,7 @@ class ExplorerNode(Node):
         self._first_data_utime: int | None = None
         self._new_map = False
         self._failures = 0
+        self._no_frontier_maps = 0
         self._last_update = -1
         self._path_msg_type = None
         if explore:
@@ -165,7 +167,7 @@ class ExplorerNode(Node):
         if not self.explore:
             self._new_map = False
             return
-        for _ in range(4):  # run on until the state stays the same (as the original)
+        for _ in range(MAX_TRANSITIONS_PER_UPDATE):  # run on until the state stays the same
             before = self.state
             if self.state == INITIALIZING:
                 self._initializing()
@@ -190,7 +192,6 @@ class ExplorerNode(Node):
 
     def _exploring(self) -> None:
         p = self.params
-        x, y, _ = self.pose
         planner = self._current_planner()
         goal = self.goal if self.goal is not None and self.goal.kind == "frontier" else None
         if goal is not None:
@@ -199,10 +200,18 @@ class ExplorerNode(Node):
                 self.goal = goal = None
         if goal is None:
             goal = self._choose_frontier(planner)
+            if isinstance(goal, Goal):
+                self._no_frontier_maps = 0
             if self.reason:
                 self._fail()
                 return
             if goal == "wait":  # could not plan this time (robot too near a wall): try again on the next update
+                self._publish_status(EXPLORING_MAP, IN_PROGRESS)
+                return
+            if goal is None and self._new_map:
+                self._no_frontier_maps += 1
+            if goal is None and self._no_frontier_maps < p.no_frontier_maps:
+                # a map update can hide a frontier for a moment (a door seen as shut): confirm on newer maps
                 self._publish_status(EXPLORING_MAP, IN_PROGRESS)
                 return
             if goal is None:

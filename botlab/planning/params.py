@@ -66,6 +66,8 @@ class ExplorerParams:
     """Fail when the robot has made no progress toward its goal for this long."""
     progress_distance: float = 0.05
     """Moving this much closer to the goal counts as progress."""
+    no_frontier_maps: int = 3
+    """Exploring is complete only when this many successive maps show no reachable frontier."""
     max_plan_failures: int = 30
     """Fail after this many consecutive plans that found nothing to do while frontiers remain."""
     initial_wait_us: int = 500_000
