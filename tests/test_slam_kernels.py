@@ -237,3 +237,81 @@ def test_apply_rtr_matches_reference():
     np.testing.assert_allclose(y, ey, atol=1e-12)
     np.testing.assert_allclose(np.angle(np.exp(1j * (t - et))), 0, atol=1e-9)
     assert np.all((t >= -np.pi) & (t < np.pi))
+
+
+def ref_scores_subcell(px, py, pt, ex, ey, nearest, cells, mx, my, tx, ty, half, ox, oy, res, sigma, dmax):
+    """Slow sub-cell score: exact distance from each ray end to its nearest occupied cell's wall piece."""
+    out = np.zeros(px.size)
+    h, w = nearest.shape
+    floor = -0.5 * (dmax / sigma) ** 2
+    for i in range(px.size):
+        for j in range(ex.size):
+            wx = px[i] + math.cos(pt[i]) * ex[j] - math.sin(pt[i]) * ey[j]
+            wy = py[i] + math.sin(pt[i]) * ex[j] + math.cos(pt[i]) * ey[j]
+            fx, fy = (wx - ox) / res, (wy - oy) / res
+            if not (0 <= fx < w and 0 <= fy < h) or nearest[int(fy), int(fx)] < 0:
+                out[i] += floor
+                continue
+            k = nearest[int(fy), int(fx)]
+            d = np.array([fx - mx[k], fy - my[k]])
+            t = np.array([tx[k], ty[k]])
+            along, across = float(d @ t), float(d[1] * t[0] - d[0] * t[1])
+            beyond = max(abs(along) - half[k], 0.0)
+            if half[k] > 0 and cells[int(fy), int(fx)] == 0:
+                beyond = 0.0
+            dist = min(math.hypot(across, beyond) * res, dmax)
+            out[i] += -0.5 * (dist / sigma) ** 2
+    return out
+
+
+@pytest.mark.parametrize("parallel", [True, False])
+def test_subcell_scores_match_reference(parallel):
+    from botlab.slam.sensor_kernels import score_particles_subcell, score_particles_subcell_serial
+
+    rng = np.random.default_rng(8)
+    h, w = 40, 30
+    cells = rng.choice(np.array([-5, 0, 7], dtype=np.int8), size=(h, w))
+    nearest = rng.integers(-1, h * w, size=(h, w)).astype(np.int32)
+    cy, cx = np.divmod(np.arange(h * w), w)
+    mx = (cx + rng.random(h * w)).astype(np.float32)
+    my = (cy + rng.random(h * w)).astype(np.float32)
+    a = rng.uniform(-np.pi, np.pi, h * w)
+    tx, ty = np.cos(a).astype(np.float32), np.sin(a).astype(np.float32)
+    half = np.where(rng.random(h * w) < 0.5, 0.0, rng.uniform(0.2, 1.7, h * w)).astype(np.float32)
+    n, m = 64, 50
+    px, py, pt = rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-np.pi, np.pi, n)
+    ang, r = rng.uniform(-np.pi, np.pi, m), rng.uniform(0.1, 1.2, m)
+    ex, ey = r * np.cos(ang), r * np.sin(ang)
+    res, sigma, dmax = 0.05, 0.1, 0.3
+    kernel = score_particles_subcell if parallel else score_particles_subcell_serial
+    out = np.empty(n)
+    clip = dmax / res
+    kernel(px, py, pt, ex, ey, nearest, cells, mx, my, tx, ty, half, -0.75, -1.0, 1 / res,
+           -0.5 * (res / sigma) ** 2, clip * clip, -0.5 * (dmax / sigma) ** 2, out)
+    want = ref_scores_subcell(px, py, pt, ex, ey, nearest, cells, mx.astype(float), my.astype(float), tx.astype(float),
+                              ty.astype(float), half.astype(float), -0.75, -1.0, res, sigma, dmax)
+    np.testing.assert_allclose(out, want, rtol=1e-4, atol=1e-3)
+
+
+def test_subcell_field_learns_wall_pieces_and_labels_match_a_rebuild():
+    """Hits along a wall: its cells hold pieces along it; incremental labels equal a full rebuild."""
+    p = SlamParams(sensor_sigma=0.05, sensor_max_distance=0.2)
+    grid = OccupancyGrid(np.full((40, 40), -10, dtype=np.int8), 0.0, 0.0, 0.05)
+    field = LikelihoodField(p)
+    field.rebuild(grid)
+    rng = np.random.default_rng(9)
+    y = rng.uniform(0.3, 1.7, 400)
+    x = 1.0 + rng.normal(0.0, 0.005, 400)  # a wall x = 1.0 (inside the cells of column 19 and 20)
+    grid.cells[6:34, 19:21] = 50
+    field.add_hits(grid, x, y)
+    field.update(grid, (19, 6, 20, 33))
+    k = 20 * 40 + 19
+    assert 19.85 < field.mean_x[k] < 20.0  # the wall (x = 1.0 = cell 20.0) seen from inside the cell, not its centre 19.5
+    assert field.half[k] > 0.4 and abs(field.tan_x[k]) < 0.1  # a piece along y
+    fresh = LikelihoodField(p)
+    fresh.rebuild(grid)
+    np.testing.assert_array_equal(field.nearest, fresh.nearest)
+    # a particle on the wall scores better than one 2 cm off (the cell-centre table cannot tell them apart)
+    sx, sy = np.array([0.5, 0.5, 0.5]), np.array([0.0, 0.1, -0.1])
+    s = field.score(np.array([0.5, 0.52]), np.array([1.0, 1.0]), np.zeros(2), sx, sy)
+    assert s[0] > s[1] + 0.5

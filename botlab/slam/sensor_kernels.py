@@ -91,7 +91,8 @@ def score_particles_bilinear_serial(px, py, ptheta, ex, ey, table, ox, oy, inv_r
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2, floor_ll):
+def _subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy, inv_res, coef, clip2,
+             floor_ll):
     height, width = nearest.shape
     c = math.cos(ptheta)
     s = math.sin(ptheta)
@@ -108,7 +109,12 @@ def _subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, c
             if k >= 0:
                 dx = fx - mean_x[k]
                 dy = fy - mean_y[k]
-                d2 = dx * dx + dy * dy
+                along = dx * tan_x[k] + dy * tan_y[k]
+                across = dy * tan_x[k] - dx * tan_y[k]
+                beyond = abs(along) - half[k]
+                if beyond < 0.0 or (half[k] > 0.0 and cells[int(fy), int(fx)] == 0):
+                    beyond = 0.0  # within the wall piece, or in unseen space where the wall goes on
+                d2 = across * across + beyond * beyond
                 acc += coef * (d2 if d2 < clip2 else clip2)
             else:
                 acc += floor_ll
@@ -118,23 +124,25 @@ def _subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, c
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def score_particles_subcell(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
-                            floor_ll, out):
-    """out[i] = sum over rays of coef * min(d^2, clip2), d (cells) from the ray's end point to the
-    obstacle point (mean hit position) of the occupied cell nearest to the end point's cell.
+def score_particles_subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy, inv_res,
+                            coef, clip2, floor_ll, out):
+    """out[i] = sum over rays of coef * min(d^2, clip2), d (cells) from the ray's end point to the wall
+    piece of the occupied cell nearest to the end point's cell.
 
     nearest[cy, cx] is the flat index of that occupied cell (-1: none within the clip distance:
-    floor_ll); mean_x/mean_y (flat, cell units) its obstacle point. Parallel over particles.
+    floor_ll). Each occupied cell k holds a segment (flat arrays, cell units): centre (mean_x,
+    mean_y) = the mean of its hits, unit direction (tan_x, tan_y) and half-length half (0: a point).
+    Parallel over particles.
     """
     for i in numba.prange(px.size):
-        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
-                          floor_ll)
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
+                          inv_res, coef, clip2, floor_ll)
 
 
 @numba.njit(cache=True, fastmath=True)
-def score_particles_subcell_serial(px, py, ptheta, ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
-                                   floor_ll, out):
+def score_particles_subcell_serial(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
+                                   inv_res, coef, clip2, floor_ll, out):
     """score_particles_subcell on one thread."""
     for i in range(px.size):
-        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, mean_x, mean_y, ox, oy, inv_res, coef, clip2,
-                          floor_ll)
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
+                          inv_res, coef, clip2, floor_ll)

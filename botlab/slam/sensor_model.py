@@ -40,11 +40,18 @@ class LikelihoodField:
         self.floor_ll = -0.5 * (params.sensor_max_distance / params.sensor_sigma) ** 2
         # sub-cell model: nearest occupied cell (flat index, -1 none) and each cell's obstacle point
         self.nearest: np.ndarray | None = None
+        self._cells: np.ndarray | None = None  # the map the labels were computed from (read by the kernel)
         self.mean_x: np.ndarray | None = None  # flat float32, cell units (cell centre when no hits)
         self.mean_y: np.ndarray | None = None
         self._hit_sx: np.ndarray | None = None  # flat float64 sums of hit offsets inside the cell
         self._hit_sy: np.ndarray | None = None
         self._hit_n: np.ndarray | None = None
+        self._hit_sxx: np.ndarray | None = None
+        self._hit_syy: np.ndarray | None = None
+        self._hit_sxy: np.ndarray | None = None
+        self.tan_x: np.ndarray | None = None  # flat float32: direction of each cell's wall piece
+        self.tan_y: np.ndarray | None = None
+        self.half: np.ndarray | None = None  # flat float32, cell units: half-length of it (0: a point)
 
     def _ll(self, dist_cells: np.ndarray) -> np.ndarray:
         d = np.minimum(dist_cells * self.meters_per_cell, self.params.sensor_max_distance)
@@ -60,6 +67,7 @@ class LikelihoodField:
         self.origin_x = float(grid.origin_x)
         self.origin_y = float(grid.origin_y)
         self.meters_per_cell = float(grid.meters_per_cell)
+        self._cells = grid.cells
         occupied = grid.cells > self.params.occupied_threshold
         if not occupied.any():
             self.table = np.full(grid.cells.shape, self.floor_ll, dtype=np.float32)
@@ -79,6 +87,12 @@ class LikelihoodField:
         self._hit_sx = np.zeros(n)
         self._hit_sy = np.zeros(n)
         self._hit_n = np.zeros(n)
+        self._hit_sxx = np.zeros(n)
+        self._hit_syy = np.zeros(n)
+        self._hit_sxy = np.zeros(n)
+        self.tan_x = np.ones(n, dtype=np.float32)
+        self.tan_y = np.zeros(n, dtype=np.float32)
+        self.half = np.zeros(n, dtype=np.float32)
 
     def _label_radius(self) -> float:
         """Cells farther than this (cell units) from every occupied cell centre score the floor."""
@@ -108,13 +122,31 @@ class LikelihoodField:
         fx, fy = fx[ok], fy[ok]
         ix, iy = fx.astype(np.int64), fy.astype(np.int64)
         flat = iy * w + ix
-        np.add.at(self._hit_sx, flat, fx - ix)
-        np.add.at(self._hit_sy, flat, fy - iy)
+        ux, uy = fx - ix, fy - iy
+        np.add.at(self._hit_sx, flat, ux)
+        np.add.at(self._hit_sy, flat, uy)
         np.add.at(self._hit_n, flat, 1.0)
+        np.add.at(self._hit_sxx, flat, ux * ux)
+        np.add.at(self._hit_syy, flat, uy * uy)
+        np.add.at(self._hit_sxy, flat, ux * uy)
         cells = np.unique(flat)
         n = self._hit_n[cells]
-        self.mean_x[cells] = (cells % w + self._hit_sx[cells] / n).astype(np.float32)
-        self.mean_y[cells] = (cells // w + self._hit_sy[cells] / n).astype(np.float32)
+        mx, my = self._hit_sx[cells] / n, self._hit_sy[cells] / n
+        self.mean_x[cells] = (cells % w + mx).astype(np.float32)
+        self.mean_y[cells] = (cells // w + my).astype(np.float32)
+        # the hits' principal axis: a wall piece when they spread along a line, else a point
+        cxx = self._hit_sxx[cells] / n - mx * mx
+        cyy = self._hit_syy[cells] / n - my * my
+        cxy = self._hit_sxy[cells] / n - mx * my
+        mid = 0.5 * (cxx + cyy)
+        rad = np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy * cxy, 0.0))
+        big, small = np.maximum(mid + rad, 0.0), np.maximum(mid - rad, 0.0)
+        axis = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
+        linear = (n >= self.params.subcell_line_min_hits) & (small < self.params.subcell_line_ratio * big)
+        self.tan_x[cells] = np.cos(axis).astype(np.float32)
+        self.tan_y[cells] = np.sin(axis).astype(np.float32)
+        piece = np.minimum(np.sqrt(3.0 * big), 0.5 * np.sqrt(2.0)) + self.params.subcell_line_extension
+        self.half[cells] = np.where(linear, piece, 0.0).astype(np.float32)
 
     def update(self, grid, box) -> None:
         """Recompute the table around box (minx, miny, maxx, maxy) of cells whose occupancy flipped."""
@@ -136,6 +168,7 @@ class LikelihoodField:
         bx0, by0 = max(minx - r, 0), max(miny - r, 0)
         bx1, by1 = min(maxx + r + 1, w), min(maxy + r + 1, h)
         self.table[by0:by1, bx0:bx1] = ll[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
+        self._cells = grid.cells
         if self.params.subcell_likelihood:
             if self.nearest is None or self.nearest.shape != grid.cells.shape:
                 self.rebuild(grid)
@@ -155,8 +188,8 @@ class LikelihoodField:
             kernel = score_particles_subcell if parallel else score_particles_subcell_serial
             clip = self.params.sensor_max_distance / self.meters_per_cell
             coef = -0.5 * (self.meters_per_cell / self.params.sensor_sigma) ** 2
-            kernel(x, y, theta, ex, ey, self.nearest, self.mean_x, self.mean_y, self.origin_x, self.origin_y,
-                   1.0 / self.meters_per_cell, coef, clip * clip, self.floor_ll, out)
+            kernel(x, y, theta, ex, ey, self.nearest, self._cells, self.mean_x, self.mean_y, self.tan_x, self.tan_y, self.half,
+                   self.origin_x, self.origin_y, 1.0 / self.meters_per_cell, coef, clip * clip, self.floor_ll, out)
             return out
         if self.params.interpolate_likelihood:
             kernel = score_particles_bilinear if parallel else score_particles_bilinear_serial
