@@ -364,11 +364,11 @@ def dijkstra_buckets(step_cost, pw, start, diag_factor, delta, nbuckets, g, pare
             gc = g[cur]
             for q in range(8):
                 nb = cur + off[q]
-                c = step_cost[nb]
-                if not c < np.inf:
-                    continue
                 s = stamp[nb]
                 if s == closed_mark:
+                    continue
+                c = step_cost[nb]
+                if not c < np.inf:
                     continue
                 if q >= 4:
                     c *= diag_factor
@@ -390,7 +390,7 @@ def dijkstra_buckets(step_cost, pw, start, diag_factor, delta, nbuckets, g, pare
                     queued += 1
                 g[nb] = ng
                 parent[nb] = cur
-                nbk = np.int64(g[nb] * inv) & mask  # from the stored (float32) value, as the unlink above
+                nbk = np.int64(g[nb] * inv) & mask  # from the stored value, as the unlink above
                 h0 = head[nbk]
                 nxt[nb] = h0
                 prv[nb] = -1
