@@ -224,3 +224,17 @@ def test_remaining_length():
     assert remaining_length(poses, 0.0, 0.0) == 2.0
     assert abs(remaining_length(poses, 0.5, 0.1) - 1.6) < 1e-9
     assert remaining_length(poses, 1.0, 1.0) == 0.0
+
+
+def test_a_frontier_still_there_once_reached_is_blacklisted_not_revisited():
+    h = Harness()
+    grid = room(60)
+    h.step(grid, (0.5, 1.0))
+    gx, gy = last_xy(h.paths()[-1])
+    h.step(grid, (gx, gy))  # the robot stands on the target, the map did not change
+    node = h.node
+    assert any(abs(bx - gx) < 1e-9 and abs(by - gy) < 1e-9 for bx, by in node.blacklist)
+    for _ in range(4):  # and it does not go back to that spot
+        h.step(grid, (gx, gy))
+    ends = [last_xy(p) for p in h.paths()[1:]]
+    assert all(np.hypot(ex - gx, ey - gy) > node.params.blacklist_radius for ex, ey in ends)

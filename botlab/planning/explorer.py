@@ -270,6 +270,10 @@ class ExplorerNode(Node):
         x, y, _ = self.pose
         if reached_distance > 0 and math.hypot(x - goal.x, y - goal.y) <= reached_distance:
             self._event(f"{goal.kind} goal ({goal.x:.2f}, {goal.y:.2f}) reached")
+            if frontier and self._frontier_near(goal):
+                # standing on it did not map it (unknown seen only through a slit): never pick it again
+                self.blacklist.append((goal.x, goal.y))
+                self._event(f"blacklisted frontier ({goal.x:.2f}, {goal.y:.2f}): still a frontier once reached")
             return True
         if frontier and not self._frontier_near(goal):
             self._event(f"frontier at ({goal.x:.2f}, {goal.y:.2f}) mapped")
