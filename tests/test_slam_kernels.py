@@ -306,12 +306,19 @@ def test_subcell_field_learns_wall_pieces_and_labels_match_a_rebuild():
     field.add_hits(grid, x, y)
     field.update(grid, (19, 6, 20, 33))
     k = 20 * 40 + 19
-    assert 19.85 < field.mean_x[k] < 20.0  # the wall (x = 1.0 = cell 20.0) seen from inside the cell, not its centre 19.5
+    assert abs(field.mean_x[k] - 20.0) < 0.03  # on the wall (x = 1.0 = cell 20.0), not at the cell centre 19.5
     assert field.half[k] > 0.4 and abs(field.tan_x[k]) < 0.1  # a piece along y
+    k5 = 20 * 40 + 20  # a cell with only 5 hits: its piece comes from its neighbours' too
+    assert field._hit_n[k5] <= 6 and abs(field.mean_x[k5] - 20.0) < 0.03 and abs(field.tan_x[k5]) < 0.05
     fresh = LikelihoodField(p)
     fresh.rebuild(grid)
     np.testing.assert_array_equal(field.nearest, fresh.nearest)
-    # a particle on the wall scores better than one 2 cm off (the cell-centre table cannot tell them apart)
+    # a particle whose rays end on the wall scores ~0, one 2 cm off 3 x -0.5 (0.02 / 0.05)^2 = -0.24
+    # (the cell-centre table gives both the same score: their rays end in the same cells)
     sx, sy = np.array([0.5, 0.5, 0.5]), np.array([0.0, 0.1, -0.1])
     s = field.score(np.array([0.5, 0.52]), np.array([1.0, 1.0]), np.zeros(2), sx, sy)
-    assert s[0] > s[1] + 0.5
+    assert s[0] > -0.02 and -0.3 < s[1] < -0.18
+    table = LikelihoodField(SlamParams(sensor_sigma=0.05, sensor_max_distance=0.2, subcell_likelihood=False))
+    table.rebuild(grid)
+    t = table.score(np.array([0.5, 0.52]), np.array([1.0, 1.0]), np.zeros(2), sx, sy)
+    assert t[0] == t[1]

@@ -80,10 +80,10 @@ class SlamParams:
     """Score the exact distance from each ray end to the mean hit point of the nearest occupied cell
     (sub-cell precision; False: the cell-centre distance table, quantised to meters_per_cell)."""
     subcell_line_ratio: float = 0.25
-    """Sub-cell model: a cell whose hits spread along a line (smaller / larger variance below this)
-    holds a wall piece (distance across it, not to its mean point); 0 = always a point."""
-    subcell_line_min_hits: int = 3
-    """Sub-cell model: hits a cell needs before its wall piece has a direction."""
+    """Sub-cell model: a cell whose neighbourhood's hits spread along a line (smaller / larger variance
+    below this) holds a wall piece (distance across it, not to its mean point); 0 = always a point."""
+    subcell_line_min_hits: int = 6
+    """Sub-cell model: hits a cell's 3 x 3 neighbourhood needs before its wall piece has a direction."""
     subcell_line_extension: float = 1.0
     """Sub-cell model: a wall piece reaches this many cells beyond its own hits along its line (the
     wall goes on into a neighbour cell not hit yet, or cleared by rays grazing a wall on its edge)."""

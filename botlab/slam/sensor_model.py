@@ -111,7 +111,13 @@ class LikelihoodField:
         return out
 
     def add_hits(self, grid, x, y) -> None:
-        """Accumulate ray end points (world frame) into their cells' obstacle points (sub-cell model)."""
+        """Accumulate ray end points (world frame) into their cells' wall pieces (sub-cell model).
+
+        A cell's piece lies along the principal axis of the hits in its 3 x 3 neighbourhood when they
+        spread along a line (a wall: the direction and the across position from three cells' hits,
+        so a cell with one or two hits still gets a good one), through the projection of the cell's
+        own mean hit on that line; elsewhere (corners, clutter, too few hits) the cell's mean hit point.
+        """
         if not self.params.subcell_likelihood or self._hit_n is None or x.size == 0:
             return
         inv = 1.0 / self.meters_per_cell
@@ -120,8 +126,11 @@ class LikelihoodField:
         h, w = grid.cells.shape
         ok = (fx >= 0) & (fy >= 0) & (fx < w) & (fy < h)
         fx, fy = fx[ok], fy[ok]
+        if fx.size == 0:
+            return
         ix, iy = fx.astype(np.int64), fy.astype(np.int64)
         flat = iy * w + ix
+        # sums of absolute positions (cell units) relative to the cell's corner keep float64 exact enough
         ux, uy = fx - ix, fy - iy
         np.add.at(self._hit_sx, flat, ux)
         np.add.at(self._hit_sy, flat, uy)
@@ -129,24 +138,52 @@ class LikelihoodField:
         np.add.at(self._hit_sxx, flat, ux * ux)
         np.add.at(self._hit_syy, flat, uy * uy)
         np.add.at(self._hit_sxy, flat, ux * uy)
-        cells = np.unique(flat)
-        n = self._hit_n[cells]
-        mx, my = self._hit_sx[cells] / n, self._hit_sy[cells] / n
-        self.mean_x[cells] = (cells % w + mx).astype(np.float32)
-        self.mean_y[cells] = (cells // w + my).astype(np.float32)
-        # the hits' principal axis: a wall piece when they spread along a line, else a point
-        cxx = self._hit_sxx[cells] / n - mx * mx
-        cyy = self._hit_syy[cells] / n - my * my
-        cxy = self._hit_sxy[cells] / n - mx * my
+        touched = np.unique(flat)
+        ty, tx = np.divmod(touched, w)
+        ny, nx = [], []
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                ny.append(ty + dy)
+                nx.append(tx + dx)
+        ny, nx = np.concatenate(ny), np.concatenate(nx)
+        keep = (ny >= 0) & (nx >= 0) & (ny < h) & (nx < w)
+        cells = np.unique(ny[keep] * w + nx[keep])
+        cells = cells[self._hit_n[cells] > 0]
+        cy, cx = np.divmod(cells, w)
+        # the 3 x 3 neighbourhood's hits, in coordinates relative to the cell's corner
+        N = np.zeros(cells.size)
+        Sx, Sy, Sxx, Syy, Sxy = (np.zeros(cells.size) for _ in range(5))
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                qy, qx = cy + dy, cx + dx
+                ok = (qy >= 0) & (qx >= 0) & (qy < h) & (qx < w)
+                q = np.where(ok, qy * w + qx, 0)
+                n = np.where(ok, self._hit_n[q], 0.0)
+                sx, sy = self._hit_sx[q] + dx * n, self._hit_sy[q] + dy * n
+                N += n
+                Sx += np.where(ok, sx, 0.0)
+                Sy += np.where(ok, sy, 0.0)
+                Sxx += np.where(ok, self._hit_sxx[q] + 2 * dx * self._hit_sx[q] + dx * dx * n, 0.0)
+                Syy += np.where(ok, self._hit_syy[q] + 2 * dy * self._hit_sy[q] + dy * dy * n, 0.0)
+                Sxy += np.where(ok, self._hit_sxy[q] + dx * self._hit_sy[q] + dy * self._hit_sx[q] + dx * dy * n, 0.0)
+        mx, my = Sx / N, Sy / N
+        cxx, cyy, cxy = Sxx / N - mx * mx, Syy / N - my * my, Sxy / N - mx * my
         mid = 0.5 * (cxx + cyy)
         rad = np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy * cxy, 0.0))
         big, small = np.maximum(mid + rad, 0.0), np.maximum(mid - rad, 0.0)
         axis = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-        linear = (n >= self.params.subcell_line_min_hits) & (small < self.params.subcell_line_ratio * big)
-        self.tan_x[cells] = np.cos(axis).astype(np.float32)
-        self.tan_y[cells] = np.sin(axis).astype(np.float32)
-        piece = np.minimum(np.sqrt(3.0 * big), 0.5 * np.sqrt(2.0)) + self.params.subcell_line_extension
-        self.half[cells] = np.where(linear, piece, 0.0).astype(np.float32)
+        tx_, ty_ = np.cos(axis), np.sin(axis)
+        linear = (N >= self.params.subcell_line_min_hits) & (small < self.params.subcell_line_ratio * big)
+        own = self._hit_n[cells]
+        ox, oy = self._hit_sx[cells] / own, self._hit_sy[cells] / own
+        along = (ox - mx) * tx_ + (oy - my) * ty_
+        px = np.where(linear, mx + along * tx_, ox)
+        py = np.where(linear, my + along * ty_, oy)
+        self.mean_x[cells] = (cx + px).astype(np.float32)
+        self.mean_y[cells] = (cy + py).astype(np.float32)
+        self.tan_x[cells] = tx_.astype(np.float32)
+        self.tan_y[cells] = ty_.astype(np.float32)
+        self.half[cells] = np.where(linear, 0.5 + self.params.subcell_line_extension, 0.0).astype(np.float32)
 
     def update(self, grid, box) -> None:
         """Recompute the table around box (minx, miny, maxx, maxy) of cells whose occupancy flipped."""
