@@ -1,4 +1,4 @@
-"""Exploration of the maze world with a perfect sensor, all in the in-process runtime.
+"""Exploration of the maze (and, slow, the arena) world with a perfect sensor, all in the in-process runtime.
 
 Simulator (direct drive, noise-free lidar) -> mapping-only SLAM from TRUE_POSE ->
 ExplorerNode (pose: TRUE_POSE) -> ControllerNode (pose: TRUE_POSE) -> the simulator.
@@ -49,7 +49,7 @@ class TruePoseRecorder(Node):
             self.statuses.append((msg.state, msg.status))
 
 
-def explore_maze(seed: int = 0, timeout_s: float = 400.0):
+def explore_maze(seed: int = 0, timeout_s: float = 400.0, world_name: str = "maze"):
     from botlab.control.node import ControllerNode
     from botlab.control.params import ControllerParams
     from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
@@ -61,7 +61,7 @@ def explore_maze(seed: int = 0, timeout_s: float = 400.0):
     from botlab.slam.node import SlamNode
     from botlab.slam.params import SlamParams
 
-    world = load_world("maze")
+    world = load_world(world_name)
     perfect_lidar = dataclasses.replace(LidarParams(), range_noise_std=0.0, dropout_prob=0.0)
     rt = InProcessRuntime()
     sim = rt.add(SimulatorNode(rt.bus, world, dataclasses.replace(SimParams(), lidar=perfect_lidar), seed=seed,
@@ -80,10 +80,11 @@ def explore_maze(seed: int = 0, timeout_s: float = 400.0):
     return world, sim, slam, explorer, rec, end
 
 
-def test_explores_the_maze_and_returns_home():
+@pytest.mark.parametrize("world_name", ["maze", pytest.param("arena", marks=pytest.mark.slow)])
+def test_explores_the_maze_and_returns_home(world_name):
     from botlab.planning.explorer import COMPLETED, STATE_NAMES, STATUS_NAMES
 
-    world, sim, slam, explorer, rec, end = explore_maze(seed=0)
+    world, sim, slam, explorer, rec, end = explore_maze(seed=0, timeout_s=900.0, world_name=world_name)
     assert explorer.state == COMPLETED, (explorer.reason, explorer.events[-5:])
     # status sequence, as published on EXPLORATION_STATUS
     seen = [(STATE_NAMES[a], STATUS_NAMES[b]) for a, b in rec.statuses]
@@ -94,7 +95,7 @@ def test_explores_the_maze_and_returns_home():
     enclosed = world.reachable_free_cells(grid, 0.0)  # everything a lidar can see from inside
     mapped_free = float(np.mean(grid.cells[reachable] < 0))
     observed = float(np.mean(grid.cells[enclosed] != 0))
-    print(f"\nmaze explored in {end / 1e6:.1f} s of simulated time: {mapped_free:.4f} of {reachable.sum()} "
+    print(f"\n{world_name} explored in {end / 1e6:.1f} s of simulated time: {mapped_free:.4f} of {reachable.sum()} "
           f"robot-reachable cells mapped free, {observed:.4f} of {enclosed.sum()} enclosed cells observed")
     assert mapped_free == 1.0
     assert observed >= 0.99
