@@ -239,7 +239,7 @@ def test_apply_rtr_matches_reference():
     assert np.all((t >= -np.pi) & (t < np.pi))
 
 
-def ref_scores_subcell(px, py, pt, ex, ey, nearest, cells, mx, my, tx, ty, half, ox, oy, res, sigma, dmax):
+def ref_scores_subcell(px, py, pt, ex, ey, nearest, mx, my, tx, ty, half, ox, oy, res, sigma, dmax):
     """Slow sub-cell score: exact distance from each ray end to its nearest occupied cell's wall piece."""
     out = np.zeros(px.size)
     h, w = nearest.shape
@@ -257,8 +257,6 @@ def ref_scores_subcell(px, py, pt, ex, ey, nearest, cells, mx, my, tx, ty, half,
             t = np.array([tx[k], ty[k]])
             along, across = float(d @ t), float(d[1] * t[0] - d[0] * t[1])
             beyond = max(abs(along) - half[k], 0.0)
-            if half[k] > 0 and cells[int(fy), int(fx)] == 0:
-                beyond = 0.0
             dist = min(math.hypot(across, beyond) * res, dmax)
             out[i] += -0.5 * (dist / sigma) ** 2
     return out
@@ -270,7 +268,6 @@ def test_subcell_scores_match_reference(parallel):
 
     rng = np.random.default_rng(8)
     h, w = 40, 30
-    cells = rng.choice(np.array([-5, 0, 7], dtype=np.int8), size=(h, w))
     nearest = rng.integers(-1, h * w, size=(h, w)).astype(np.int32)
     cy, cx = np.divmod(np.arange(h * w), w)
     mx = (cx + rng.random(h * w)).astype(np.float32)
@@ -286,9 +283,10 @@ def test_subcell_scores_match_reference(parallel):
     kernel = score_particles_subcell if parallel else score_particles_subcell_serial
     out = np.empty(n)
     clip = dmax / res
-    kernel(px, py, pt, ex, ey, nearest, cells, mx, my, tx, ty, half, -0.75, -1.0, 1 / res,
+    pieces = np.column_stack([mx, my, tx, ty, half]).astype(np.float32)
+    kernel(px, py, pt, ex, ey, nearest, pieces, -0.75, -1.0, 1 / res,
            -0.5 * (res / sigma) ** 2, clip * clip, -0.5 * (dmax / sigma) ** 2, out)
-    want = ref_scores_subcell(px, py, pt, ex, ey, nearest, cells, mx.astype(float), my.astype(float), tx.astype(float),
+    want = ref_scores_subcell(px, py, pt, ex, ey, nearest, mx.astype(float), my.astype(float), tx.astype(float),
                               ty.astype(float), half.astype(float), -0.75, -1.0, res, sigma, dmax)
     np.testing.assert_allclose(out, want, rtol=1e-4, atol=1e-3)
 

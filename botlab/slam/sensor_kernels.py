@@ -91,8 +91,7 @@ def score_particles_bilinear_serial(px, py, ptheta, ex, ey, table, ox, oy, inv_r
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy, inv_res, coef, clip2,
-             floor_ll):
+def _subcell(px, py, ptheta, ex, ey, nearest, pieces, ox, oy, inv_res, coef, clip2, floor_ll):
     height, width = nearest.shape
     c = math.cos(ptheta)
     s = math.sin(ptheta)
@@ -107,13 +106,15 @@ def _subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_
         if fx >= 0.0 and fy >= 0.0 and fx < width and fy < height:
             k = nearest[int(fy), int(fx)]
             if k >= 0:
-                dx = fx - mean_x[k]
-                dy = fy - mean_y[k]
-                along = dx * tan_x[k] + dy * tan_y[k]
-                across = dy * tan_x[k] - dx * tan_y[k]
-                beyond = abs(along) - half[k]
-                if beyond < 0.0 or (half[k] > 0.0 and cells[int(fy), int(fx)] == 0):
-                    beyond = 0.0  # within the wall piece, or in unseen space where the wall goes on
+                dx = fx - pieces[k, 0]
+                dy = fy - pieces[k, 1]
+                tx = pieces[k, 2]
+                ty = pieces[k, 3]
+                along = dx * tx + dy * ty
+                across = dy * tx - dx * ty
+                beyond = abs(along) - pieces[k, 4]
+                if beyond < 0.0:
+                    beyond = 0.0
                 d2 = across * across + beyond * beyond
                 acc += coef * (d2 if d2 < clip2 else clip2)
             else:
@@ -124,25 +125,21 @@ def _subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def score_particles_subcell(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy, inv_res,
-                            coef, clip2, floor_ll, out):
+def score_particles_subcell(px, py, ptheta, ex, ey, nearest, pieces, ox, oy, inv_res, coef, clip2, floor_ll, out):
     """out[i] = sum over rays of coef * min(d^2, clip2), d (cells) from the ray's end point to the wall
     piece of the occupied cell nearest to the end point's cell.
 
     nearest[cy, cx] is the flat index of that occupied cell (-1: none within the clip distance:
-    floor_ll). Each occupied cell k holds a segment (flat arrays, cell units): centre (mean_x,
-    mean_y) = the mean of its hits, unit direction (tan_x, tan_y) and half-length half (0: a point).
-    Parallel over particles.
+    floor_ll). pieces[k] = (centre x, centre y, direction x, direction y, half-length) of cell k's
+    piece in cell units (half-length 0: a point). Parallel over particles.
     """
     for i in numba.prange(px.size):
-        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
-                          inv_res, coef, clip2, floor_ll)
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, pieces, ox, oy, inv_res, coef, clip2, floor_ll)
 
 
 @numba.njit(cache=True, fastmath=True)
-def score_particles_subcell_serial(px, py, ptheta, ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
-                                   inv_res, coef, clip2, floor_ll, out):
+def score_particles_subcell_serial(px, py, ptheta, ex, ey, nearest, pieces, ox, oy, inv_res, coef, clip2, floor_ll,
+                                   out):
     """score_particles_subcell on one thread."""
     for i in range(px.size):
-        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, cells, mean_x, mean_y, tan_x, tan_y, half, ox, oy,
-                          inv_res, coef, clip2, floor_ll)
+        out[i] = _subcell(px[i], py[i], ptheta[i], ex, ey, nearest, pieces, ox, oy, inv_res, coef, clip2, floor_ll)

@@ -8,12 +8,14 @@ grown by 2R and writing back the part grown by R is exact.
 
 Sub-cell model (SlamParams.subcell_likelihood, the default): a cell-centre distance is
 quantised to the 5 cm cells, so the score is flat over a cell and the filter random-walks
-by a few cm (measured in the simulator with perfect odometry: python -m botlab.slam.simcheck).
-So each occupied cell also keeps the mean position of the ray end points that hit it (the
-wall's true place inside the cell), each cell the index of its nearest occupied cell
-(cv2.distanceTransformWithLabels, recomputed in the same windows as the table), and a ray
-scores -0.5 (d / sigma)^2 with d the exact distance from its end point to that mean point.
-A map given from a file has no hits: its obstacle points are the cell centres.
+by a few cm (measured in the simulator: python -m botlab.slam.simcheck). So each occupied
+cell also keeps the moments of the ray end points that hit it, and from those of its 3 x 3
+neighbourhood a wall piece (botlab.slam.pieces_kernels): a short segment along the wall's
+true place and direction, or its mean hit point where the hits do not line up (corners).
+Each cell knows its nearest occupied cell (cv2.distanceTransformWithLabels, recomputed in
+the same windows as the table), and a ray scores -0.5 (d / sigma)^2 with d the exact
+distance from its end point to that cell's piece. A map given from a file has no hits:
+its pieces are the cell centres.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import cv2
 import numpy as np
 
 from botlab.slam.params import SlamParams
+from botlab.slam.pieces_kernels import add_hits
 from botlab.slam.sensor_kernels import (
     score_particles, score_particles_bilinear, score_particles_bilinear_serial, score_particles_serial,
     score_particles_subcell, score_particles_subcell_serial,
@@ -38,20 +41,20 @@ class LikelihoodField:
         self.full_rebuilds = 0
         self.partial_rebuilds = 0
         self.floor_ll = -0.5 * (params.sensor_max_distance / params.sensor_sigma) ** 2
-        # sub-cell model: nearest occupied cell (flat index, -1 none) and each cell's obstacle point
+        # sub-cell model: nearest occupied cell (flat index, -1 none) and each cell's wall piece
         self.nearest: np.ndarray | None = None
-        self._cells: np.ndarray | None = None  # the map the labels were computed from (read by the kernel)
-        self.mean_x: np.ndarray | None = None  # flat float32, cell units (cell centre when no hits)
-        self.mean_y: np.ndarray | None = None
-        self._hit_sx: np.ndarray | None = None  # flat float64 sums of hit offsets inside the cell
+        self.pieces: np.ndarray | None = None  # (cells, 5) float32: each cell's wall piece (see score)
+        self.mean_x: np.ndarray | None = None  # views of pieces' columns: centre (cell units; cell centre
+        self.mean_y: np.ndarray | None = None  # without hits), direction, half-length (0: a point)
+        self._hit_sx: np.ndarray | None = None  # flat float64 moments of the hits, offsets inside the cell
         self._hit_sy: np.ndarray | None = None
         self._hit_n: np.ndarray | None = None
         self._hit_sxx: np.ndarray | None = None
         self._hit_syy: np.ndarray | None = None
         self._hit_sxy: np.ndarray | None = None
-        self.tan_x: np.ndarray | None = None  # flat float32: direction of each cell's wall piece
+        self.tan_x: np.ndarray | None = None
         self.tan_y: np.ndarray | None = None
-        self.half: np.ndarray | None = None  # flat float32, cell units: half-length of it (0: a point)
+        self.half: np.ndarray | None = None
 
     def _ll(self, dist_cells: np.ndarray) -> np.ndarray:
         d = np.minimum(dist_cells * self.meters_per_cell, self.params.sensor_max_distance)
@@ -67,7 +70,6 @@ class LikelihoodField:
         self.origin_x = float(grid.origin_x)
         self.origin_y = float(grid.origin_y)
         self.meters_per_cell = float(grid.meters_per_cell)
-        self._cells = grid.cells
         occupied = grid.cells > self.params.occupied_threshold
         if not occupied.any():
             self.table = np.full(grid.cells.shape, self.floor_ll, dtype=np.float32)
@@ -82,17 +84,21 @@ class LikelihoodField:
         h, w = shape
         n = h * w
         cy, cx = np.divmod(np.arange(n, dtype=np.int64), w)
-        self.mean_x = (cx + 0.5).astype(np.float32)
-        self.mean_y = (cy + 0.5).astype(np.float32)
+        # one row per cell (centre x, centre y, direction x, direction y, half-length): one cache line a ray
+        self.pieces = np.zeros((n, 5), dtype=np.float32)
+        self.pieces[:, 0] = cx + 0.5
+        self.pieces[:, 1] = cy + 0.5
+        self.pieces[:, 2] = 1.0
+        self.mean_x, self.mean_y = self.pieces[:, 0], self.pieces[:, 1]
+        self.tan_x, self.tan_y, self.half = self.pieces[:, 2], self.pieces[:, 3], self.pieces[:, 4]
         self._hit_sx = np.zeros(n)
         self._hit_sy = np.zeros(n)
         self._hit_n = np.zeros(n)
         self._hit_sxx = np.zeros(n)
         self._hit_syy = np.zeros(n)
         self._hit_sxy = np.zeros(n)
-        self.tan_x = np.ones(n, dtype=np.float32)
-        self.tan_y = np.zeros(n, dtype=np.float32)
-        self.half = np.zeros(n, dtype=np.float32)
+        self._stamp = np.zeros(n, dtype=np.int64)
+        self._tick = 0
 
     def _label_radius(self) -> float:
         """Cells farther than this (cell units) from every occupied cell centre score the floor."""
@@ -128,62 +134,11 @@ class LikelihoodField:
         fx, fy = fx[ok], fy[ok]
         if fx.size == 0:
             return
-        ix, iy = fx.astype(np.int64), fy.astype(np.int64)
-        flat = iy * w + ix
-        # sums of absolute positions (cell units) relative to the cell's corner keep float64 exact enough
-        ux, uy = fx - ix, fy - iy
-        np.add.at(self._hit_sx, flat, ux)
-        np.add.at(self._hit_sy, flat, uy)
-        np.add.at(self._hit_n, flat, 1.0)
-        np.add.at(self._hit_sxx, flat, ux * ux)
-        np.add.at(self._hit_syy, flat, uy * uy)
-        np.add.at(self._hit_sxy, flat, ux * uy)
-        touched = np.unique(flat)
-        ty, tx = np.divmod(touched, w)
-        ny, nx = [], []
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                ny.append(ty + dy)
-                nx.append(tx + dx)
-        ny, nx = np.concatenate(ny), np.concatenate(nx)
-        keep = (ny >= 0) & (nx >= 0) & (ny < h) & (nx < w)
-        cells = np.unique(ny[keep] * w + nx[keep])
-        cells = cells[self._hit_n[cells] > 0]
-        cy, cx = np.divmod(cells, w)
-        # the 3 x 3 neighbourhood's hits, in coordinates relative to the cell's corner
-        N = np.zeros(cells.size)
-        Sx, Sy, Sxx, Syy, Sxy = (np.zeros(cells.size) for _ in range(5))
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                qy, qx = cy + dy, cx + dx
-                ok = (qy >= 0) & (qx >= 0) & (qy < h) & (qx < w)
-                q = np.where(ok, qy * w + qx, 0)
-                n = np.where(ok, self._hit_n[q], 0.0)
-                sx, sy = self._hit_sx[q] + dx * n, self._hit_sy[q] + dy * n
-                N += n
-                Sx += np.where(ok, sx, 0.0)
-                Sy += np.where(ok, sy, 0.0)
-                Sxx += np.where(ok, self._hit_sxx[q] + 2 * dx * self._hit_sx[q] + dx * dx * n, 0.0)
-                Syy += np.where(ok, self._hit_syy[q] + 2 * dy * self._hit_sy[q] + dy * dy * n, 0.0)
-                Sxy += np.where(ok, self._hit_sxy[q] + dx * self._hit_sy[q] + dy * self._hit_sx[q] + dx * dy * n, 0.0)
-        mx, my = Sx / N, Sy / N
-        cxx, cyy, cxy = Sxx / N - mx * mx, Syy / N - my * my, Sxy / N - mx * my
-        mid = 0.5 * (cxx + cyy)
-        rad = np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy * cxy, 0.0))
-        big, small = np.maximum(mid + rad, 0.0), np.maximum(mid - rad, 0.0)
-        axis = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-        tx_, ty_ = np.cos(axis), np.sin(axis)
-        linear = (N >= self.params.subcell_line_min_hits) & (small < self.params.subcell_line_ratio * big)
-        own = self._hit_n[cells]
-        ox, oy = self._hit_sx[cells] / own, self._hit_sy[cells] / own
-        along = (ox - mx) * tx_ + (oy - my) * ty_
-        px = np.where(linear, mx + along * tx_, ox)
-        py = np.where(linear, my + along * ty_, oy)
-        self.mean_x[cells] = (cx + px).astype(np.float32)
-        self.mean_y[cells] = (cy + py).astype(np.float32)
-        self.tan_x[cells] = tx_.astype(np.float32)
-        self.tan_y[cells] = ty_.astype(np.float32)
-        self.half[cells] = np.where(linear, 0.5 + self.params.subcell_line_extension, 0.0).astype(np.float32)
+        self._tick += 1
+        add_hits(np.ascontiguousarray(fx), np.ascontiguousarray(fy), w, h, self._hit_n, self._hit_sx, self._hit_sy,
+                 self._hit_sxx, self._hit_syy, self._hit_sxy, self.mean_x, self.mean_y, self.tan_x, self.tan_y,
+                 self.half, self._stamp, self._tick, float(self.params.subcell_line_min_hits),
+                 float(self.params.subcell_line_ratio), 0.5 + float(self.params.subcell_line_extension))
 
     def update(self, grid, box) -> None:
         """Recompute the table around box (minx, miny, maxx, maxy) of cells whose occupancy flipped."""
@@ -205,7 +160,6 @@ class LikelihoodField:
         bx0, by0 = max(minx - r, 0), max(miny - r, 0)
         bx1, by1 = min(maxx + r + 1, w), min(maxy + r + 1, h)
         self.table[by0:by1, bx0:bx1] = ll[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
-        self._cells = grid.cells
         if self.params.subcell_likelihood:
             if self.nearest is None or self.nearest.shape != grid.cells.shape:
                 self.rebuild(grid)
@@ -225,8 +179,8 @@ class LikelihoodField:
             kernel = score_particles_subcell if parallel else score_particles_subcell_serial
             clip = self.params.sensor_max_distance / self.meters_per_cell
             coef = -0.5 * (self.meters_per_cell / self.params.sensor_sigma) ** 2
-            kernel(x, y, theta, ex, ey, self.nearest, self._cells, self.mean_x, self.mean_y, self.tan_x, self.tan_y, self.half,
-                   self.origin_x, self.origin_y, 1.0 / self.meters_per_cell, coef, clip * clip, self.floor_ll, out)
+            kernel(x, y, theta, ex, ey, self.nearest, self.pieces, self.origin_x, self.origin_y,
+                   1.0 / self.meters_per_cell, coef, clip * clip, self.floor_ll, out)
             return out
         if self.params.interpolate_likelihood:
             kernel = score_particles_bilinear if parallel else score_particles_bilinear_serial
