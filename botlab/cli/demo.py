@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
                       max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
     result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
-    if not args.quiet:
+    if not args.quiet and sys.stderr.isatty():
         print(file=sys.stderr)
     print(result.summary())
     ok = result.completed and not result.collided

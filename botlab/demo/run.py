@@ -192,4 +192,8 @@ def _result(params, world, rt, slam, explorer, monitor, wall_s, log_path, map_pa
 
 
 def print_progress(line: str) -> None:
-    print(f"\r{line}", end="", file=sys.stderr, flush=True)
+    """One progress line, rewritten in place on a terminal; plain lines when stderr is a file or pipe."""
+    if sys.stderr.isatty():
+        print(f"\r{line}", end="", file=sys.stderr, flush=True)
+    else:
+        print(line, file=sys.stderr, flush=True)
