@@ -1,7 +1,8 @@
 """Full SLAM against the simulator's ground truth (botlab.slam.simcheck): the maze, bridge odometry.
 
-The previous model (cell-centre likelihood, top-10 % estimate) drifted to 6-8 cm RMS within
-40 s here; the sub-cell likelihood and the defaults of SlamParams hold it near 1.5 cm.
+The previous model (cell-centre likelihood, top-10 % estimate, resampling every update) drifted
+to 6.7 cm RMS (8.4 cm max) in these 50 s; the sub-cell likelihood and the defaults of SlamParams
+hold it near 1 cm.
 """
 
 from __future__ import annotations
@@ -21,10 +22,10 @@ def test_full_slam_in_the_maze_with_bridge_odometry_stays_within_centimetres():
     print("\n" + res.report(10.0))
     assert res.counters["scans_processed"] >= 0.95 * res.counters["scans_received"] > 350
     assert res.counters["core_filter_updates"] > 300  # it drove
-    assert res.rms < 0.03 and float(res.pos_err.max()) < 0.05 and res.rms_heading < np.radians(1.5)
+    assert res.rms < 0.02 and float(res.pos_err.max()) < 0.035 and res.rms_heading < np.radians(1.0)
     # no drift: the last 20 s are no worse than the whole run allows
     late = res.pos_err[res.times > 30.0]
-    assert late.size > 100 and float(np.sqrt(np.mean(late ** 2))) < 0.03
+    assert late.size > 100 and float(np.sqrt(np.mean(late ** 2))) < 0.02
 
 
 def test_routes_and_overrides():
