@@ -53,30 +53,12 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from botlab.channels import get_profile
-    from botlab.config import load_section, override
-    from botlab.errors import BotlabError
-    from botlab.slam.node import SlamNodeParams, parse_mode
-    from botlab.slam.params import SlamMode, SlamParams
+    from botlab.cli.slam_settings import slam_settings
     from botlab.slam.replay import replay, report_rms
 
-    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
-    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
+    params, node_params, mode, grid = slam_settings(args)
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
-    if args.global_localization:
-        node_params = dataclasses.replace(node_params, global_localization=True)
-    try:
-        params.validate()
-    except ValueError as exc:
-        raise BotlabError(f"bad SLAM parameter: {exc}") from None
-    mode = parse_mode(args.mode)
-    grid = None
-    if args.map:
-        from botlab.maps import read_map
-
-        grid = read_map(args.map)
-    elif mode == SlamMode.LOCALIZATION_ONLY:
-        raise BotlabError("--mode localization needs --map FILE.map")
     result = replay(
         args.log, args.output, params=params, node_params=node_params, mode=mode, map_grid=grid,
         map_path=args.map or "", pose_channel=args.pose_channel,

@@ -33,32 +33,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-
     from botlab.channels import get_profile
-    from botlab.config import load_section, override
+    from botlab.cli.slam_settings import slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
-    from botlab.slam.node import SlamNode, SlamNodeParams, parse_mode
-    from botlab.slam.params import SlamMode, SlamParams
+    from botlab.slam.node import SlamNode
     from botlab.slam.replay import warm_up
 
-    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
-    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
-    if args.global_localization:
-        node_params = dataclasses.replace(node_params, global_localization=True)
-    try:
-        params.validate()
-    except ValueError as exc:
-        raise BotlabError(f"bad SLAM parameter: {exc}") from None
-    mode = parse_mode(args.mode)
-    grid = None
-    if args.map:
-        from botlab.maps import read_map
-
-        grid = read_map(args.map)
-    elif mode == SlamMode.LOCALIZATION_ONLY:
-        raise BotlabError("--mode localization needs --map FILE.map")
+    params, node_params, mode, grid = slam_settings(args)
     profile = get_profile(args.profile)
     if lcm_url(args.url).startswith("memq"):
         raise BotlabError("memq:// reaches only nodes inside one process; run botlab slam on udpm:// "

@@ -50,6 +50,23 @@ def decode(data: bytes) -> Any:
         raise ValueError(f"{cls.__name__}: cannot decode {len(data)} bytes: {exc}") from None
 
 
+def decoding(handler, on_drop):
+    """An LCM subscription callback (channel, data) that decodes by fingerprint and calls
+    handler(msg); an unknown or undecodable event calls on_drop() instead (the runtimes count it)."""
+
+    def dispatch(_channel: str, data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except ValueError:
+            msg = None
+        if msg is None:
+            on_drop()
+            return
+        handler(msg)
+
+    return dispatch
+
+
 def type_named(name: str) -> type:
     """Class by type name, optionally package-qualified ('mbot_classic.mbot_imu_t')."""
     _load()

@@ -39,7 +39,7 @@ class InProcessRuntime:
     def add(self, node: Node) -> Node:
         """Subscribe `node`'s handlers; returns it, for chaining."""
         for channel, handler in node.subscriptions().items():
-            self.lc.subscribe(channel, self._dispatcher(handler))
+            self.lc.subscribe(channel, registry.decoding(handler, self._count_drop))
         self.nodes.append(node)
         self._next_tick[id(node)] = self.utime
         return node
@@ -48,18 +48,8 @@ class InProcessRuntime:
         for node in nodes:
             self.add(node)
 
-    def _dispatcher(self, handler):
-        def dispatch(_channel: str, data: bytes) -> None:
-            try:
-                msg = registry.decode(data)
-            except ValueError:
-                msg = None
-            if msg is None:
-                self.dropped += 1
-                return
-            handler(msg)
-
-        return dispatch
+    def _count_drop(self) -> None:
+        self.dropped += 1
 
     def drain(self) -> int:
         """Dispatch every queued message (including ones published while dispatching)."""

@@ -45,21 +45,11 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
     node = make_node(bus)
     stats = {"dropped": 0}
 
-    def dispatcher(handler):
-        def dispatch(_channel: str, data: bytes) -> None:
-            try:
-                msg = registry.decode(data)
-            except ValueError:
-                msg = None
-            if msg is None:
-                stats["dropped"] += 1
-                return
-            handler(msg)
-
-        return dispatch
+    def count_drop() -> None:
+        stats["dropped"] += 1
 
     for channel, handler in node.subscriptions().items():
-        lc.subscribe(channel, dispatcher(handler))
+        lc.subscribe(channel, registry.decoding(handler, count_drop))
 
     stopping = {"flag": False}
 

@@ -1,0 +1,37 @@
+"""The SLAM settings that `botlab slam` and `botlab replay` share: parameters, mode and map from flags.
+
+Not a command (the CLI loader lists commands by name); a helper both commands call inside run().
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from botlab.config import load_section, override
+from botlab.errors import BotlabError
+
+
+def slam_settings(args: argparse.Namespace):
+    """(SlamParams, SlamNodeParams, SlamMode, map grid or None) from --config, --particles,
+    --lidar-direction, --global, --mode and --map, validated, with errors that say what to do."""
+    from botlab.slam.node import SlamNodeParams, parse_mode
+    from botlab.slam.params import SlamMode, SlamParams
+
+    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
+    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
+    if args.global_localization:
+        node_params = dataclasses.replace(node_params, global_localization=True)
+    try:
+        params.validate()
+    except ValueError as exc:
+        raise BotlabError(f"bad SLAM parameter: {exc}") from None
+    mode = parse_mode(args.mode)
+    grid = None
+    if args.map:
+        from botlab.maps import read_map
+
+        grid = read_map(args.map)
+    elif mode == SlamMode.LOCALIZATION_ONLY:
+        raise BotlabError("--mode localization needs --map FILE.map")
+    return params, node_params, mode, grid
