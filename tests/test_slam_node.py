@@ -83,8 +83,8 @@ def drive(node: SlamNode, seconds: float, start_us: int = T0, clockwise: bool = 
 def make_node(mode="full", particles=100, **kw) -> tuple[SlamNode, RecordingBus]:
     bus = RecordingBus()
     # the scans here are instantaneous (every ray at utime, the robot where truth() says): no ray-time spreading
-    node = SlamNode(bus, SlamParams(num_particles=particles, synthetic_scan_duration_us=0), kw.pop("profile", F24), mode,
-                    initial_pose=truth(T0), **kw)
+    params = SlamParams(num_particles=particles, synthetic_scan_duration_us=0)
+    node = SlamNode(bus, params, kw.pop("profile", F24), mode, initial_pose=truth(T0), **kw)
     return node, bus
 
 

@@ -210,7 +210,8 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=180.0, help="simulated seconds at most (default 180)")
     ap.add_argument("--laps", type=int, default=3, help="times the route is driven (default 3)")
     ap.add_argument("--odometry", choices=("bridge", "perfect"), default="bridge",
-                    help="bridge: firmware_bridge's odometry from the virtual board (default); perfect: the simulator's")
+                    help="bridge: firmware_bridge's odometry from the virtual board (default); "
+                         "perfect: the simulator's")
     ap.add_argument("--window", type=float, default=20.0, help="seconds per reported window (default 20)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a SlamParams field (repeatable)")
     args = ap.parse_args(argv)
