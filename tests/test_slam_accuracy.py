@@ -87,6 +87,7 @@ def test_full_slam_beats_staff_on_drive_square():
     fresh.rebuild(core.grid)
     assert core.field.partial_rebuilds > 100
     np.testing.assert_allclose(core.field.table, fresh.table, atol=1e-5)
+    np.testing.assert_array_equal(core.field.nearest, fresh.nearest)  # the sub-cell model's nearest-cell labels
 
 
 def test_still_robot_does_not_drift_and_map_matches_staff():
