@@ -170,7 +170,6 @@ def validate_calibration(cal: Calibration, where: str) -> None:
 def load_calibration(path: str | Path | None) -> Calibration:
     """The [calibration] table of a TOML file (defaults when None); BotlabError when malformed."""
     from botlab.config import load_section
-    from botlab.errors import BotlabError
 
     cal = load_section(Calibration, path, "calibration")
     validate_calibration(cal, f"calibration file {path}")

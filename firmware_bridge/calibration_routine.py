@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from firmware_bridge import payloads, topics as T
-from firmware_bridge.calibration import Calibration, FitError, FitQuality, LineFit, WheelCalibration, fit_direction
+from firmware_bridge.calibration import Calibration, FitError, FitQuality, WheelCalibration, fit_direction
 from firmware_bridge.framing import FrameDecoder, encode_frame
 
 

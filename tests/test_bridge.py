@@ -9,9 +9,8 @@ import tempfile
 import time
 
 import pytest
-import serial
 
-from botlab.channels import F24, W20
+from botlab.channels import W20
 from botlab.msgs.mbot_classic import mbot_motor_command_t, reset_odometry_t
 from botlab.msgs.mbot_lcm_msgs import mbot_motor_pwm_t, pose2D_t, twist2D_t
 from botlab.runtime.inprocess import InProcessRuntime

@@ -7,13 +7,13 @@ on its loopback, so the test's LCM traffic cannot leak or collide with other tes
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import netns_available
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -70,16 +70,10 @@ kill -INT $SIM; wait $SIM; echo "sim exit $?" >> "$OUT/rc"
 '''
 
 
-def _netns_available() -> bool:
-    if not shutil.which("unshare") or not shutil.which("ip"):
-        return False
-    return subprocess.run(["unshare", "-rn", "true"], capture_output=True).returncode == 0
-
-
 @pytest.mark.slow
 @pytest.mark.netns
 def test_bridge_and_sim_as_processes_over_a_pty_driven_over_lcm(tmp_path):
-    if not _netns_available():
+    if not netns_available():
         pytest.skip("no private network namespaces here (unshare -rn)")
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
@@ -145,7 +139,7 @@ kill $DRV 2>/dev/null || true
 @pytest.mark.netns
 def test_ctrl_c_on_the_bridge_stops_the_motors_at_once(tmp_path):
     """The driver never stops commanding; SIGINT on the bridge must leave the board at zero duty."""
-    if not _netns_available():
+    if not netns_available():
         pytest.skip("no private network namespaces here (unshare -rn)")
     driver = tmp_path / "driver.py"
     driver.write_text(CTRL_C_DRIVER)

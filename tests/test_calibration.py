@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import glob
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +17,6 @@ from botlab.errors import BotlabError
 from botlab.sim.board import BoardParams
 from botlab.sim.node import SimulatorNode
 from botlab.sim.params import SimParams
-from botlab.sim.physics import SlipParams
 from firmware_bridge.calibration import (Calibration, FitError, FitQuality, fit_direction, fit_line,
                                          load_calibration, save_calibration)
 from firmware_bridge.calibration_routine import (CalibrateParams, CalibrationRoutine, check_consistency,

@@ -17,7 +17,7 @@ from conftest import shared_path
 from firmware_bridge.log_odometry import (F22_GEOMETRY, F22_ODOMETRY, compare, fit_constants,
                                           read_log_odometry, recompute)
 from firmware_bridge.odometry import Odometry
-from firmware_bridge.odometry_kernels import integrate_odometry, odometry_step
+from firmware_bridge.odometry_kernels import integrate_odometry
 from firmware_bridge.params import OdometryParams, RobotGeometry
 
 

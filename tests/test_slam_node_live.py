@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import netns_available
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -43,16 +43,10 @@ FEEDER = textwrap.dedent('''
 ''')
 
 
-def _netns_available() -> bool:
-    if not shutil.which("unshare") or not shutil.which("ip"):
-        return False
-    return subprocess.run(["unshare", "-rn", "true"], capture_output=True).returncode == 0
-
-
 @pytest.mark.slow
 @pytest.mark.netns
 def test_botlab_slam_serves_lcm_and_stops_cleanly_on_sigint(tmp_path):
-    if not _netns_available():
+    if not netns_available():
         pytest.skip("no private network namespaces here (unshare -rn)")
     feeder = tmp_path / "feed.py"
     feeder.write_text(FEEDER)
