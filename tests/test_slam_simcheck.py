@@ -28,6 +28,14 @@ def test_full_slam_in_the_maze_with_bridge_odometry_stays_within_centimetres():
     assert late.size > 100 and float(np.sqrt(np.mean(late ** 2))) < 0.02
 
 
+def test_distorted_odometry_is_what_slam_gets_and_slam_still_holds():
+    """5 % long, 5 % over-turning odometry (30 s of the arena): odometry decimetres off, SLAM centimetres."""
+    res = run_check("arena", seed=1, duration_s=30.0, laps=1, odometry="bridge", odometry_scale=1.05, turn_scale=1.05)
+    odo = float(np.sqrt(np.mean(res.odo_pos_err ** 2)))
+    print(f"\narena 30 s, odometry x1.05 / turns x1.05: SLAM RMS {100 * res.rms:.2f} cm, odometry {100 * odo:.1f} cm")
+    assert odo > 0.1 and res.rms < 0.02
+
+
 def test_routes_and_overrides():
     maze = route_for("maze", 2)
     assert maze.shape[1] == 3 and np.allclose(maze[0, :2], 0.0) and np.allclose(maze[-1, :2], 0.0)

@@ -6,6 +6,8 @@ BridgeNode (the real odometry) or the simulator's perfect odometry (`--odometry 
 SLAM being measured) + SlamNode in full SLAM from the world's start pose. Prints RMS and
 max position and heading error of the per-scan SLAM pose against TRUE_POSE over time
 windows, and the same for raw odometry (composed onto the start pose) for comparison.
+`--odometry-scale` / `--turn-scale` hand SLAM a distorted copy of the odometry (each increment
+scaled, as a miscalibrated wheel diameter or wheel base would), to measure robustness.
 """
 
 from __future__ import annotations
@@ -98,9 +100,13 @@ class SimCheckResult:
 
 
 def run_check(world_name: str = "maze", seed: int = 0, duration_s: float = 180.0, laps: int = 3,
-              odometry: str = "bridge", slam_params=None, step_us: int = 50_000, stop_at_end: bool = True
-              ) -> SimCheckResult:
-    """Drive the route for `duration_s` simulated seconds (or until it is completed) and measure."""
+              odometry: str = "bridge", slam_params=None, step_us: int = 50_000, stop_at_end: bool = True,
+              odometry_scale: float = 1.0, turn_scale: float = 1.0) -> SimCheckResult:
+    """Drive the route for `duration_s` simulated seconds (or until it is completed) and measure.
+
+    odometry_scale / turn_scale != 1: SLAM gets the odometry with every increment's translation /
+    rotation scaled (the reported odometry error is then that of the distorted copy).
+    """
     from botlab.channels import F24
     from botlab.control.node import ControllerNode
     from botlab.control.params import ControllerParams
@@ -123,8 +129,38 @@ def run_check(world_name: str = "maze", seed: int = 0, duration_s: float = 180.0
 
         def subscriptions(self):
             return {F24.true_pose: lambda m: self.truth.append((m.utime, m.x, m.y, m.theta)),
-                    F24.odometry: lambda m: self.odom.append((m.utime, m.x, m.y, m.theta))}
+                    slam_profile.odometry: lambda m: self.odom.append((m.utime, m.x, m.y, m.theta))}
 
+    class Distorter(Node):
+        """Republishes odometry with each increment's translation and rotation scaled."""
+
+        name = "simcheck-distorter"
+
+        def __init__(self, bus, out_channel):
+            super().__init__(bus)
+            self.out = out_channel
+            self.last_in = None
+            self.pose = None
+
+        def subscriptions(self):
+            return {F24.odometry: self.on_odometry}
+
+        def on_odometry(self, m):
+            now = (float(m.x), float(m.y), float(m.theta))
+            if self.last_in is None:
+                self.pose = now
+            else:
+                dx, dy, dt = relative(self.last_in, now)
+                self.pose = compose(self.pose, (dx * odometry_scale, dy * odometry_scale, dt * turn_scale))
+            self.last_in = now
+            out = pose2D_t()
+            out.utime, (out.x, out.y, out.theta) = m.utime, self.pose
+            self.bus.publish(self.out, out)
+
+    from botlab.msgs.mbot_lcm_msgs import pose2D_t
+
+    distort = odometry_scale != 1.0 or turn_scale != 1.0
+    slam_profile = dataclasses.replace(F24, odometry="SIMCHECK_ODOMETRY") if distort else F24
     world = load_world(world_name)
     route = route_for(world_name, laps)
     rt = InProcessRuntime()
@@ -137,7 +173,9 @@ def run_check(world_name: str = "maze", seed: int = 0, duration_s: float = 180.0
         raise ValueError(f"odometry must be bridge or perfect, not {odometry!r}")
     s = world.start
     start = (float(s.x), float(s.y), float(s.theta))
-    slam = rt.add(SlamNode(rt.bus, slam_params if slam_params is not None else SlamParams(), F24, "full",
+    if distort:
+        rt.add(Distorter(rt.bus, slam_profile.odometry))
+    slam = rt.add(SlamNode(rt.bus, slam_params if slam_params is not None else SlamParams(), slam_profile, "full",
                            initial_pose=start, seed=seed))
     cparams = dataclasses.replace(ControllerParams(), pose_channel=F24.true_pose, use_odometry=False)
     ctrl = rt.add(ControllerNode(rt.bus, cparams, F24))
@@ -212,6 +250,10 @@ def main(argv=None) -> int:
     ap.add_argument("--odometry", choices=("bridge", "perfect"), default="bridge",
                     help="bridge: firmware_bridge's odometry from the virtual board (default); "
                          "perfect: the simulator's")
+    ap.add_argument("--odometry-scale", type=float, default=1.0,
+                    help="SLAM gets odometry with each translation scaled by this (default 1)")
+    ap.add_argument("--turn-scale", type=float, default=1.0,
+                    help="SLAM gets odometry with each rotation scaled by this (default 1)")
     ap.add_argument("--window", type=float, default=20.0, help="seconds per reported window (default 20)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a SlamParams field (repeatable)")
     args = ap.parse_args(argv)
@@ -220,7 +262,8 @@ def main(argv=None) -> int:
     summary = []
     for world in worlds:
         for seed in (int(s) for s in args.seeds.split(",") if s.strip()):
-            res = run_check(world, seed, args.duration, args.laps, args.odometry, dataclasses.replace(params))
+            res = run_check(world, seed, args.duration, args.laps, args.odometry, dataclasses.replace(params),
+                            odometry_scale=args.odometry_scale, turn_scale=args.turn_scale)
             print(res.report(args.window), flush=True)
             summary.append((world, seed, res.rms, float(res.pos_err.max()), res.rms_heading))
     print("summary:")
