@@ -109,7 +109,10 @@ def test_botlab_sim_writes_a_log_in_simulated_time(tmp_path, capsys):
         counts[event.channel] = counts.get(event.channel, 0) + 1
     assert counts == {"TRUE_POSE": 101, "LIDAR": 16}
     stamps = [event.timestamp for event, _ in events]
-    assert stamps == sorted(stamps) and stamps[-1] == 2_000_000
+    utimes = [msg.utime for _, msg in events]
+    # simulated time, started at the wall clock: 2 s of it, however fast it ran
+    assert stamps == sorted(stamps) and 1_990_000 <= stamps[-1] - stamps[0] <= 2_000_000
+    assert abs(stamps[0] - time.time() * 1e6) < 60e6 and stamps == utimes
 
 
 def test_botlab_sim_bad_world_is_a_user_error(capsys):

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.config import load_section
     from botlab.errors import BotlabError
     from botlab.msgs import registry
-    from botlab.runtime.process import LcmBus, lcm_url
+    from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
     from botlab.sim.params import SimParams
     from botlab.sim.pty_board import PtyBoard, run_simulator
@@ -87,7 +87,11 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise BotlabError(f"cannot write log {args.log}: {exc}") from None
         bus = _LoggingBus(bus, writer, lambda: node.board.utime)
-    node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive)
+    # Simulated time starts at the wall clock, so that at --speed 1 every node's clock (the
+    # message times it hears) agrees with the computer's, as on a robot.
+    start_utime = wall_utime() // 1000 * 1000
+    node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive,
+                         start_utime=start_utime)
     for channel, handler in node.subscriptions().items():
         def dispatch(_ch, data, handler=handler):
             try:
@@ -106,12 +110,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"botlab sim: world {world.name} ({world.source}), start {tuple(round(v, 3) for v in world.start)}, "
           f"speed {args.speed:g}x, seed {args.seed}, LCM {url}", file=sys.stderr, flush=True)
 
-    end_us = None if args.duration is None else int(args.duration * 1e6)
+    end_us = None if args.duration is None else start_utime + int(args.duration * 1e6)
 
     def status(utime: int) -> str:
         pose = node.physics.true_pose
         c = node.board.counters
-        return (f"t={utime / 1e6:8.2f} s pose=({pose.x:+.2f}, {pose.y:+.2f}, {pose.theta:+.2f}) "
+        return (f"t={(utime - start_utime) / 1e6:8.2f} s pose=({pose.x:+.2f}, {pose.y:+.2f}, {pose.theta:+.2f}) "
                 f"duty=({node.board.duty[0]:+.2f}, {node.board.duty[1]:+.2f}) pwm_cmds={c.pwm_commands} "
                 f"timesyncs={c.timesyncs} watchdog_stops={c.watchdog_stops} collisions={node.physics.collisions} "
                 f"scans={node.lidar.scans}")

@@ -80,15 +80,18 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
                 killed = {"node": kill, "pid": pids[-1], "t": time.monotonic() - t0}
     t_term = time.monotonic()
     proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(timeout=stop_budget_s + 5)
-    except subprocess.TimeoutExpired:
+    # keep reading while the stack stops: the stop commands are what this checks, and an
+    # unread socket drops the newest datagrams first
+    while proc.poll() is None and time.monotonic() - t_term < stop_budget_s + 5:
+        lc.handle_timeout(10)
+    if proc.poll() is None:
         proc.kill()
+        proc.wait()
     launch_exit_s = time.monotonic() - t_term
     text = open(log.name).read()
     all_pids = [p for ps in _pids(text).values() for p in ps]
     while any(_alive(p) for p in all_pids) and time.monotonic() - t_term < stop_budget_s + 5:
-        time.sleep(0.02)
+        lc.handle_timeout(20)
     gone_s = time.monotonic() - t_term
     t_drain = time.monotonic()
     while time.monotonic() - t_drain < 0.3:
@@ -107,6 +110,7 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
         "processes_left": [p for p in all_pids if _alive(p)],
         "pids": _pids(text),
         "last_drive": drive[-1][1:] if drive else None,
+        "drive_tail": [(round(t - t_term, 3), v, w) for t, v, w in drive[-6:]],
         "killed": killed,
         "restarted": [n for n in re.findall(r"restarted (\w+)", text)],
         "launch_log": text[-4000:],

@@ -1,8 +1,9 @@
-"""One node in its own OS process on a real LCM URL (udpm:// on the robot), timed by the wall clock.
+"""One node in its own OS process on a real LCM URL (udpm:// on the robot).
 
-This is the only place that reads the wall clock for a node: `on_time` gets the
-current time in microseconds, and SIGTERM / Ctrl-C end the loop after the node's
-`shutdown` has run (so the bridge can command the motors to zero).
+This is the only place that reads the wall clock for a node. `on_time` gets the time
+of the messages the node hears (MessageClock): on a robot that is the robot's clock,
+against `botlab sim --speed N` it is simulated time. SIGTERM / Ctrl-C end the loop
+after the node's `shutdown` has run (so the bridge can command the motors to zero).
 """
 
 from __future__ import annotations
@@ -37,6 +38,36 @@ def wall_utime() -> int:
     return time.time_ns() // 1000
 
 
+class MessageClock:
+    """The clock of the messages a node hears, carried forward by the wall clock between them.
+
+    Before the first stamped message it is the wall clock. It never runs backwards, so a
+    message stamped late (another host's clock, a replayed log) cannot rewind a node's timers.
+    `speed` scales the wall time between messages (a simulator running N times faster).
+    """
+
+    def __init__(self, wall: Callable[[], int] = None, speed: float = 1.0):
+        self._wall = wall or wall_utime
+        self.speed = speed
+        self._msg_utime: int | None = None
+        self._wall_at_msg = 0
+        self._last = 0
+
+    def saw(self, utime: Any) -> None:
+        if isinstance(utime, int) and utime > 0 and (self._msg_utime is None or utime > self._msg_utime):
+            self._msg_utime = utime
+            self._wall_at_msg = self._wall()
+
+    def now(self) -> int:
+        wall = self._wall()
+        if self._msg_utime is None:
+            t = wall
+        else:
+            t = self._msg_utime + int((wall - self._wall_at_msg) * self.speed)
+        self._last = max(self._last, t)
+        return self._last
+
+
 def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
              until: Callable[[], bool] | None = None) -> Node:
     """Build the node on a bus, serve its subscriptions until SIGTERM/SIGINT (or `until()`), shut down."""
@@ -44,12 +75,20 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
     bus = LcmBus(lc)
     node = make_node(bus)
     stats = {"dropped": 0}
+    clock = MessageClock()
 
     def count_drop() -> None:
         stats["dropped"] += 1
 
+    def timed(handler):
+        def handle(msg) -> None:
+            clock.saw(getattr(msg, "utime", None))
+            handler(msg)
+
+        return handle
+
     for channel, handler in node.subscriptions().items():
-        lc.subscribe(channel, registry.decoding(handler, count_drop))
+        lc.subscribe(channel, registry.decoding(timed(handler), count_drop))
 
     stopping = {"flag": False}
 
@@ -75,7 +114,7 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
                 continue
             now = wall_utime()
             if now >= next_tick:
-                node.on_time(now)
+                node.on_time(clock.now())
                 next_tick = now + node.tick_us
     finally:
         node.shutdown()
