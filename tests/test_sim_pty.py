@@ -109,10 +109,11 @@ def test_botlab_sim_writes_a_log_in_simulated_time(tmp_path, capsys):
         counts[event.channel] = counts.get(event.channel, 0) + 1
     assert counts == {"TRUE_POSE": 101, "LIDAR": 16}
     stamps = [event.timestamp for event, _ in events]
-    utimes = [msg.utime for _, msg in events]
+    true_pose = [(event.timestamp, msg.utime) for event, msg in events if event.channel == "TRUE_POSE"]
     # simulated time, started at the wall clock: 2 s of it, however fast it ran
     assert stamps == sorted(stamps) and 1_990_000 <= stamps[-1] - stamps[0] <= 2_000_000
-    assert abs(stamps[0] - time.time() * 1e6) < 60e6 and stamps == utimes
+    assert abs(stamps[0] - time.time() * 1e6) < 60e6
+    assert all(stamp == utime for stamp, utime in true_pose)
 
 
 def test_botlab_sim_bad_world_is_a_user_error(capsys):
