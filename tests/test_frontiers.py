@@ -11,7 +11,7 @@ import pytest
 from botlab.maps.grid import OccupancyGrid
 from botlab.planning import search_kernels as kern
 from botlab.planning.astar import SQRT2, Planner
-from botlab.planning.frontiers import find_frontiers, frontier_mask
+from botlab.planning.frontiers import FrontierFinder, find_frontiers, frontier_mask
 from botlab.planning.params import FrontierParams, PlannerParams
 
 
@@ -195,3 +195,133 @@ def test_robot_in_unsafe_cell_reports_all_unreachable():
     grid = OccupancyGrid(cells, 0.0, 0.0, 0.05)
     result = find_frontiers(grid, grid.cell_to_world(20, 20), PlannerParams(), FrontierParams())
     assert result.frontiers == [] and result.unreachable and result.reachable_cells == 0
+
+
+def random_grid(seed, h=40, w=55):
+    rng = np.random.default_rng(seed)
+    cells = np.where(rng.random((h, w)) < 0.12, 90, -90).astype(np.int8)
+    cells[rng.random((h, w)) < 0.15] = 0
+    return OccupancyGrid(cells, 0.0, 0.0, 0.05)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_frontier_cells_match_reference_on_noisy_maps(seed):
+    grid = random_grid(seed, 13 + seed, 7 + 3 * seed)
+    mask, x0, y0, x1, y1 = kern.frontier_cells(grid.cells)
+    ref = reference_mask(grid.cells)
+    np.testing.assert_array_equal(mask, ref)
+    ys, xs = np.nonzero(ref)
+    assert (x0, y0, x1, y1) == (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+
+
+def _sweep_work(planner):
+    n = len(planner.cost_padded)
+    return (np.full(n, np.inf), np.empty(n, np.int32), np.zeros(n, np.uint8), np.empty(n, np.int32),
+            np.full(8, -1, np.int64), np.empty(n, np.int32), np.empty(n, np.int32))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_target_sweep_matches_reference_and_stops_early(seed):
+    grid = partly_known_grid(seed)
+    planner = Planner(grid, PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4, obstacle_cost_weight=2.0))
+    ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
+    start = planner.padded_index(20, 20)
+    g, parent, closed, touched, head, nxt, prv = _sweep_work(planner)
+    # an unreachable target (the border): the sweep runs to the end, as the full sweep
+    settled, n_touched, done = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
+                                                  np.array([0]), g, parent, closed, touched, head, nxt, prv)
+    ours = np.where(closed != 0, g, np.inf).reshape(grid.height + 2, grid.width + 2)[1:-1, 1:-1]
+    np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
+    np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
+    assert done == 0 and settled == np.isfinite(ref).sum() and (head == -1).all()
+    # the full bucket sweep gives the same costs and the same parent tree
+    planner.sweep((20, 20))
+    full = planner.swept_costs()
+    np.testing.assert_array_equal(ours, full)
+    w = planner._work
+    reached = closed != 0
+    np.testing.assert_array_equal(parent[reached], w.parent[reached])
+    # reset, then stop at two near targets: their costs are exact and far fewer cells settle
+    kern.reset_sweep(g, closed, touched, n_touched)
+    assert np.isinf(g).all() and not closed.any()
+    ys, xs = np.nonzero((full > 0.2) & (full < 0.4))
+    near = [(int(xs[0]), int(ys[0])), (int(xs[-1]), int(ys[-1]))]
+    targets = np.array([planner.padded_index(x, y) for x, y in near])
+    settled2, _, done2 = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
+                                            targets, g, parent, closed, touched, head, nxt, prv)
+    assert done2 == 2 and settled2 < settled / 4
+    for (x, y), t in zip(near, targets):
+        assert closed[t] and g[t] == full[y, x]
+
+
+def reference_find(grid, robot_cell, planner_params, params):
+    """The ranking rules on a full sweep (Planner.sweep, checked against reference_sweep above)."""
+    from botlab.planning import frontiers as fr
+
+    planner = Planner(grid, planner_params)
+    regions = [r for r in reference_regions(frontier_mask(grid.cells)) if len(r) >= params.min_frontier_cells]
+    if not planner.is_safe_cell(*robot_cell):
+        return planner, [], sorted(len(r) for r in regions)
+    planner.sweep(robot_cell)
+    costs = planner.swept_costs()
+    labels = np.zeros(grid.cells.shape, np.int32)
+    out, lost = [], []
+    for k, region in enumerate(regions, 1):
+        for x, y in region:
+            labels[y, x] = k
+    for k, region in enumerate(regions, 1):
+        cells = sorted(region, key=lambda c: (c[1], c[0]))  # raster order
+        fx = sum(x for x, _ in cells) / len(cells)
+        fy = sum(y for _, y in cells) / len(cells)
+        cx, cy = int(fx), int(fy)
+        target = None
+        if (cx, cy) in region and np.isfinite(costs[cy, cx]):
+            target = (cx, cy)
+        else:
+            best = math.inf
+            for x, y in cells:
+                d2 = (x - fx) ** 2 + (y - fy) ** 2
+                if np.isfinite(costs[y, x]) and d2 < best:
+                    best, target = d2, (x, y)
+        if target is None:  # the widened search (line of sight) of frontiers._target_cell, on the full sweep
+            class Full:
+                swept_costs = staticmethod(planner.swept_costs)
+            xs, ys = [x for x, _ in cells], [y for _, y in cells]
+            stat = [len(cells), 0, 0, min(xs), min(ys), max(xs) + 1, max(ys) + 1]
+            radius = int(math.ceil(params.target_search_radius / planner.mpc))
+            found = fr._target_cell(planner, Full, labels, k, stat, (fx, fy), radius)
+            target = None if found is None else found[0]
+        if target is None:
+            lost.append(len(cells))
+        else:
+            out.append((float(costs[target[1], target[0]]), -len(cells), target))
+    return planner, sorted(out), sorted(lost)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_early_stopped_ranking_matches_full_sweep_reference(seed):
+    grid = partly_known_grid(seed) if seed % 2 == 0 else random_grid(seed)
+    rng = np.random.default_rng(seed)
+    pp = PlannerParams() if seed < 4 else PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4,
+                                                       obstacle_cost_weight=2.0)
+    params = FrontierParams(min_frontier_cells=1 + 5 * (seed % 3 == 0))
+    finder = FrontierFinder()
+    for _ in range(4):
+        robot = (int(rng.integers(2, grid.width - 2)), int(rng.integers(2, grid.height - 2)))
+        planner, ref, ref_lost = reference_find(grid, robot, pp, params)
+        result = finder.find(grid, grid.cell_to_world(*robot), params=params, planner=planner)
+        assert [(f.cost, -f.size, f.target_cell) for f in result.frontiers] == ref
+        assert sorted(f.size for f in result.unreachable) == ref_lost
+        for f in result.frontiers:
+            path = result.path_to(planner, f)
+            assert tuple(path[-1]) == f.target_cell and planner.path_cost(path) == pytest.approx(f.cost)
+
+
+def test_a_newer_search_invalidates_an_older_result():
+    grid = partly_known_grid(0)
+    finder = FrontierFinder()
+    first = finder.find(grid, grid.cell_to_world(20, 20))
+    assert first.frontiers
+    finder.find(grid, grid.cell_to_world(21, 20))
+    with pytest.raises(RuntimeError, match="overwritten"):
+        first.path_to(first.planner, first.frontiers[0])

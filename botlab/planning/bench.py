@@ -183,11 +183,12 @@ def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: f
 
 def _bench_frontiers(args) -> None:
     from botlab.planning.astar import Planner
-    from botlab.planning.frontiers import find_frontiers
+    from botlab.planning.frontiers import FrontierFinder
     from botlab.planning.params import FrontierParams, PlannerParams
 
     print("\nFrontier detection + ranking (one Dijkstra sweep) on a 400 x 400 grid at 0.05 m, microseconds: "
           "mean (median)")
+    finder = FrontierFinder()  # held across maps, as a node holds it: its work arrays are reused
     print(f"{'known radius':>13}{'free cells':>11}{'swept':>8}{'frontiers':>10}{'distances+costs':>18}"
           f"{'detect+rank':>16}{'total':>16}")
     robot = (0.3, 0.3)
@@ -195,12 +196,12 @@ def _bench_frontiers(args) -> None:
         grid = synthetic_exploration_grid(known_fraction=frac)
         setup, rank, total = [], [], []
         result = None
-        find_frontiers(grid, robot, PlannerParams(), FrontierParams())  # warm
+        finder.find(grid, robot, PlannerParams(), FrontierParams())  # warm
         for _ in range(max(1, args.frontier_repeats)):
             t0 = time.perf_counter_ns()
             planner = Planner(grid, PlannerParams())
             t1 = time.perf_counter_ns()
-            result = find_frontiers(grid, robot, params=FrontierParams(), planner=planner)
+            result = finder.find(grid, robot, params=FrontierParams(), planner=planner)
             t2 = time.perf_counter_ns()
             setup.append((t1 - t0) / 1000)
             rank.append((t2 - t1) / 1000)
@@ -213,4 +214,5 @@ def _bench_frontiers(args) -> None:
         print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{result.reachable_cells:>8}{len(result.frontiers):>10}"
               f"{cell(setup):>18}{cell(rank):>16}{cell(total):>16}")
     print("distances+costs: the obstacle distance grid and cost grid (built once per map for planning too);")
-    print("detect+rank: frontier cells, regions, the sweep from the robot, targets, ranking.")
+    print("detect+rank: frontier cells, regions, the sweep from the robot, targets, ranking;")
+    print("swept: cells the sweep settled (it stops once every frontier target is settled).")

@@ -20,7 +20,7 @@ import numpy as np
 
 from botlab.planning import grid_kernels as gk
 from botlab.planning import search_kernels as kern
-from botlab.planning.astar import Planner
+from botlab.planning.astar import SQRT2, Planner
 from botlab.planning.params import FrontierParams, PlannerParams
 
 MAX_LOS_CANDIDATES = 16  # nearest reached cells tried for line of sight when a region has no reached cell
@@ -36,24 +36,86 @@ class Frontier:
     label: int  # component label in FrontierResult.labels
 
 
+class SweepWork:
+    """The frontier sweep's work arrays, kept from call to call (no page faults, no refill: reset_sweep()
+    undoes only the cells the last sweep touched). One per map shape; FrontierFinder holds one."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.g = np.full(n, np.inf)  # float64, +inf: unvisited
+        self.parent = np.empty(n, np.int32)
+        self.closed = np.zeros(n, np.uint8)
+        self.touched = np.empty(n, np.int32)
+        self.nxt = np.empty(n, np.int32)
+        self.prv = np.empty(n, np.int32)
+        self.n_touched = 0
+        self.heads: dict[int, np.ndarray] = {}
+        self.sweeps = 0  # bumped by every sweep: results of older sweeps refuse to read the arrays
+
+    def reset(self) -> None:
+        kern.reset_sweep(self.g, self.closed, self.touched, self.n_touched)
+        self.n_touched = 0
+        self.sweeps += 1
+
+    def head(self, nbuckets: int) -> np.ndarray:
+        h = self.heads.get(nbuckets)
+        if h is None:
+            h = self.heads[nbuckets] = np.full(nbuckets, -1, np.int64)
+        return h
+
+
 @dataclass(eq=False)
 class FrontierResult:
     frontiers: list[Frontier]  # reachable regions, cheapest first
     unreachable: list[Frontier]  # regions kept by size but with no reachable safe target
-    labels: np.ndarray  # int32 (height, width) component labels of frontier cells (0: none)
+    label_crop: np.ndarray  # int32 component labels of the frontier cells' bounding box (0: none)
+    label_origin: tuple[int, int]  # (x, y) cell of label_crop[0, 0]
+    shape: tuple[int, int]  # (height, width) of the map
     planner: Planner
-    reachable_cells: int = 0
+    work: SweepWork | None = None
+    sweep_id: int = -1
+    reachable_cells: int = 0  # cells the sweep settled (it stops once every target is settled)
     timing_us: dict = field(default_factory=dict)
 
     @property
+    def labels(self) -> np.ndarray:
+        """int32 (height, width) component labels of frontier cells (0: none)."""
+        out = np.zeros(self.shape, np.int32)
+        x0, y0 = self.label_origin
+        ch, cw = self.label_crop.shape
+        out[y0:y0 + ch, x0:x0 + cw] = self.label_crop
+        return out
+
+    def _work(self) -> SweepWork:
+        if self.work is None or self.work.sweeps != self.sweep_id:
+            raise RuntimeError("this frontier result's sweep was overwritten by a newer frontier search")
+        return self.work
+
+    def swept_costs(self, x0: int = 0, y0: int = 0, x1: int | None = None, y1: int | None = None) -> np.ndarray:
+        """float64 costs of the sweep on cells [y0:y1, x0:x1] (+inf where not settled)."""
+        h, w = self.shape
+        x1 = w if x1 is None else x1
+        y1 = h if y1 is None else y1
+        if self.work is None:
+            return np.full((max(0, y1 - y0), max(0, x1 - x0)), np.inf)
+        work = self._work()
+        shape = (h + 2, w + 2)
+        g = work.g.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
+        closed = work.closed.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
+        return np.where(closed != 0, g, np.inf)
+
+    @property
     def costs(self) -> np.ndarray:
-        """float64 (height, width) swept cost from the robot (+inf where not reached); valid until the planner searches again."""
-        return self.planner.swept_costs()
+        """float64 (height, width) swept cost from the robot, +inf where not settled: the sweep stops once every
+        target is settled, so cells costlier than the dearest target may read +inf. Valid until the next sweep."""
+        return self.swept_costs()
 
     def path_to(self, planner: Planner, frontier: Frontier) -> np.ndarray:
         """(n, 2) cells of the optimal path from the robot to the frontier's target (the sweep's parent tree;
-        valid until the planner searches again)."""
-        return planner.swept_path(frontier.target_cell)
+        valid until the next frontier search with the same finder)."""
+        work = self._work()
+        tx, ty = frontier.target_cell
+        return kern.trace_back(work.parent, planner.padded_index(tx, ty), planner.pw)
 
 
 def frontier_mask(cells: np.ndarray) -> np.ndarray:
@@ -61,73 +123,132 @@ def frontier_mask(cells: np.ndarray) -> np.ndarray:
     return kern.frontier_cells(np.ascontiguousarray(cells, dtype=np.int8))[0]
 
 
+class FrontierFinder:
+    """Finds and ranks frontiers, keeping the sweep's work arrays between calls (hold one per node or map size).
+
+    The sweep stops as soon as every region's target candidate is settled (the cost of the
+    targets is all the ranking needs); candidates are chosen before it as a full sweep would
+    choose them if reached, and a region whose candidate turns out unreachable (or that has no
+    safe cell) makes the sweep run to the end, where the full rules apply: the same frontiers,
+    targets and costs as a full sweep.
+    """
+
+    def __init__(self):
+        self._work: SweepWork | None = None
+
+    def work_for(self, n: int) -> SweepWork:
+        if self._work is None or self._work.n != n:
+            self._work = SweepWork(n)
+        return self._work
+
+    def find(self, grid, robot_xy, planner_params: PlannerParams | None = None,
+             params: FrontierParams | None = None, planner: Planner | None = None,
+             start_cell: tuple[int, int] | None = None) -> FrontierResult:
+        """Frontier regions of `grid` ranked by path cost from robot_xy (pass `planner` to reuse its cost grid).
+
+        start_cell overrides the sweep's start (e.g. the nearest safe cell when the robot's own
+        cell is within the robot radius of an obstacle).
+        """
+        params = params or FrontierParams()
+        timing = {}
+        t0 = time.perf_counter()
+        if planner is None:
+            planner = Planner(grid, planner_params or PlannerParams())
+        t1 = time.perf_counter()
+        timing["distances"] = (t1 - t0) * 1e6
+        cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
+        h, w = cells.shape
+        # frontier cells are free, so inside the box of known cells; their unknown neighbours at most one cell out
+        kx0, ky0, kx1, ky1 = gk.known_bbox(cells)
+        kx0, ky0, kx1, ky1 = max(0, kx0 - 1), max(0, ky0 - 1), min(w, kx1 + 1), min(h, ky1 + 1)
+        bx0 = bx1 = by0 = by1 = 0
+        n_labels = 1
+        stats = np.zeros((1, 7), np.int64)
+        crop = np.zeros((0, 0), np.int32)
+        if kx1 > kx0:
+            sub, bx0, by0, bx1, by1 = kern.frontier_cells(np.ascontiguousarray(cells[ky0:ky1, kx0:kx1]))
+            if bx1 > bx0:
+                # label only the bounding box of the frontier cells (much smaller than the map early on)
+                n_labels, crop = cv2.connectedComponents(np.ascontiguousarray(sub[by0:by1, bx0:bx1]),
+                                                         connectivity=params.connectivity, ltype=cv2.CV_32S)
+                stats = gk.label_stats(crop, n_labels)
+            bx0, bx1, by0, by1 = bx0 + kx0, bx1 + kx0, by0 + ky0, by1 + ky0
+            if bx1 > bx0:
+                stats[:, [3, 5]] += bx0
+                stats[:, [4, 6]] += by0
+        t2 = time.perf_counter()
+        timing["detect"] = (t2 - t1) * 1e6
+        sizes = stats[:, 0]
+        keep = sizes >= params.min_frontier_cells
+        keep[0] = False
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fxs = stats[:, 1] / sizes + bx0
+            fys = stats[:, 2] / sizes + by0
+        if start_cell is None:
+            start_cell = planner.dgrid.world_to_cell(*robot_xy)
+        settled = 0
+        swept = planner.is_safe_cell(*start_cell)
+        work = None
+        complete = True
+        cand = np.full(n_labels, -1, np.int64)
+        if swept and keep.any():
+            cand = gk.target_candidates(crop, bx0, by0, w, h, keep, fxs, fys, planner.cost_padded, planner.pw)
+            targets = cand[keep]
+            if (targets < 0).any():
+                targets = np.append(targets[targets >= 0], 0)  # index 0 (border) is never settled: sweep to the end
+            work = self.work_for(len(planner.cost_padded))
+            work.reset()
+            delta = planner.min_step
+            dearest = planner.mpc * (1.0 + max(0.0, planner.params.obstacle_cost_weight)) * SQRT2
+            nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
+            settled, work.n_touched, done = kern.sweep_targets(
+                planner.cost_padded, planner.pw, planner.padded_index(*start_cell), SQRT2, delta, nbuckets,
+                np.ascontiguousarray(targets), work.g, work.parent, work.closed, work.touched, work.head(nbuckets),
+                work.nxt, work.prv)
+            complete = done < len(targets)  # ran to the end: every reachable cell settled
+        t3 = time.perf_counter()
+        timing["sweep"] = (t3 - t2) * 1e6
+        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, work,
+                                work.sweeps if work is not None else -1, settled, timing)
+        reachable, unreachable = [], []
+        radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
+        labels = None
+        for label in np.flatnonzero(keep):
+            label = int(label)
+            size = int(stats[label, 0])
+            fx, fy = float(fxs[label]), float(fys[label])
+            centroid_world = (float(grid.origin_x + (fx + 0.5) * planner.mpc),
+                              float(grid.origin_y + (fy + 0.5) * planner.mpc))
+            target = None
+            if swept:
+                c = int(cand[label])
+                if c >= 0 and work.closed[c]:
+                    target = (c % planner.pw - 1, c // planner.pw - 1), float(work.g[c])
+                elif complete:
+                    if labels is None:
+                        labels = result.labels
+                    target = _target_cell(planner, result, labels, label, stats[label], (fx, fy), radius_cells)
+            if target is None:
+                unreachable.append(Frontier(size, centroid_world, None, None, math.inf, label))
+                continue
+            (tx, ty), cost = target
+            wx, wy = planner.dgrid.cell_to_world(tx, ty)
+            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), cost, label))
+        reachable.sort(key=lambda f: (f.cost, -f.size))
+        result.frontiers, result.unreachable = reachable, unreachable
+        timing["targets"] = (time.perf_counter() - t3) * 1e6
+        return result
+
+
+_default_finder = FrontierFinder()
+
+
 def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
                    params: FrontierParams | None = None, planner: Planner | None = None,
-                   start_cell: tuple[int, int] | None = None) -> FrontierResult:
-    """Frontier regions of `grid` ranked by path cost from robot_xy (pass `planner` to reuse its cost grid).
-
-    start_cell overrides the sweep's start (e.g. the nearest safe cell when the robot's own
-    cell is within the robot radius of an obstacle).
-    """
-    params = params or FrontierParams()
-    timing = {}
-    t0 = time.perf_counter()
-    if planner is None:
-        planner = Planner(grid, planner_params or PlannerParams())
-    t1 = time.perf_counter()
-    timing["distances"] = (t1 - t0) * 1e6
-    cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
-    h, w = cells.shape
-    # frontier cells are free, so inside the box of known cells; their unknown neighbours at most one cell out
-    kx0, ky0, kx1, ky1 = gk.known_bbox(cells)
-    kx0, ky0, kx1, ky1 = max(0, kx0 - 1), max(0, ky0 - 1), min(w, kx1 + 1), min(h, ky1 + 1)
-    mask = np.zeros((h, w), np.uint8)
-    bx0 = bx1 = by0 = by1 = 0
-    if kx1 > kx0:
-        sub, bx0, by0, bx1, by1 = kern.frontier_cells(np.ascontiguousarray(cells[ky0:ky1, kx0:kx1]))
-        mask[ky0:ky1, kx0:kx1] = sub
-        bx0, bx1, by0, by1 = bx0 + kx0, bx1 + kx0, by0 + ky0, by1 + ky0
-    labels = np.zeros((h, w), np.int32)
-    n_labels = 1
-    stats = np.zeros((1, 7), np.int64)
-    if bx1 > bx0:
-        # label only the bounding box of the frontier cells (much smaller than the map early on)
-        n_labels, crop = cv2.connectedComponents(mask[by0:by1, bx0:bx1], connectivity=params.connectivity,
-                                                 ltype=cv2.CV_32S)
-        labels[by0:by1, bx0:bx1] = crop
-        stats = gk.label_stats(crop, n_labels)
-        stats[:, [3, 5]] += bx0
-        stats[:, [4, 6]] += by0
-    t2 = time.perf_counter()
-    timing["detect"] = (t2 - t1) * 1e6
-    if start_cell is None:
-        start_cell = planner.dgrid.world_to_cell(*robot_xy)
-    settled = 0
-    swept = planner.is_safe_cell(*start_cell)
-    if swept:
-        settled = planner.sweep(start_cell)
-    t3 = time.perf_counter()
-    timing["sweep"] = (t3 - t2) * 1e6
-    reachable, unreachable = [], []
-    radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
-    for label in range(1, n_labels):
-        size = int(stats[label, 0])
-        if size < params.min_frontier_cells:
-            continue
-        fx, fy = stats[label, 1] / size + bx0, stats[label, 2] / size + by0
-        centroid_world = (float(grid.origin_x + (fx + 0.5) * planner.mpc), float(grid.origin_y + (fy + 0.5) * planner.mpc))
-        target = None
-        if swept:
-            target = _target_cell(planner, labels, label, stats[label], (fx, fy), radius_cells)
-        if target is None:
-            unreachable.append(Frontier(size, centroid_world, None, None, math.inf, label))
-            continue
-        (tx, ty), cost = target
-        wx, wy = planner.dgrid.cell_to_world(tx, ty)
-        reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), cost, label))
-    reachable.sort(key=lambda f: (f.cost, -f.size))
-    timing["targets"] = (time.perf_counter() - t3) * 1e6
-    return FrontierResult(reachable, unreachable, labels, planner, settled, timing)
+                   start_cell: tuple[int, int] | None = None, finder: FrontierFinder | None = None) -> FrontierResult:
+    """FrontierFinder.find() with `finder` (default: one shared by the process, so a result's costs and paths
+    are valid until the next call)."""
+    return (finder or _default_finder).find(grid, robot_xy, planner_params, params, planner, start_cell)
 
 
 def _clear_flat(planner: Planner) -> np.ndarray:
@@ -142,17 +263,17 @@ def _clear_flat(planner: Planner) -> np.ndarray:
     return clear
 
 
-def _target_cell(planner: Planner, labels, label, stat, centroid, radius_cells):
+def _target_cell(planner: Planner, result: FrontierResult, labels, label, stat, centroid, radius_cells):
     """((x, y), cost): the centroid cell if reached, else the reached region cell nearest the centroid,
     else a reached cell within radius_cells of the region nearest the centroid; None when there is none."""
     h, w = labels.shape
     cx, cy = int(centroid[0]), int(centroid[1])
     if 0 <= cx < w and 0 <= cy < h and labels[cy, cx] == label:
-        c = planner.swept_costs(cx, cy, cx + 1, cy + 1)[0, 0]
+        c = result.swept_costs(cx, cy, cx + 1, cy + 1)[0, 0]
         if np.isfinite(c):
             return (cx, cy), float(c)
     x0, y0, x1, y1 = (int(v) for v in stat[3:7])
-    costs = planner.swept_costs(x0, y0, x1, y1)
+    costs = result.swept_costs(x0, y0, x1, y1)
     ok = (labels[y0:y1, x0:x1] == label) & np.isfinite(costs)
     if not ok.any():
         # widen the box and accept reached cells within radius_cells of the region
@@ -161,7 +282,7 @@ def _target_cell(planner: Planner, labels, label, stat, centroid, radius_cells):
         region = (labels[y0:y1, x0:x1] == label).astype(np.uint8)
         k = 2 * radius_cells + 1
         near = cv2.dilate(region, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))) > 0
-        costs = planner.swept_costs(x0, y0, x1, y1)
+        costs = result.swept_costs(x0, y0, x1, y1)
         ok = near & np.isfinite(costs)
         if not ok.any():
             return None

@@ -65,3 +65,53 @@ def label_stats(labels, n_labels):
             if y + 1 > out[k, 6]:
                 out[k, 6] = y + 1
     return out
+
+
+@njit(cache=True)
+def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, step_cost, pw):
+    """Per label: padded index of the cell a full sweep would make its target if the robot reaches it, else -1.
+
+    That is the centroid cell when it is in the region and safe (finite step cost), else the
+    region's safe cell nearest the centroid (squared distance, the first in raster order on
+    ties, as np.argmin over np.nonzero); -1 when the region has no safe cell. `crop` holds the
+    labels of the box starting at (bx0, by0); only labels with keep[label] count.
+    """
+    n = keep.shape[0]
+    ch, cw = crop.shape
+    out = np.full(n, -1, np.int64)
+    best = np.full(n, np.inf)
+    todo = np.zeros(n, np.uint8)
+    any_todo = False
+    for k in range(1, n):
+        if not keep[k]:
+            continue
+        cx = int(fx[k])
+        cy = int(fy[k])
+        if 0 <= cx < width and 0 <= cy < height:
+            lx = cx - bx0
+            ly = cy - by0
+            if 0 <= lx < cw and 0 <= ly < ch and crop[ly, lx] == k:
+                idx = (cy + 1) * pw + cx + 1
+                if step_cost[idx] < np.inf:
+                    out[k] = idx
+                    continue
+        todo[k] = 1
+        any_todo = True
+    if not any_todo:
+        return out
+    for ly in range(ch):
+        gy = ly + by0
+        row = (gy + 1) * pw + bx0 + 1
+        for lx in range(cw):
+            k = crop[ly, lx]
+            if k == 0 or todo[k] == 0:
+                continue
+            if not step_cost[row + lx] < np.inf:
+                continue
+            ddx = np.float64(lx + bx0) - fx[k]
+            ddy = np.float64(gy) - fy[k]
+            d2 = ddx * ddx + ddy * ddy
+            if d2 < best[k]:
+                best[k] = d2
+                out[k] = row + lx
+    return out

@@ -430,36 +430,136 @@ def cost_grid(dist, safe_threshold, radius, max_cost_distance, weight, exponent,
 @njit(cache=True)
 def frontier_cells(cells):
     """uint8 (height, width): free cells (< 0) with an unknown (== 0) 8-neighbour inside the map,
-    and the bounding box (x0, y0, x1, y1), exclusive ends, of those cells (x1 = 0 when there are none)."""
+    and the bounding box (x0, y0, x1, y1), exclusive ends, of those cells (x1 = 0 when there are none).
+
+    Branch-free per row (so it vectorises): the unknown flags of three rows ORed into one,
+    then each free cell ORs its left, own and right column of that (outside the map is not unknown).
+    """
     h, w = cells.shape
     out = np.zeros((h, w), np.uint8)
+    vu = np.zeros(w + 2, np.uint8)  # vertical OR of unknown flags, one cell of padding each side
     x0 = w
     y0 = h
     x1 = 0
     y1 = 0
     for y in range(h):
+        ya = y - 1 if y > 0 else y
+        yb = y + 1 if y < h - 1 else y
         for x in range(w):
-            if cells[y, x] >= 0:
-                continue
-            found = False
-            for dy in range(-1, 2):
-                yy = y + dy
-                if yy < 0 or yy >= h:
-                    continue
-                for dx in range(-1, 2):
-                    xx = x + dx
-                    if 0 <= xx < w and cells[yy, xx] == 0:
-                        found = True
-                        break
-                if found:
+            vu[x + 1] = (cells[ya, x] == 0) | (cells[y, x] == 0) | (cells[yb, x] == 0)
+        n = 0
+        for x in range(w):
+            f = (cells[y, x] < 0) & ((vu[x] | vu[x + 1] | vu[x + 2]) != 0)
+            out[y, x] = f
+            n += f
+        if n > 0:
+            if y < y0:
+                y0 = y
+            y1 = y + 1
+            for x in range(w):
+                if out[y, x]:
+                    if x < x0:
+                        x0 = x
                     break
-            if found:
-                out[y, x] = 1
-                if x < x0:
-                    x0 = x
-                if x + 1 > x1:
-                    x1 = x + 1
-                if y < y0:
-                    y0 = y
-                y1 = y + 1
+            for x in range(w - 1, -1, -1):
+                if out[y, x]:
+                    if x + 1 > x1:
+                        x1 = x + 1
+                    break
     return out, x0, y0, x1, y1
+
+@njit(cache=True)
+def reset_sweep(g, closed, touched, n_touched):
+    """Undo a sweep_targets() run: g back to +inf and closed to 0 on the cells it touched (cheaper than a refill)."""
+    for i in range(n_touched):
+        c = touched[i]
+        g[c] = np.inf
+        closed[c] = 0
+
+
+@njit(cache=True)
+def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g, parent, closed, touched,
+                  head, nxt, prv):
+    """dijkstra_buckets() that stops once every cell of `targets` (padded indices) is settled.
+
+    The same search (bucket width `delta` <= the cheapest step, each bucket a stack in the
+    doubly-linked lists nxt/prv, neighbours in DX/DY order, the first of equal costs kept), so
+    every settled cell gets the same cost and parent; but +inf in g marks an unvisited cell
+    (no generation stamps), so one comparison `ng < g[nb]` rejects forbidden, settled and
+    not-improved neighbours alike, and the closed flag is read only for an improvement.
+    g (float64, +inf) and closed (uint8, 0) must come clean: reset_sweep() undoes a sweep from
+    the `touched` list (int32, the cells whose g became finite). head (int64, nbuckets) must be
+    -1 and is left so. Targets are checked after each bucket, so a few more cells may settle.
+    Returns (cells settled, cells touched, targets settled): all targets settled, or the sweep
+    ran to the end (every reachable cell settled) when the last is below len(targets).
+    """
+    off = np.empty(8, np.int64)
+    for k in range(8):
+        off[k] = DY[k] * pw + DX[k]
+    mask = nbuckets - 1
+    inv = 1.0 / delta
+    n_targets = targets.shape[0]
+    g[start] = 0.0
+    parent[start] = -1
+    touched[0] = start
+    n_touched = 1
+    nxt[start] = -1
+    prv[start] = -1
+    head[0] = start
+    queued = 1
+    settled = 0
+    t = 0
+    k = 0
+    while queued > 0:
+        b = k & mask
+        while head[b] >= 0:
+            cur = head[b]
+            nh = nxt[cur]
+            head[b] = nh
+            if nh >= 0:
+                prv[nh] = -1
+            closed[cur] = 1
+            queued -= 1
+            settled += 1
+            gc = g[cur]
+            for q in range(8):
+                nb = cur + off[q]
+                c = np.float64(step_cost[nb])
+                if q >= 4:
+                    c *= diag_factor
+                ng = gc + c
+                gn = g[nb]
+                if not ng < gn:
+                    continue
+                if closed[nb]:
+                    continue
+                if gn == np.inf:
+                    touched[n_touched] = nb
+                    n_touched += 1
+                    queued += 1
+                else:
+                    p = prv[nb]
+                    n2 = nxt[nb]
+                    if p >= 0:
+                        nxt[p] = n2
+                    else:
+                        head[np.int64(gn * inv) & mask] = n2
+                    if n2 >= 0:
+                        prv[n2] = p
+                g[nb] = ng
+                parent[nb] = cur
+                nbk = np.int64(ng * inv) & mask
+                h0 = head[nbk]
+                nxt[nb] = h0
+                prv[nb] = -1
+                if h0 >= 0:
+                    prv[h0] = nb
+                head[nbk] = nb
+        while t < n_targets and closed[targets[t]]:
+            t += 1
+        if t == n_targets:
+            break
+        k += 1
+    for b in range(nbuckets):
+        head[b] = -1
+    return settled, n_touched, t
