@@ -189,55 +189,75 @@ class FrontierFinder:
         settled = 0
         swept = planner.is_safe_cell(*start_cell)
         work = None
-        complete = True
+        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, None, -1, 0, timing)
         cand = np.full(n_labels, -1, np.int64)
+        radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
         if swept and keep.any():
-            cand = gk.target_candidates(crop, bx0, by0, w, h, keep, fxs, fys, planner.cost_padded, planner.pw)
-            targets = cand[keep]
-            if (targets < 0).any():
-                targets = np.append(targets[targets >= 0], 0)  # index 0 (border) is never settled: sweep to the end
-            work = self.work_for(len(planner.cost_padded))
-            work.reset()
-            delta = planner.min_step
-            dearest = planner.mpc * (1.0 + max(0.0, planner.params.obstacle_cost_weight)) * SQRT2
-            nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
-            settled, work.n_touched, done = kern.sweep_targets(
-                planner.cost_padded, planner.pw, planner.padded_index(*start_cell), SQRT2, delta, nbuckets,
-                np.ascontiguousarray(targets), work.g, work.parent, work.closed, work.touched, work.head(nbuckets),
-                work.nxt, work.prv)
-            complete = done < len(targets)  # ran to the end: every reachable cell settled
+            # the cells a full sweep would reach: the start's 8-connected component of safe cells (all in the known box)
+            safe_box = np.isfinite(planner.cost_padded.reshape(h + 2, w + 2)[ky0 + 1:ky1 + 1, kx0 + 1:kx1 + 1])
+            _, comp = cv2.connectedComponents(safe_box.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+            reach = comp == comp[start_cell[1] - ky0, start_cell[0] - kx0]
+            cand = gk.target_candidates(crop, bx0, by0, w, h, keep, fxs, fys, reach.view(np.uint8), kx0, ky0,
+                                        planner.pw)
+            missing = np.flatnonzero(keep & (cand < 0))
+            if len(missing):
+                reached = _ReachCosts(reach, kx0, ky0, h, w)
+                labels = result.labels
+                for label in missing:  # no reached cell in the region: the widened search
+                    found = _target_cell(planner, reached, labels, int(label), stats[label],
+                                         (float(fxs[label]), float(fys[label])), radius_cells)
+                    if found is not None:
+                        cand[label] = planner.padded_index(*found[0])
+            targets = np.ascontiguousarray(cand[keep & (cand >= 0)])
+            if len(targets):
+                work = self.work_for(len(planner.cost_padded))
+                work.reset()
+                delta = planner.min_step
+                dearest = planner.mpc * (1.0 + max(0.0, planner.params.obstacle_cost_weight)) * SQRT2
+                nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
+                settled, work.n_touched, done = kern.sweep_targets(
+                    planner.cost_padded, planner.pw, planner.padded_index(*start_cell), SQRT2, delta, nbuckets,
+                    targets, work.g, work.parent, work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv)
+                if done != len(targets):
+                    raise RuntimeError("frontier sweep did not reach a target of the start's component")
+                result.work, result.sweep_id, result.reachable_cells = work, work.sweeps, settled
         t3 = time.perf_counter()
         timing["sweep"] = (t3 - t2) * 1e6
-        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, work,
-                                work.sweeps if work is not None else -1, settled, timing)
         reachable, unreachable = [], []
-        radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
-        labels = None
         for label in np.flatnonzero(keep):
             label = int(label)
             size = int(stats[label, 0])
             fx, fy = float(fxs[label]), float(fys[label])
             centroid_world = (float(grid.origin_x + (fx + 0.5) * planner.mpc),
                               float(grid.origin_y + (fy + 0.5) * planner.mpc))
-            target = None
-            if swept:
-                c = int(cand[label])
-                if c >= 0 and work.closed[c]:
-                    target = (c % planner.pw - 1, c // planner.pw - 1), float(work.g[c])
-                elif complete:
-                    if labels is None:
-                        labels = result.labels
-                    target = _target_cell(planner, result, labels, label, stats[label], (fx, fy), radius_cells)
-            if target is None:
+            c = int(cand[label])
+            if c < 0:
                 unreachable.append(Frontier(size, centroid_world, None, None, math.inf, label))
                 continue
-            (tx, ty), cost = target
+            tx, ty = c % planner.pw - 1, c // planner.pw - 1
             wx, wy = planner.dgrid.cell_to_world(tx, ty)
-            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), cost, label))
+            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), float(work.g[c]), label))
         reachable.sort(key=lambda f: (f.cost, -f.size))
         result.frontiers, result.unreachable = reachable, unreachable
         timing["targets"] = (time.perf_counter() - t3) * 1e6
         return result
+
+
+class _ReachCosts:
+    """swept_costs() of a full sweep as far as _target_cell looks: 0 on reached cells, +inf elsewhere."""
+
+    def __init__(self, reach, x0, y0, h, w):
+        self.reach, self.x0, self.y0, self.h, self.w = reach, x0, y0, h, w
+
+    def swept_costs(self, x0, y0, x1, y1):
+        out = np.full((y1 - y0, x1 - x0), np.inf)
+        rh, rw = self.reach.shape
+        ax0, ay0 = max(x0, self.x0), max(y0, self.y0)
+        ax1, ay1 = min(x1, self.x0 + rw), min(y1, self.y0 + rh)
+        if ax1 > ax0 and ay1 > ay0:
+            win = out[ay0 - y0:ay1 - y0, ax0 - x0:ax1 - x0]
+            win[self.reach[ay0 - self.y0:ay1 - self.y0, ax0 - self.x0:ax1 - self.x0]] = 0.0
+        return out
 
 
 _default_finder = FrontierFinder()

@@ -68,14 +68,21 @@ def label_stats(labels, n_labels):
 
 
 @njit(cache=True)
-def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, step_cost, pw):
-    """Per label: padded index of the cell a full sweep would make its target if the robot reaches it, else -1.
+def _reached(reach, rw, rh, x, y):
+    return 0 <= x < rw and 0 <= y < rh and reach[y, x] != 0
 
-    That is the centroid cell when it is in the region and safe (finite step cost), else the
-    region's safe cell nearest the centroid (squared distance, the first in raster order on
-    ties, as np.argmin over np.nonzero); -1 when the region has no safe cell. `crop` holds the
-    labels of the box starting at (bx0, by0); only labels with keep[label] count.
+
+@njit(cache=True)
+def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, reach, rx0, ry0, pw):
+    """Per label: padded index (row length pw) of the region's target among the cells the robot reaches, else -1.
+
+    That is the centroid cell when it is in the region and reached, else the region's reached
+    cell nearest the centroid (squared distance, the first in raster order on ties, as
+    np.argmin over np.nonzero); -1 when no cell of the region is reached. `crop` holds the
+    labels of the box starting at (bx0, by0), `reach` (uint8, nonzero: reached) the box
+    starting at (rx0, ry0); only labels with keep[label] count.
     """
+    rh, rw = reach.shape
     n = keep.shape[0]
     ch, cw = crop.shape
     out = np.full(n, -1, np.int64)
@@ -90,11 +97,9 @@ def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, step_cost, pw
         if 0 <= cx < width and 0 <= cy < height:
             lx = cx - bx0
             ly = cy - by0
-            if 0 <= lx < cw and 0 <= ly < ch and crop[ly, lx] == k:
-                idx = (cy + 1) * pw + cx + 1
-                if step_cost[idx] < np.inf:
-                    out[k] = idx
-                    continue
+            if 0 <= lx < cw and 0 <= ly < ch and crop[ly, lx] == k and _reached(reach, rw, rh, cx - rx0, cy - ry0):
+                out[k] = (cy + 1) * pw + cx + 1
+                continue
         todo[k] = 1
         any_todo = True
     if not any_todo:
@@ -106,7 +111,7 @@ def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, step_cost, pw
             k = crop[ly, lx]
             if k == 0 or todo[k] == 0:
                 continue
-            if not step_cost[row + lx] < np.inf:
+            if not _reached(reach, rw, rh, lx + bx0 - rx0, gy - ry0):
                 continue
             ddx = np.float64(lx + bx0) - fx[k]
             ddy = np.float64(gy) - fy[k]
