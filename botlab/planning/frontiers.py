@@ -2,11 +2,14 @@
 
 A frontier cell is a free cell (log-odds < 0) with an unknown neighbour (log-odds 0,
 8-neighbourhood). Regions come from OpenCV's connected components; regions under
-`min_frontier_cells` are dropped. One Dijkstra sweep from the robot over the safe cells
-(the planner's cost, so ranks follow real path cost, not straight-line distance) gives
-the cost to every cell; a region's target is its centroid cell if that is safe and
-reached, else its reached safe cell nearest the centroid, else a reached safe cell
-within `target_search_radius` of the region. Regions with no such cell are unreachable.
+`min_frontier_cells` are dropped. A region's target is its centroid cell if the robot
+reaches it, else its reached cell nearest the centroid, else a reached safe cell within
+`target_search_radius` of the region that sees it; regions with no such cell are
+unreachable. "Reached" is the start's 8-connected component of safe cells (what a full
+sweep reaches), so the targets are fixed before the sweep; one Dijkstra sweep from the
+robot over the safe cells (the planner's cost, so ranks follow real path cost, not
+straight-line distance) then stops as soon as every target is settled. A FrontierFinder
+keeps the sweep's work arrays from call to call.
 """
 
 from __future__ import annotations
