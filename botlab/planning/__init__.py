@@ -15,6 +15,7 @@ _EXPORTS = {
     "Planner": "botlab.planning.astar",
     "plan_path": "botlab.planning.astar",
     "Frontier": "botlab.planning.frontiers",
+    "FrontierFinder": "botlab.planning.frontiers",
     "FrontierResult": "botlab.planning.frontiers",
     "find_frontiers": "botlab.planning.frontiers",
     "ExplorerNode": "botlab.planning.explorer",
