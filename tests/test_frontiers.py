@@ -217,7 +217,7 @@ def test_frontier_cells_match_reference_on_noisy_maps(seed):
 def _sweep_work(planner):
     n = len(planner.cost_padded)
     return (np.full(n, np.inf), np.empty(n, np.int32), np.zeros(n, np.uint8), np.empty(n, np.int32),
-            np.full(8, -1, np.int64), np.empty(n, np.int32), np.empty(n, np.int32))
+            np.full(8, -1, np.int64), np.empty(n, np.int32), np.empty(n, np.int32), np.empty(n, np.uint8))
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -226,10 +226,12 @@ def test_target_sweep_matches_reference_and_stops_early(seed):
     planner = Planner(grid, PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4, obstacle_cost_weight=2.0))
     ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
     start = planner.padded_index(20, 20)
-    g, parent, closed, touched, head, nxt, prv = _sweep_work(planner)
+    g, parent, closed, touched, head, nxt, prv, via = _sweep_work(planner)
+    relax = kern.relax_tables(3.0 * 1.000001, SQRT2)  # cost ratio 1 + weight 2
     # an unreachable target (the border): the sweep runs to the end, as the full sweep
     settled, n_touched, done = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
-                                                  np.array([0]), g, parent, closed, touched, head, nxt, prv)
+                                                  np.array([0]), g, parent, closed, touched, head, nxt, prv, via,
+                                                  *relax)
     ours = np.where(closed != 0, g, np.inf).reshape(grid.height + 2, grid.width + 2)[1:-1, 1:-1]
     np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
     np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
@@ -248,7 +250,7 @@ def test_target_sweep_matches_reference_and_stops_early(seed):
     near = [(int(xs[0]), int(ys[0])), (int(xs[-1]), int(ys[-1]))]
     targets = np.array([planner.padded_index(x, y) for x, y in near])
     settled2, _, done2 = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
-                                            targets, g, parent, closed, touched, head, nxt, prv)
+                                            targets, g, parent, closed, touched, head, nxt, prv, via, *relax)
     assert done2 == 2 and settled2 < settled / 4
     for (x, y), t in zip(near, targets):
         assert closed[t] and g[t] == full[y, x]
@@ -325,3 +327,67 @@ def test_a_newer_search_invalidates_an_older_result():
     finder.find(grid, grid.cell_to_world(21, 20))
     with pytest.raises(RuntimeError, match="overwritten"):
         first.path_to(first.planner, first.frontiers[0])
+
+
+def reference_relax_keep(d, e, max_ratio):
+    """Brute force: does a cell reached by move d need to relax move e, over step costs with ratio <= max_ratio?"""
+    dx, dy = int(kern.DX[d] + kern.DX[e]), int(kern.DY[d] + kern.DY[e])
+    if max(abs(dx), abs(dy)) > 1:
+        return True
+    if dx == dy == 0:
+        return False
+    f = lambda a, b: SQRT2 if a and b else 1.0  # noqa: E731
+    for s_c in np.linspace(1.0, max_ratio, 9):
+        for s_v in np.linspace(1.0, max_ratio, 9):
+            if s_v / s_c > max_ratio or s_c / s_v > max_ratio:
+                continue
+            direct = f(dx, dy) * s_v
+            via_c = f(kern.DX[d], kern.DY[d]) * s_c + f(kern.DX[e], kern.DY[e]) * s_v
+            if not direct < via_c:
+                return True
+    return False
+
+
+@pytest.mark.parametrize("ratio", [1.0, 2.0, 2.4, 3.0])
+def test_relax_tables_skip_only_dominated_moves(ratio):
+    relax_q, relax_n = kern.relax_tables(ratio, SQRT2)
+    assert relax_n[8] == 8 and list(relax_q[8]) == list(range(8))
+    for d in range(8):
+        kept = list(relax_q[d, :relax_n[d]])
+        assert kept == sorted(kept)  # DX/DY order, as the full sweep
+        for e in range(8):
+            if e not in kept:
+                assert not reference_relax_keep(d, e, ratio), (d, e)
+    if ratio <= 2.0:
+        assert list(relax_n[:8]) == [3, 3, 3, 3, 5, 5, 5, 5]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pruned_sweep_equals_all_eight_moves(seed):
+    """Relaxing only the moves relax_tables() keeps gives the same costs, parents and cells as all 8 moves."""
+    rng = np.random.default_rng(seed)
+    h, w = 50, 70
+    cost = (0.05 * (1.0 + rng.random((h, w)))).astype(np.float32)  # ratio < 2, like the planner's weight 1
+    cost[rng.random((h, w)) < 0.15] = np.inf
+    padded = kern.pad_grid(cost)
+    pw = w + 2
+    start = (h // 2 + 1) * pw + w // 2 + 1
+    padded[start] = np.float32(0.05)
+    out = []
+    for ratio in (100.0, 2.0 * 1.000001):
+        n = len(padded)
+        g, parent, closed, touched, head, nxt, prv, via = (np.full(n, np.inf), np.empty(n, np.int32),
+                                                           np.zeros(n, np.uint8), np.empty(n, np.int32),
+                                                           np.full(8, -1, np.int64), np.empty(n, np.int32),
+                                                           np.empty(n, np.int32), np.empty(n, np.uint8))
+        settled, _, _ = kern.sweep_targets(padded, pw, start, SQRT2, float(np.float32(0.05)), 8, np.array([0]), g,
+                                           parent, closed, touched, head, nxt, prv, via,
+                                           *kern.relax_tables(ratio, SQRT2))
+        out.append((settled, closed.copy(), np.where(closed != 0, g, np.inf), np.where(closed != 0, parent, -2)))
+    assert out[0][0] == out[1][0] and out[0][0] > 100
+    for a, b in zip(out[0][1:], out[1][1:]):
+        np.testing.assert_array_equal(a, b)
+    ref = reference_sweep(cost.astype(np.float64), (w // 2, h // 2))
+    ours = out[1][2].reshape(h + 2, pw)[1:-1, 1:-1]
+    np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
+    np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)

@@ -26,6 +26,7 @@ from botlab.planning import search_kernels as kern
 from botlab.planning.astar import SQRT2, Planner
 from botlab.planning.params import FrontierParams, PlannerParams
 
+COST_RATIO_SLACK = 1.0 + 1e-6  # float32 step costs may exceed (1 + weight) x the cheapest by rounding
 MAX_LOS_CANDIDATES = 16  # nearest reached cells tried for line of sight when a region has no reached cell
 
 
@@ -51,14 +52,22 @@ class SweepWork:
         self.touched = np.empty(n, np.int32)
         self.nxt = np.empty(n, np.int32)
         self.prv = np.empty(n, np.int32)
+        self.via = np.empty(n, np.uint8)  # the move that reached each cell (which neighbours it relaxes)
         self.n_touched = 0
         self.heads: dict[int, np.ndarray] = {}
+        self._relax: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.sweeps = 0  # bumped by every sweep: results of older sweeps refuse to read the arrays
 
     def reset(self) -> None:
         kern.reset_sweep(self.g, self.closed, self.touched, self.n_touched)
         self.n_touched = 0
         self.sweeps += 1
+
+    def relax(self, max_cost_ratio: float) -> tuple[np.ndarray, np.ndarray]:
+        tables = self._relax.get(max_cost_ratio)
+        if tables is None:
+            tables = self._relax[max_cost_ratio] = kern.relax_tables(max_cost_ratio, SQRT2)
+        return tables
 
     def head(self, nbuckets: int) -> np.ndarray:
         h = self.heads.get(nbuckets)
@@ -218,9 +227,12 @@ class FrontierFinder:
                 delta = planner.min_step
                 dearest = planner.mpc * (1.0 + max(0.0, planner.params.obstacle_cost_weight)) * SQRT2
                 nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
+                # dearest / cheapest step cost (cost_grid: 1 to 1 + weight per meter), a little slack for float32
+                relax_q, relax_n = work.relax((1.0 + max(0.0, planner.params.obstacle_cost_weight)) * COST_RATIO_SLACK)
                 settled, work.n_touched, done = kern.sweep_targets(
                     planner.cost_padded, planner.pw, planner.padded_index(*start_cell), SQRT2, delta, nbuckets,
-                    targets, work.g, work.parent, work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv)
+                    targets, work.g, work.parent, work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv,
+                    work.via, relax_q, relax_n)
                 if done != len(targets):
                     raise RuntimeError("frontier sweep did not reach a target of the start's component")
                 result.work, result.sweep_id, result.reachable_cells = work, work.sweeps, settled

@@ -479,7 +479,7 @@ def reset_sweep(g, closed, touched, n_touched):
 
 @njit(cache=True)
 def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g, parent, closed, touched,
-                  head, nxt, prv):
+                  head, nxt, prv, via, relax_q, relax_n):
     """dijkstra_buckets() that stops once every cell of `targets` (padded indices) is settled.
 
     The same search (bucket width `delta` <= the cheapest step, each bucket a stack in the
@@ -492,6 +492,11 @@ def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g
     -1 and is left so. Targets are checked after each bucket, so a few more cells may settle.
     Returns (cells settled, cells touched, targets settled): all targets settled, or the sweep
     ran to the end (every reachable cell settled) when the last is below len(targets).
+
+    A settled cell relaxes only the moves relax_q[via[cell], :relax_n[via[cell]]] (int64 (9, 8),
+    in DX/DY order), via[cell] (uint8, written with parent; 8 at the start) being the move that
+    reached it: relax_tables() leaves out the neighbours its parent reaches strictly cheaper
+    directly, whose relaxation could not improve them. Same costs, parents and order as all 8.
     """
     off = np.empty(8, np.int64)
     for k in range(8):
@@ -501,6 +506,7 @@ def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g
     n_targets = targets.shape[0]
     g[start] = 0.0
     parent[start] = -1
+    via[start] = 8
     touched[0] = start
     n_touched = 1
     nxt[start] = -1
@@ -522,7 +528,9 @@ def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g
             queued -= 1
             settled += 1
             gc = g[cur]
-            for q in range(8):
+            vc = via[cur]
+            for j in range(relax_n[vc]):
+                q = relax_q[vc, j]
                 nb = cur + off[q]
                 c = np.float64(step_cost[nb])
                 if q >= 4:
@@ -533,6 +541,7 @@ def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g
                     continue
                 if closed[nb]:
                     continue
+                via[nb] = q
                 if gn == np.inf:
                     touched[n_touched] = nb
                     n_touched += 1
@@ -563,3 +572,40 @@ def sweep_targets(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g
     for b in range(nbuckets):
         head[b] = -1
     return settled, n_touched, t
+
+
+def relax_tables(max_cost_ratio: float, diag_factor: float) -> tuple[np.ndarray, np.ndarray]:
+    """(relax_q int64 (9, 8), relax_n int64 (9,)): per move that reached a cell (8: the start), the moves
+    sweep_targets() relaxes from it, in DX/DY order.
+
+    A cell c reached from parent p by move d skips neighbour v = c + e when v is p or next to p
+    and going p -> v directly costs strictly less than p -> c -> v for any step costs whose
+    ratio (dearest / cheapest) is at most max_cost_ratio: p (settled before c, so already
+    relaxed v, or skipped it for the same reason further up the tree) has then given v a
+    lower cost, and the relaxation from c cannot improve it. Moving into a cell costs
+    step * 1 (straight) or step * diag_factor (diagonal); with the planner's costs (ratio
+    1 + obstacle weight <= 2) a straight-reached cell relaxes 3 moves, a diagonal-reached one 5.
+    """
+    def factor(dx, dy):
+        return diag_factor if dx and dy else 1.0
+
+    relax_q = np.zeros((9, 8), np.int64)
+    relax_n = np.zeros(9, np.int64)
+    for d in range(9):
+        n = 0
+        for e in range(8):
+            skip = False
+            if d < 8:
+                rx, ry = int(DX[d] + DX[e]), int(DY[d] + DY[e])  # v - p
+                if max(abs(rx), abs(ry)) <= 1:
+                    if rx == 0 and ry == 0:
+                        skip = True  # the parent itself: settled
+                    else:
+                        # direct: f_pv * s_v; via c: f_d * s_c + f_e * s_v, s_v <= max_cost_ratio * s_c
+                        extra = factor(rx, ry) - factor(DX[e], DY[e])
+                        skip = extra <= 0 or extra * max_cost_ratio < factor(DX[d], DY[d]) * (1 - 1e-9)
+            if not skip:
+                relax_q[d, n] = e
+                n += 1
+        relax_n[d] = n
+    return relax_q, relax_n
