@@ -391,3 +391,50 @@ def test_pruned_sweep_equals_all_eight_moves(seed):
     ours = out[1][2].reshape(h + 2, pw)[1:-1, 1:-1]
     np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
     np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_line_blocked_matches_line_min_distance(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 30, 40
+    occupied = rng.random((h, w)) < 0.08
+    blocked = occupied.ravel().view(np.uint8)
+    clear = (~occupied).astype(np.float32).ravel()
+    for _ in range(300):
+        x0, x1 = (int(v) for v in rng.integers(0, w, 2))
+        y0, y1 = (int(v) for v in rng.integers(0, h, 2))
+        assert kern.line_blocked(blocked, w, x0, y0, x1, y1) == (kern.line_min_distance(clear, w, x0, y0, x1, y1) <= 0)
+
+
+def test_first_in_sight_matches_python_loop():
+    from botlab.planning import grid_kernels as gk
+
+    rng = np.random.default_rng(3)
+    h, w = 30, 40
+    for _ in range(40):
+        occupied = rng.random((h, w)) < 0.1
+        blocked = occupied.ravel().view(np.uint8)
+        cx, cy = rng.integers(0, w, 8), rng.integers(0, h, 8)
+        rx, ry = rng.integers(0, w, 5), rng.integers(0, h, 5)
+        expected = -1
+        for i in range(8):
+            j = int(np.argmin((rx - cx[i]) ** 2 + (ry - cy[i]) ** 2))
+            if not occupied.ravel()[[y * w + x for x, y in _supercover(cx[i], cy[i], rx[j], ry[j])]].any():
+                expected = i
+                break
+        assert gk.first_in_sight(blocked, w, cx, cy, rx, ry) == expected
+
+
+def _supercover(x0, y0, x1, y1):
+    """Cells a segment between cell centres crosses, by sampling it finely (corner passes step diagonally)."""
+    cells = [(int(x0), int(y0))]
+    n = 4000
+    for k in range(1, n + 1):
+        t = k / n
+        x, y = x0 + (x1 - x0) * t + 0.5, y0 + (y1 - y0) * t + 0.5
+        c = (int(math.floor(x)), int(math.floor(y)))
+        if abs(x - round(x)) < 1e-9 or abs(y - round(y)) < 1e-9:
+            continue  # on a cell edge: the neighbours either side are visited by the samples around it
+        if c != cells[-1]:
+            cells.append(c)
+    return cells

@@ -286,16 +286,16 @@ def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
     return (finder or _default_finder).find(grid, robot_xy, planner_params, params, planner, start_cell)
 
 
-def _clear_flat(planner: Planner) -> np.ndarray:
-    """float32 flat: 0 on occupied cells, 1 elsewhere, for line-of-sight checks (kept on the planner: one map)."""
-    clear = getattr(planner, "_clear_flat", None)
-    if clear is None:
-        occ = planner.occupied_flat
-        if occ is None:  # a planner built from distances only: unknown cells block the view too
-            occ = planner.dist_flat <= 0
-        clear = (~occ).astype(np.float32)
-        planner._clear_flat = clear
-    return clear
+def _blocked_flat(planner: Planner) -> np.ndarray:
+    """uint8 flat, nonzero on cells that block line of sight (occupied): a view of the planner's occupied
+    flags, no pass over the map; a planner built from distances only also blocks on unknown cells (cached)."""
+    occ = planner.occupied_flat
+    if occ is not None:
+        return occ.view(np.uint8)
+    blocked = getattr(planner, "_blocked_flat", None)
+    if blocked is None:
+        blocked = planner._blocked_flat = (planner.dist_flat <= 0).view(np.uint8)
+    return blocked
 
 
 def _target_cell(planner: Planner, result: FrontierResult, labels, label, stat, centroid, radius_cells):
@@ -324,14 +324,14 @@ def _target_cell(planner: Planner, result: FrontierResult, labels, label, stat, 
         # only cells that see the region (no occupied cell in between): never a target behind a wall
         ys, xs = np.nonzero(ok)
         order = np.argsort((xs + x0 - centroid[0]) ** 2 + (ys + y0 - centroid[1]) ** 2)
-        clear = _clear_flat(planner)
+        blocked = _blocked_flat(planner)
         rys, rxs = np.nonzero(region)
-        for i in order[:MAX_LOS_CANDIDATES]:
-            tx, ty = int(xs[i] + x0), int(ys[i] + y0)
-            j = int(np.argmin((rxs + x0 - tx) ** 2 + (rys + y0 - ty) ** 2))
-            if kern.line_min_distance(clear, w, tx, ty, int(rxs[j] + x0), int(rys[j] + y0)) > 0:
-                return (tx, ty), float(costs[ys[i], xs[i]])
-        return None
+        order = order[:MAX_LOS_CANDIDATES]
+        k = gk.first_in_sight(blocked, w, xs[order] + x0, ys[order] + y0, rxs + x0, rys + y0)
+        if k < 0:
+            return None
+        i = order[k]
+        return (int(xs[i] + x0), int(ys[i] + y0)), float(costs[ys[i], xs[i]])
     ys, xs = np.nonzero(ok)
     i = int(np.argmin((xs + x0 - centroid[0]) ** 2 + (ys + y0 - centroid[1]) ** 2))
     return (int(xs[i] + x0), int(ys[i] + y0)), float(costs[ys[i], xs[i]])

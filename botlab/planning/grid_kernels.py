@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from botlab.planning.search_kernels import line_blocked
+
 
 def known_bbox(cells):
     """(x0, y0, x1, y1), exclusive ends, of the cells != 0; (0, 0, 0, 0) when every cell is unknown.
@@ -120,3 +122,24 @@ def target_candidates(crop, bx0, by0, width, height, keep, fx, fy, reach, rx0, r
                 best[k] = d2
                 out[k] = row + lx
     return out
+
+
+@njit(cache=True)
+def first_in_sight(blocked, width, cand_x, cand_y, region_x, region_y):
+    """Index of the first candidate cell whose nearest region cell (squared distance, the first on ties, as
+    np.argmin) it sees: no blocked cell on the segment between them (line_blocked); -1 when none does."""
+    for i in range(cand_x.shape[0]):
+        tx = cand_x[i]
+        ty = cand_y[i]
+        best = -1
+        bd = 0
+        for j in range(region_x.shape[0]):
+            dx = region_x[j] - tx
+            dy = region_y[j] - ty
+            d2 = dx * dx + dy * dy
+            if best < 0 or d2 < bd:
+                best = j
+                bd = d2
+        if not line_blocked(blocked, width, tx, ty, region_x[best], region_y[best]):
+            return i
+    return -1

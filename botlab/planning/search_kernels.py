@@ -244,6 +244,41 @@ exactly through a cell corner it steps diagonally, as the 8-connected search doe
 
 
 @njit(cache=True)
+def line_blocked(blocked, width, x0, y0, x1, y1):
+    """Whether `blocked` (flat, nonzero: blocks) is set on a cell the segment between two cell centres crosses:
+    the cells line_min_distance() visits (supercover, diagonal through exact corners), stopping at the first."""
+    dx = x1 - x0
+    dy = y1 - y0
+    sx = 1 if dx > 0 else -1
+    sy = 1 if dy > 0 else -1
+    nx = abs(dx)
+    ny = abs(dy)
+    x = x0
+    y = y0
+    if blocked[y * width + x] != 0:
+        return True
+    ix = 0
+    iy = 0
+    while ix < nx or iy < ny:
+        lhs = (1 + 2 * ix) * ny
+        rhs = (1 + 2 * iy) * nx
+        if lhs == rhs:
+            x += sx
+            y += sy
+            ix += 1
+            iy += 1
+        elif lhs < rhs:
+            x += sx
+            ix += 1
+        else:
+            y += sy
+            iy += 1
+        if blocked[y * width + x] != 0:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _shortcut_ok(cells_x, cells_y, dist, width, i, j, radius, tolerance, cap):
     """Whether the straight segment from path cell i to path cell j may replace the path between them."""
     sub_min = cap
