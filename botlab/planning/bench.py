@@ -190,11 +190,11 @@ def _bench_frontiers(args) -> None:
           "mean (median)")
     finder = FrontierFinder()  # held across maps, as a node holds it: its work arrays are reused
     print(f"{'known radius':>13}{'free cells':>11}{'swept':>8}{'frontiers':>10}{'distances+costs':>18}"
-          f"{'detect+rank':>16}{'total':>16}")
+          f"{'detect+rank':>16}{'(sweep)':>16}{'total':>16}")
     robot = (0.3, 0.3)
     for frac in (0.1, 0.2, 0.3, 0.45):
         grid = synthetic_exploration_grid(known_fraction=frac)
-        setup, rank, total = [], [], []
+        setup, rank, total, sweep = [], [], [], []
         result = None
         finder.find(grid, robot, PlannerParams(), FrontierParams())  # warm
         for _ in range(max(1, args.frontier_repeats)):
@@ -206,13 +206,15 @@ def _bench_frontiers(args) -> None:
             setup.append((t1 - t0) / 1000)
             rank.append((t2 - t1) / 1000)
             total.append((t2 - t0) / 1000)
+            sweep.append(result.timing_us["sweep"])
 
         def cell(t):
             return f"{np.mean(t):>9.0f} ({np.median(t):>4.0f})"
 
         counts = grid.counts()
         print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{result.reachable_cells:>8}{len(result.frontiers):>10}"
-              f"{cell(setup):>18}{cell(rank):>16}{cell(total):>16}")
+              f"{cell(setup):>18}{cell(rank):>16}{cell(sweep):>16}{cell(total):>16}")
     print("distances+costs: the obstacle distance grid and cost grid (built once per map for planning too);")
     print("detect+rank: frontier cells, regions, the sweep from the robot, targets, ranking;")
+    print("(sweep): its part from the reachability labels to the end of the Dijkstra sweep;")
     print("swept: cells the sweep settled (it stops once every frontier target is settled).")
