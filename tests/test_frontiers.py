@@ -118,7 +118,7 @@ def test_sweep_costs_match_reference_dijkstra(seed):
 
 def test_targets_are_safe_reached_and_ranked_by_path_cost():
     grid = partly_known_grid(1)
-    params = FrontierParams()
+    params = FrontierParams(ranking_downsample=1)  # the exact sweep
     result = find_frontiers(grid, grid.cell_to_world(20, 20), PlannerParams(), params)
     planner = result.planner
     assert result.frontiers, "expected reachable frontiers"
@@ -306,7 +306,7 @@ def test_early_stopped_ranking_matches_full_sweep_reference(seed):
     rng = np.random.default_rng(seed)
     pp = PlannerParams() if seed < 4 else PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4,
                                                        obstacle_cost_weight=2.0)
-    params = FrontierParams(min_frontier_cells=1 + 5 * (seed % 3 == 0))
+    params = FrontierParams(min_frontier_cells=1 + 5 * (seed % 3 == 0), ranking_downsample=1)
     finder = FrontierFinder()
     for _ in range(4):
         robot = (int(rng.integers(2, grid.width - 2)), int(rng.integers(2, grid.height - 2)))
@@ -438,3 +438,99 @@ def _supercover(x0, y0, x1, y1):
         if c != cells[-1]:
             cells.append(c)
     return cells
+
+
+def reference_coarse_costs(cost2d, ds, use_mean):
+    """(ceil(h/ds), ceil(w/ds)) coarse step costs: ds x the min (or mean) finite fine cost of each block, else +inf."""
+    h, w = cost2d.shape
+    ch, cw = -(-h // ds), -(-w // ds)
+    out = np.full((ch, cw), np.inf)
+    for cy in range(ch):
+        for cx in range(cw):
+            block = cost2d[cy * ds:cy * ds + ds, cx * ds:cx * ds + ds]
+            ok = block[np.isfinite(block)].astype(np.float64)
+            if len(ok):
+                out[cy, cx] = ds * (ok.mean() if use_mean else ok.min())
+    return out
+
+
+@pytest.mark.parametrize("ds", [2, 3])
+@pytest.mark.parametrize("use_mean", [False, True])
+def test_coarse_step_costs_match_reference(ds, use_mean):
+    from botlab.planning import grid_kernels as gk
+
+    rng = np.random.default_rng(ds + 10 * use_mean)
+    h, w = 23, 31  # not multiples of ds: partial blocks on the right and bottom
+    cost = (0.05 * (1.0 + rng.random((h, w)))).astype(np.float32)
+    cost[rng.random((h, w)) < 0.4] = np.inf
+    padded = kern.pad_grid(cost)
+    ref = reference_coarse_costs(cost, ds, use_mean)
+    ch, cw = ref.shape
+    out = gk.coarse_step_costs(padded, w + 2, h, w, ds, 0, 0, w, h, use_mean).reshape(ch + 2, cw + 2)
+    assert np.isinf(out[[0, -1], :]).all() and np.isinf(out[:, [0, -1]]).all()
+    np.testing.assert_array_equal(np.isfinite(out[1:-1, 1:-1]), np.isfinite(ref))
+    np.testing.assert_allclose(out[1:-1, 1:-1][np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-6)
+    # a box of known cells: blocks outside it stay +inf, blocks inside are unchanged
+    x0, y0, x1, y1 = 5, 4, 20, 17
+    boxed = cost.copy()
+    keep = np.zeros_like(cost, bool)
+    keep[y0:y1, x0:x1] = True
+    boxed[~keep] = np.inf
+    ref_box = reference_coarse_costs(boxed, ds, use_mean)
+    out_box = gk.coarse_step_costs(kern.pad_grid(boxed), w + 2, h, w, ds, x0, y0, x1, y1, use_mean)
+    np.testing.assert_allclose(out_box.reshape(ch + 2, cw + 2)[1:-1, 1:-1], ref_box, rtol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("ds,mode", [(2, "min"), (2, "mean"), (3, "min")])
+def test_coarse_ranking_uses_fine_targets_and_coarse_reference_costs(seed, ds, mode):
+    """Coarse ranking: the same frontiers and targets as the exact one; costs of a reference Dijkstra on the
+    coarse grid; path_to() an exact fine path to the target."""
+    grid = partly_known_grid(seed) if seed % 2 == 0 else random_grid(seed)
+    pp = PlannerParams() if seed < 2 else PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4,
+                                                       obstacle_cost_weight=2.0)
+    rng = np.random.default_rng(seed)
+    finder = FrontierFinder()
+    for _ in range(3):
+        robot = (int(rng.integers(2, grid.width - 2)), int(rng.integers(2, grid.height - 2)))
+        planner = Planner(grid, pp)
+        exact = finder.find(grid, grid.cell_to_world(*robot), params=FrontierParams(min_frontier_cells=1,
+                                                                                  ranking_downsample=1),
+                            planner=planner)
+        exact_by_label = {f.label: f for f in exact.frontiers}
+        exact_costs = exact.costs.copy()
+        coarse = finder.find(grid, grid.cell_to_world(*robot), params=FrontierParams(
+            min_frontier_cells=1, ranking_downsample=ds, ranking_cost=mode), planner=planner)
+        assert coarse.downsample == ds
+        assert sorted(f.label for f in coarse.frontiers) == sorted(exact_by_label)
+        assert sorted(f.size for f in coarse.unreachable) == sorted(f.size for f in exact.unreachable)
+        if not coarse.frontiers:
+            continue
+        ref = reference_sweep(reference_coarse_costs(planner.cost_flat.reshape(grid.height, grid.width), ds,
+                                                     mode == "mean"), (robot[0] // ds, robot[1] // ds))
+        assert [f.cost for f in coarse.frontiers] == sorted(f.cost for f in coarse.frontiers)
+        for f in coarse.frontiers:
+            tx, ty = f.target_cell
+            assert f.target_cell == exact_by_label[f.label].target_cell
+            assert f.cost == pytest.approx(ref[ty // ds, tx // ds], rel=1e-6)  # float32 coarse steps
+            assert coarse.costs[ty, tx] == pytest.approx(f.cost)
+            path = coarse.path_to(planner, f)
+            assert tuple(path[0]) == robot and tuple(path[-1]) == (tx, ty)
+            assert planner.path_cost(path) == pytest.approx(exact_costs[ty, tx])
+
+
+def test_coarse_ranking_still_ranks_by_path_cost_and_rejects_a_bad_cost_mode():
+    cells = np.full((40, 80), -90, np.int8)
+    cells[[0, -1], :] = 90
+    cells[:, [0, -1]] = 90
+    cells[:, 30] = 90
+    cells[28:39, 30] = -90
+    cells[15:25, 33:36] = 0
+    cells[15:25, 5:8] = 0
+    grid = OccupancyGrid(cells, 0.0, 0.0, 0.05)
+    robot = grid.cell_to_world(26, 20)
+    for ds in (1, 2, 3):
+        result = find_frontiers(grid, robot, PlannerParams(), FrontierParams(ranking_downsample=ds))
+        assert result.frontiers[0].centroid[0] < 0.5
+    with pytest.raises(ValueError, match="ranking_cost"):
+        find_frontiers(grid, robot, PlannerParams(), FrontierParams(ranking_downsample=2, ranking_cost="max"))

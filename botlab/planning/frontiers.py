@@ -88,6 +88,9 @@ class FrontierResult:
     sweep_id: int = -1
     reachable_cells: int = 0  # cells the sweep settled (it stops once every target is settled)
     timing_us: dict = field(default_factory=dict)
+    downsample: int = 1  # FrontierParams.ranking_downsample of the sweep (1: exact, full resolution)
+    start_cell: tuple[int, int] | None = None
+    sweep_pw: int = 0  # row length of the swept (padded) grid
 
     @property
     def labels(self) -> np.ndarray:
@@ -111,6 +114,12 @@ class FrontierResult:
         if self.work is None:
             return np.full((max(0, y1 - y0), max(0, x1 - x0)), np.inf)
         work = self._work()
+        ds = self.downsample
+        if ds > 1:  # the coarse sweep's cost of each fine cell's coarse cell (approximate)
+            ys = np.arange(y0, y1) // ds + 1
+            xs = np.arange(x0, x1) // ds + 1
+            idx = ys[:, None] * self.sweep_pw + xs[None, :]
+            return np.where(work.closed[idx] != 0, work.g[idx], np.inf)
         shape = (h + 2, w + 2)
         g = work.g.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
         closed = work.closed.reshape(shape)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
@@ -119,15 +128,25 @@ class FrontierResult:
     @property
     def costs(self) -> np.ndarray:
         """float64 (height, width) swept cost from the robot, +inf where not settled: the sweep stops once every
-        target is settled, so cells costlier than the dearest target may read +inf. Valid until the next sweep."""
+        target is settled, so cells costlier than the dearest target may read +inf. With ranking_downsample > 1,
+        each cell reads its coarse cell's cost. Valid until the next sweep."""
         return self.swept_costs()
 
     def path_to(self, planner: Planner, frontier: Frontier) -> np.ndarray:
         """(n, 2) cells of the optimal path from the robot to the frontier's target (the sweep's parent tree;
-        valid until the next frontier search with the same finder)."""
+        valid until the next frontier search with the same finder). After a coarse sweep (ranking_downsample > 1)
+        an exact A* on the fine grid from the sweep's start (the target is in the start's component)."""
         work = self._work()
         tx, ty = frontier.target_cell
-        return kern.trace_back(work.parent, planner.padded_index(tx, ty), planner.pw)
+        goal = planner.padded_index(tx, ty)
+        if self.downsample > 1:
+            sw = planner._work
+            cost, _ = kern.astar(planner.cost_padded, planner.pw, planner.padded_index(*self.start_cell), goal, SQRT2,
+                                 planner.min_step, sw.g, sw.parent, sw.pos, sw.stamp, sw.next_gen(), sw.keys, sw.items)
+            if not math.isfinite(cost):
+                raise RuntimeError("no fine path to a frontier target of the start's component")
+            return kern.trace_back(sw.parent, goal, planner.pw)
+        return kern.trace_back(work.parent, goal, planner.pw)
 
 
 def frontier_mask(cells: np.ndarray) -> np.ndarray:
@@ -146,12 +165,15 @@ class FrontierFinder:
     """
 
     def __init__(self):
-        self._work: SweepWork | None = None
+        self._works: dict[int, SweepWork] = {}  # per swept grid size (the fine and the coarse grid)
 
     def work_for(self, n: int) -> SweepWork:
-        if self._work is None or self._work.n != n:
-            self._work = SweepWork(n)
-        return self._work
+        work = self._works.get(n)
+        if work is None:
+            if len(self._works) >= 4:
+                self._works.clear()
+            work = self._works[n] = SweepWork(n)
+        return work
 
     def find(self, grid, robot_xy, planner_params: PlannerParams | None = None,
              params: FrontierParams | None = None, planner: Planner | None = None,
@@ -201,7 +223,8 @@ class FrontierFinder:
         settled = 0
         swept = planner.is_safe_cell(*start_cell)
         work = None
-        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, None, -1, 0, timing)
+        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, None, -1, 0, timing,
+                                max(1, int(params.ranking_downsample)))
         cand = np.full(n_labels, -1, np.int64)
         radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
         if swept and keep.any():
@@ -222,20 +245,36 @@ class FrontierFinder:
                         cand[label] = planner.padded_index(*found[0])
             targets = np.ascontiguousarray(cand[keep & (cand >= 0)])
             if len(targets):
-                work = self.work_for(len(planner.cost_padded))
+                ds = result.downsample
+                weight = max(0.0, planner.params.obstacle_cost_weight)
+                if ds == 1:
+                    step, spw, start_idx, sweep_targets = planner.cost_padded, planner.pw, planner.padded_index(
+                        *start_cell), targets
+                    delta = planner.min_step
+                else:
+                    # a coarse cell is passable when any fine cell is safe: every fine path is a coarse path, so
+                    # each target of the start's fine component is reached
+                    if params.ranking_cost not in ("min", "mean"):
+                        raise ValueError(f"ranking_cost must be 'min' or 'mean', not {params.ranking_cost!r}")
+                    step = gk.coarse_step_costs(planner.cost_padded, planner.pw, h, w, ds, kx0, ky0, kx1, ky1,
+                                                params.ranking_cost == "mean")
+                    spw = (w + ds - 1) // ds + 2
+                    start_idx = (start_cell[1] // ds + 1) * spw + start_cell[0] // ds + 1
+                    sweep_targets = _coarse_index(targets, planner.pw, spw, ds)
+                    delta = ds * planner.min_step * (1.0 - 1e-6)  # <= the cheapest coarse step despite float32
+                work = self.work_for(len(step))
                 work.reset()
-                delta = planner.min_step
-                dearest = planner.mpc * (1.0 + max(0.0, planner.params.obstacle_cost_weight)) * SQRT2
+                dearest = ds * planner.mpc * (1.0 + weight) * SQRT2
                 nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
                 # dearest / cheapest step cost (cost_grid: 1 to 1 + weight per meter), a little slack for float32
-                relax_q, relax_n = work.relax((1.0 + max(0.0, planner.params.obstacle_cost_weight)) * COST_RATIO_SLACK)
+                relax_q, relax_n = work.relax((1.0 + weight) * COST_RATIO_SLACK)
                 settled, work.n_touched, done = kern.sweep_targets(
-                    planner.cost_padded, planner.pw, planner.padded_index(*start_cell), SQRT2, delta, nbuckets,
-                    targets, work.g, work.parent, work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv,
-                    work.via, relax_q, relax_n)
+                    step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.parent, work.closed,
+                    work.touched, work.head(nbuckets), work.nxt, work.prv, work.via, relax_q, relax_n)
                 if done != len(targets):
                     raise RuntimeError("frontier sweep did not reach a target of the start's component")
                 result.work, result.sweep_id, result.reachable_cells = work, work.sweeps, settled
+                result.start_cell, result.sweep_pw = tuple(start_cell), spw
         t3 = time.perf_counter()
         timing["sweep"] = (t3 - t2) * 1e6
         reachable, unreachable = [], []
@@ -251,11 +290,19 @@ class FrontierFinder:
                 continue
             tx, ty = c % planner.pw - 1, c // planner.pw - 1
             wx, wy = planner.dgrid.cell_to_world(tx, ty)
-            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), float(work.g[c]), label))
+            gi = c if result.downsample == 1 else (ty // result.downsample + 1) * result.sweep_pw + tx // result.downsample + 1
+            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), float(work.g[gi]), label))
         reachable.sort(key=lambda f: (f.cost, -f.size))
         result.frontiers, result.unreachable = reachable, unreachable
         timing["targets"] = (time.perf_counter() - t3) * 1e6
         return result
+
+
+def _coarse_index(targets: np.ndarray, pw: int, cpw: int, ds: int) -> np.ndarray:
+    """Padded indices (row length cpw) of the coarse cells holding fine padded indices `targets` (row length pw)."""
+    fx = targets % pw - 1
+    fy = targets // pw - 1
+    return np.ascontiguousarray((fy // ds + 1) * cpw + fx // ds + 1, dtype=np.int64)
 
 
 class _ReachCosts:

@@ -143,3 +143,43 @@ def first_in_sight(blocked, width, cand_x, cand_y, region_x, region_y):
         if not line_blocked(blocked, width, tx, ty, region_x[best], region_y[best]):
             return i
     return -1
+
+
+@njit(cache=True)
+def coarse_step_costs(cost_padded, pw, height, width, ds, x0, y0, x1, y1, use_mean):
+    """Padded flat float32 step costs of the grid coarser by ds (row length cw + 2, cw = ceil(width / ds)).
+
+    Coarse cell (X, Y) covers fine cells [Y ds, Y ds + ds) x [X ds, X ds + ds): it is passable when any of
+    them has a finite step cost and costs ds x their minimum (use_mean: mean) finite cost; +inf elsewhere
+    and on the border. Only fine cells in [y0:y1, x0:x1] (the box of known cells) are read: outside it
+    every fine cost is +inf.
+    """
+    cw = (width + ds - 1) // ds
+    ch = (height + ds - 1) // ds
+    cpw = cw + 2
+    out = np.full((ch + 2) * cpw, np.inf, np.float32)
+    cx0 = x0 // ds
+    cy0 = y0 // ds
+    cx1 = min(cw, (x1 + ds - 1) // ds)
+    cy1 = min(ch, (y1 + ds - 1) // ds)
+    for cy in range(cy0, cy1):
+        fy0 = cy * ds
+        fy1 = min(height, fy0 + ds)
+        for cx in range(cx0, cx1):
+            fx0 = cx * ds
+            fx1 = min(width, fx0 + ds)
+            best = np.inf
+            total = 0.0
+            n = 0
+            for fy in range(fy0, fy1):
+                row = (fy + 1) * pw + 1
+                for fx in range(fx0, fx1):
+                    c = cost_padded[row + fx]
+                    if c < np.inf:
+                        n += 1
+                        total += c
+                        if c < best:
+                            best = c
+            if n > 0:
+                out[(cy + 1) * cpw + cx + 1] = ds * (total / n if use_mean else best)
+    return out
