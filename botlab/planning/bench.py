@@ -186,35 +186,52 @@ def _bench_frontiers(args) -> None:
     from botlab.planning.frontiers import FrontierFinder
     from botlab.planning.params import FrontierParams, PlannerParams
 
+    default = FrontierParams()
+    exact = FrontierParams(ranking_downsample=1)
     print("\nFrontier detection + ranking (one Dijkstra sweep) on a 400 x 400 grid at 0.05 m, microseconds: "
-          "mean (median)")
+          f"mean (median); default ranking (ranking_downsample={default.ranking_downsample}, "
+          f"{default.ranking_cost}) and the exact sweep (ranking_downsample=1) in the same run")
     finder = FrontierFinder()  # held across maps, as a node holds it: its work arrays are reused
-    print(f"{'known radius':>13}{'free cells':>11}{'swept':>8}{'frontiers':>10}{'distances+costs':>18}"
-          f"{'detect+rank':>16}{'(sweep)':>16}{'total':>16}")
+    print(f"{'known radius':>13}{'free cells':>11}{'frontiers':>10}{'distances+costs':>18}"
+          f"{'swept':>8}{'(sweep)':>16}{'total':>16}{'swept':>8}{'(sweep)':>16}{'total':>16}{'top-1':>7}{'cost err':>9}")
+    print(f"{'':>39}{'':>18}{'---------- default ranking ----------':>40}{'---------- exact sweep ----------':>40}")
     robot = (0.3, 0.3)
     for frac in (0.1, 0.2, 0.3, 0.45):
         grid = synthetic_exploration_grid(known_fraction=frac)
-        setup, rank, total, sweep = [], [], [], []
-        result = None
-        finder.find(grid, robot, PlannerParams(), FrontierParams())  # warm
+        times = {"default": ([], [], []), "exact": ([], [], [])}
+        results = {}
+        for key, fp in (("default", default), ("exact", exact)):
+            finder.find(grid, robot, PlannerParams(), fp)  # warm
         for _ in range(max(1, args.frontier_repeats)):
-            t0 = time.perf_counter_ns()
-            planner = Planner(grid, PlannerParams())
-            t1 = time.perf_counter_ns()
-            result = finder.find(grid, robot, params=FrontierParams(), planner=planner)
-            t2 = time.perf_counter_ns()
-            setup.append((t1 - t0) / 1000)
-            rank.append((t2 - t1) / 1000)
-            total.append((t2 - t0) / 1000)
-            sweep.append(result.timing_us["sweep"])
+            for key, fp in (("default", default), ("exact", exact)):  # interleaved: both see the same machine load
+                setup, total, sweep = times[key]
+                t0 = time.perf_counter_ns()
+                planner = Planner(grid, PlannerParams())
+                t1 = time.perf_counter_ns()
+                result = finder.find(grid, robot, params=fp, planner=planner)
+                t2 = time.perf_counter_ns()
+                setup.append((t1 - t0) / 1000)
+                total.append((t2 - t0) / 1000)
+                sweep.append(result.timing_us["sweep"])
+                results[key] = result
 
         def cell(t):
             return f"{np.mean(t):>9.0f} ({np.median(t):>4.0f})"
 
+        rd, rx = results["default"], results["exact"]
+        exact_cost = {f.label: f.cost for f in rx.frontiers}
+        top1 = "-" if not rx.frontiers else (
+            "same" if exact_cost[rd.frontiers[0].label] <= rx.frontiers[0].cost * (1 + 1e-9) else "diff")
+        err = max((abs(f.cost - exact_cost[f.label]) / exact_cost[f.label] for f in rd.frontiers
+                   if exact_cost[f.label] > 0), default=0.0)
         counts = grid.counts()
-        print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{result.reachable_cells:>8}{len(result.frontiers):>10}"
-              f"{cell(setup):>18}{cell(rank):>16}{cell(sweep):>16}{cell(total):>16}")
+        print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{len(rd.frontiers):>10}{cell(times['exact'][0]):>18}"
+              f"{rd.reachable_cells:>8}{cell(times['default'][2]):>16}{cell(times['default'][1]):>16}"
+              f"{rx.reachable_cells:>8}{cell(times['exact'][2]):>16}{cell(times['exact'][1]):>16}"
+              f"{top1:>7}{err * 100:>8.1f}%")
     print("distances+costs: the obstacle distance grid and cost grid (built once per map for planning too);")
-    print("detect+rank: frontier cells, regions, the sweep from the robot, targets, ranking;")
+    print("total: distances+costs + frontier cells, regions, reachability, the sweep from the robot, targets, ranking;")
     print("(sweep): its part from the reachability labels to the end of the Dijkstra sweep;")
-    print("swept: cells the sweep settled (it stops once every frontier target is settled).")
+    print("swept: cells the sweep settled (it stops once every frontier target is settled; coarse cells for the default);")
+    print("top-1: the default's first frontier is (same) the exact sweep's cheapest or (diff) not;")
+    print("cost err: the default ranking's largest relative cost error against the exact sweep.")

@@ -38,12 +38,15 @@ class FrontierParams:
     """Neighbourhood for grouping frontier cells into regions (4 or 8)."""
     target_search_radius: float = 0.3
     """When no cell of a region is safe, look this far (m) around it for a safe, reachable target."""
-    ranking_downsample: int = 1
+    ranking_downsample: int = 2
     """Rank by a Dijkstra sweep on a grid coarser by this factor (1: the exact full-resolution sweep). A coarse
     cell covers ds x ds fine cells, is passable when any of them is safe and costs ds x their cheapest (or mean)
-    step; targets and reachability are still decided on the fine grid, and a chosen target's path is an exact A*."""
-    ranking_cost: str = "min"
-    """How a coarse cell's step cost comes from its fine cells' costs: "min" or "mean" (of the safe ones)."""
+    step; targets and reachability are still decided on the fine grid, and a chosen target's path is an exact A*.
+    2: about 4x fewer cells swept; on the bench and test maps the same first frontier as the exact sweep but
+    one (5 % dearer), costs within ~5 % beyond a few cells (up to ~30 % on targets 2-3 cells away); 3 ranks worse."""
+    ranking_cost: str = "mean"
+    """How a coarse cell's step cost comes from its fine cells' costs: "mean" (of the safe ones; measured closer
+    to the exact costs than "min", same ranks) or "min"."""
 
 
 def _explorer_planner() -> PlannerParams:
