@@ -13,7 +13,7 @@ keeps the sweep's work arrays from call to call.
 
 By default (FrontierParams.ranking_downsample = 2) that sweep runs on a grid coarser by 2:
 a coarse cell is passable when any of its fine cells is safe (so every target of the
-start's fine component is reached) and costs 2 x their mean step; ~4x fewer cells settle.
+start's fine component is reached) and costs 2 x their cheapest step; ~4x fewer cells settle.
 Targets and reachability stay exact; the costs are approximate (a few percent beyond a few
 cells), and path_to() plans the chosen target's exact A* path. ranking_downsample = 1 is the
 exact full-resolution sweep (costs exact, path_to() from its parent tree).

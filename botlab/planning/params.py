@@ -42,11 +42,12 @@ class FrontierParams:
     """Rank by a Dijkstra sweep on a grid coarser by this factor (1: the exact full-resolution sweep). A coarse
     cell covers ds x ds fine cells, is passable when any of them is safe and costs ds x their cheapest (or mean)
     step; targets and reachability are still decided on the fine grid, and a chosen target's path is an exact A*.
-    2: about 4x fewer cells swept; on the bench and test maps the same first frontier as the exact sweep but
-    one (5 % dearer), costs within ~5 % beyond a few cells (up to ~30 % on targets 2-3 cells away); 3 ranks worse."""
-    ranking_cost: str = "mean"
-    """How a coarse cell's step cost comes from its fine cells' costs: "mean" (of the safe ones; measured closer
-    to the exact costs than "min", same ranks) or "min"."""
+    2: ~4x fewer cells swept; over 240 robot positions on the bench and test maps the first frontier is the
+    exact sweep's cheapest in 234 (the others at most 20 % dearer); 3 ranks clearly worse."""
+    ranking_cost: str = "min"
+    """How a coarse cell's step cost comes from its fine cells' costs: "min" (ranks closer to the exact sweep:
+    top-1 234/240 vs 231/240, worst top-1 excess 20 % vs 69 %) or "mean" (of the safe ones; smaller median cost
+    error on the bench maps, 0.3-0.8 % vs 1.5-2.9 %)."""
 
 
 def _explorer_planner() -> PlannerParams:
