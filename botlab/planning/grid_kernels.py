@@ -162,6 +162,32 @@ def coarse_step_costs(cost_padded, pw, height, width, ds, x0, y0, x1, y1, use_me
     cy0 = y0 // ds
     cx1 = min(cw, (x1 + ds - 1) // ds)
     cy1 = min(ch, (y1 + ds - 1) // ds)
+    if not use_mean and ds == 2:
+        # the common case unrolled: a partial block on the right or bottom edge reads the padded grid's +inf
+        # border (column width + 1, row height + 1) in place of its missing cells; ~2x faster than the loop below
+        for cy in range(cy0, cy1):
+            r0 = (2 * cy + 1) * pw + 1
+            r1 = r0 + pw
+            row = (cy + 1) * cpw + 1
+            for cx in range(cx0, cx1):
+                f = 2 * cx
+                out[row + cx] = 2 * min(min(cost_padded[r0 + f], cost_padded[r0 + f + 1]),
+                                        min(cost_padded[r1 + f], cost_padded[r1 + f + 1]))
+        return out
+    if not use_mean:  # min() needs no finite test (+inf never wins)
+        for cy in range(cy0, cy1):
+            ny = min(ds, height - cy * ds)
+            r0 = (cy * ds + 1) * pw + 1
+            row = (cy + 1) * cpw + 1
+            for cx in range(cx0, cx1):
+                nx = min(ds, width - cx * ds)
+                b = np.float32(np.inf)
+                for dy in range(ny):
+                    base = r0 + dy * pw + cx * ds
+                    for dx in range(nx):
+                        b = min(b, cost_padded[base + dx])
+                out[row + cx] = ds * b
+        return out
     for cy in range(cy0, cy1):
         fy0 = cy * ds
         fy1 = min(height, fy0 + ds)
