@@ -7,13 +7,12 @@ on its loopback, so the test's LCM traffic cannot leak or collide with other tes
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
-from conftest import netns_available
+from conftest import run_in_netns
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -52,18 +51,21 @@ DRIVER = textwrap.dedent('''
                       "max_pwm_after": max((max(abs(a), abs(b)) for a, b in pwm_after), default=None)}))
 ''')
 
-SCRIPT = r'''
+# Inside the namespace (multicast on its loopback, set up by conftest.run_in_netns): the
+# simulator on a pty, then the bridge on that pty; $1 python, $2 driver script, $3 output folder.
+START = r'''
 set -e
-ip link set lo up
-ip route add 224.0.0.0/4 dev lo
 URL='udpm://239.255.76.67:7667?ttl=0'
 PY="$1"; DRIVER="$2"; OUT="$3"
-$PY -m botlab sim --world empty --no-lidar --speed 1 --lcm-url "$URL" --status 0 > "$OUT/sim.out" 2> "$OUT/sim.err" &
+$PY -m botlab sim --world {world} --no-lidar --speed 1 --lcm-url "$URL" --status 0 > "$OUT/sim.out" 2> "$OUT/sim.err" &
 SIM=$!
 for i in $(seq 100); do grep -q '^pty: ' "$OUT/sim.out" 2>/dev/null && break; sleep 0.1; done
 PTY=$(sed -n 's/^pty: //p' "$OUT/sim.out")
 $PY -m botlab bridge --port "$PTY" --lcm-url "$URL" --status 0 2> "$OUT/bridge.err" &
 BRIDGE=$!
+'''
+
+SCRIPT = START.format(world="empty") + r'''
 $PY "$DRIVER" "$URL" > "$OUT/driver.out" 2> "$OUT/driver.err" || true
 kill -INT $BRIDGE; wait $BRIDGE; echo "bridge exit $?" >> "$OUT/rc"
 kill -INT $SIM; wait $SIM; echo "sim exit $?" >> "$OUT/rc"
@@ -73,12 +75,10 @@ kill -INT $SIM; wait $SIM; echo "sim exit $?" >> "$OUT/rc"
 @pytest.mark.slow
 @pytest.mark.netns
 def test_bridge_and_sim_as_processes_over_a_pty_driven_over_lcm(tmp_path):
-    if not netns_available():
-        pytest.skip("no private network namespaces here (unshare -rn)")
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
-    r = subprocess.run(["unshare", "-rn", "bash", "-c", SCRIPT, "bash", sys.executable, str(driver), str(tmp_path)],
-                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    r = run_in_netns(["bash", "-c", SCRIPT, "bash", sys.executable, str(driver), str(tmp_path)],
+                     timeout=120, cwd=REPO)
     logs = {p.name: p.read_text() for p in tmp_path.iterdir() if p.suffix in (".out", ".err") or p.name == "rc"}
     assert r.returncode == 0, (r.stderr, logs)
     assert "bridge exit 0" in logs.get("rc", ""), logs
@@ -113,18 +113,7 @@ CTRL_C_DRIVER = textwrap.dedent('''
         time.sleep(0.05)
 ''')
 
-CTRL_C_SCRIPT = r'''
-set -e
-ip link set lo up
-ip route add 224.0.0.0/4 dev lo
-URL='udpm://239.255.76.67:7667?ttl=0'
-PY="$1"; DRIVER="$2"; OUT="$3"
-$PY -m botlab sim --world arena --no-lidar --speed 1 --lcm-url "$URL" --status 0 > "$OUT/sim.out" 2> "$OUT/sim.err" &
-SIM=$!
-for i in $(seq 100); do grep -q '^pty: ' "$OUT/sim.out" 2>/dev/null && break; sleep 0.1; done
-PTY=$(sed -n 's/^pty: //p' "$OUT/sim.out")
-$PY -m botlab bridge --port "$PTY" --lcm-url "$URL" --status 0 2> "$OUT/bridge.err" &
-BRIDGE=$!
+CTRL_C_SCRIPT = START.format(world="arena") + r'''
 $PY "$DRIVER" "$URL" "$OUT/driving" > "$OUT/driver.out" 2> "$OUT/driver.err" &
 DRV=$!
 for i in $(seq 400); do [ -e "$OUT/driving" ] && break; sleep 0.1; done
@@ -139,12 +128,10 @@ kill $DRV 2>/dev/null || true
 @pytest.mark.netns
 def test_ctrl_c_on_the_bridge_stops_the_motors_at_once(tmp_path):
     """The driver never stops commanding; SIGINT on the bridge must leave the board at zero duty."""
-    if not netns_available():
-        pytest.skip("no private network namespaces here (unshare -rn)")
     driver = tmp_path / "driver.py"
     driver.write_text(CTRL_C_DRIVER)
-    r = subprocess.run(["unshare", "-rn", "bash", "-c", CTRL_C_SCRIPT, "bash", sys.executable, str(driver),
-                        str(tmp_path)], cwd=REPO, capture_output=True, text=True, timeout=120)
+    r = run_in_netns(["bash", "-c", CTRL_C_SCRIPT, "bash", sys.executable, str(driver), str(tmp_path)],
+                     timeout=120, cwd=REPO)
     logs = {p.name: p.read_text() for p in tmp_path.iterdir() if p.suffix in (".out", ".err") or p.name == "rc"}
     assert r.returncode == 0, (r.stderr, logs)
     assert "bridge exit 0" in logs["rc"] and "sim exit 0" in logs["rc"], logs

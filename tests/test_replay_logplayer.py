@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import collections
 import json
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -16,6 +14,7 @@ import pytest
 from botlab.logs import read_events
 from botlab.slam.params import SlamParams
 from botlab.slam.replay import replay
+from conftest import run_in_netns
 from test_replay import write_log
 
 BIN = Path(sys.executable).parent
@@ -32,25 +31,23 @@ print(json.dumps(got))
 
 
 def _tools() -> bool:
-    if not (BIN / "lcm-logplayer").exists() or not shutil.which("unshare"):
-        return False
-    return subprocess.run(["unshare", "-rn", "true"], capture_output=True).returncode == 0
+    return (BIN / "lcm-logplayer").exists()
 
 
 @pytest.mark.slow
 @pytest.mark.netns
 def test_lcm_logplayer_plays_the_output_log(tmp_path):
     if not _tools():
-        pytest.skip("needs lcm-logplayer and private network namespaces")
+        pytest.skip("needs the lcm wheel's lcm-logplayer")
     result = replay(write_log(tmp_path / "in.log", seconds=2.0), params=SlamParams(num_particles=50), progress=False)
     listener = tmp_path / "listen.py"
     listener.write_text(LISTENER)
     script = (
-        'ip link set lo up && ip route add 224.0.0.0/4 dev lo; U="udpm://239.255.76.67:7667?ttl=0"; '
+        'U="udpm://239.255.76.67:7667?ttl=0"; '
         f'{sys.executable} {listener} "$U" 4 & P=$!; sleep 1; '
         f'{BIN}/lcm-logplayer -s 2 -l "$U" {result.output_log}; wait $P'
     )
-    done = subprocess.run(["unshare", "-rn", "bash", "-c", script], capture_output=True, text=True, timeout=60)
+    done = run_in_netns(["bash", "-c", script], timeout=60)
     sent = collections.Counter(e.channel for e in read_events(result.output_log))
     got = collections.Counter(json.loads(done.stdout.strip().splitlines()[-1]))
     for channel in ("SLAM_POSE", "SLAM_MAP", "SLAM_STATUS", "SLAM_PARTICLES", "SLAM_POSE_REFERENCE", "LIDAR", "ODOMETRY"):

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
-from conftest import netns_available
+from conftest import run_in_netns
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -46,19 +45,16 @@ FEEDER = textwrap.dedent('''
 @pytest.mark.slow
 @pytest.mark.netns
 def test_botlab_slam_serves_lcm_and_stops_cleanly_on_sigint(tmp_path):
-    if not netns_available():
-        pytest.skip("no private network namespaces here (unshare -rn)")
     feeder = tmp_path / "feed.py"
     feeder.write_text(FEEDER)
     map_out = tmp_path / "live.map"
     botlab = [sys.executable, "-m", "botlab"]
     script = (
-        "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
         'U="udpm://239.255.76.67:7667?ttl=0"; '
         f'{" ".join(botlab)} slam --url "$U" --particles 100 --save-map {map_out} & P=$!; '
         f'{sys.executable} {feeder} "$U"; kill -INT $P; wait $P; echo "SLAM_RC $?"'
     )
-    done = subprocess.run(["unshare", "-rn", "bash", "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60)
+    done = run_in_netns(["bash", "-c", script], timeout=60, cwd=REPO)
     out = done.stdout
     assert "SLAM_RC 0" in out, done.stderr
     words = out.split()
