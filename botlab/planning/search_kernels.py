@@ -203,6 +203,22 @@ def trace_back(parent, goal, pw):
     return out
 
 
+@njit(cache=True, inline="always")
+def _supercover_step(ix, iy, nx, ny):
+    """The next move (mx, my) in {(1,0), (0,1), (1,1)} of a supercover walk over nx x ny cells, after ix, iy moves.
+
+    Compares (0.5 + ix) / nx with (0.5 + iy) / ny without division; a segment passing exactly
+    through a cell corner steps diagonally, as the 8-connected search does.
+    """
+    lhs = (1 + 2 * ix) * ny
+    rhs = (1 + 2 * iy) * nx
+    if lhs == rhs:
+        return 1, 1
+    if lhs < rhs:
+        return 1, 0
+    return 0, 1
+
+
 @njit(cache=True)
 def line_min_distance(dist, width, x0, y0, x1, y1):
     """Smallest value of `dist` (flat) over the cells the segment between two cell centres crosses.
@@ -222,21 +238,11 @@ exactly through a cell corner it steps diagonally, as the 8-connected search doe
     ix = 0
     iy = 0
     while ix < nx or iy < ny:
-        # compare (0.5 + ix) / nx with (0.5 + iy) / ny without division
-        lhs = (1 + 2 * ix) * ny
-        rhs = (1 + 2 * iy) * nx
-        if lhs == rhs:
-            # passes exactly through a corner: a diagonal step, as the 8-connected search takes it
-            x += sx
-            y += sy
-            ix += 1
-            iy += 1
-        elif lhs < rhs:
-            x += sx
-            ix += 1
-        else:
-            y += sy
-            iy += 1
+        mx, my = _supercover_step(ix, iy, nx, ny)
+        x += sx * mx
+        y += sy * my
+        ix += mx
+        iy += my
         d = dist[y * width + x]
         if d < best:
             best = d
@@ -260,19 +266,11 @@ def line_blocked(blocked, width, x0, y0, x1, y1):
     ix = 0
     iy = 0
     while ix < nx or iy < ny:
-        lhs = (1 + 2 * ix) * ny
-        rhs = (1 + 2 * iy) * nx
-        if lhs == rhs:
-            x += sx
-            y += sy
-            ix += 1
-            iy += 1
-        elif lhs < rhs:
-            x += sx
-            ix += 1
-        else:
-            y += sy
-            iy += 1
+        mx, my = _supercover_step(ix, iy, nx, ny)
+        x += sx * mx
+        y += sy * my
+        ix += mx
+        iy += my
         if blocked[y * width + x] != 0:
             return True
     return False
