@@ -67,6 +67,32 @@ class PlanResult:
         return msg
 
 
+def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
+    """(DistanceGrid, padded step costs, known box) of a map: one bounded pass (distance_kernels) exact up to
+    params.distance_limit, or OpenCV's exact transform then cost_grid() when the limit is too wide for it."""
+    from botlab.planning import distance_kernels as dk
+    from botlab.planning import grid_kernels as gk
+
+    cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
+    h, w = cells.shape
+    mpc = float(grid.meters_per_cell)
+    limit_cells = int(math.ceil(params.distance_limit / mpc))
+    box = gk.known_bbox(cells)
+    if limit_cells > dk.MAX_LIMIT_CELLS:
+        dg = DistanceGrid.from_grid(grid)
+        cost = kern.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
+                              params.obstacle_cost_weight, params.distance_cost_exponent, mpc)
+        return dg, cost, box
+    meters, step = dk.distance_luts(limit_cells, mpc, safe_threshold, params.robot_radius,
+                                    params.max_distance_with_cost, params.obstacle_cost_weight,
+                                    params.distance_cost_exponent)
+    dist = np.zeros((h, w), np.float32)
+    cost = np.full((h + 2) * (w + 2), np.inf, np.float32)
+    dk.bounded_distance_costs(cells, *box, limit_cells, meters, step, dist, cost)
+    dg = DistanceGrid(dist, float(grid.origin_x), float(grid.origin_y), mpc, limit_cells * mpc)
+    return dg, cost, box
+
+
 def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
     """float64 cost of one meter of travel in each cell; +inf where forbidden (within the robot radius)."""
     d = np.asarray(distances, dtype=np.float64)
@@ -107,26 +133,37 @@ class Planner:
 
     def __init__(self, grid_or_distances, params: PlannerParams | None = None):
         self.params = params or PlannerParams()
-        dg = grid_or_distances if isinstance(grid_or_distances, DistanceGrid) else DistanceGrid.from_grid(grid_or_distances)
+        p = self.params
+        self.safe_threshold = p.robot_radius + SAFETY_EPS
+        self.known_box = None  # (x0, y0, x1, y1) of the known cells, when built from a map
+        if isinstance(grid_or_distances, DistanceGrid):
+            dg = grid_or_distances
+            # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
+            cost = kern.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
+                                  p.robot_radius, p.max_distance_with_cost, p.obstacle_cost_weight,
+                                  p.distance_cost_exponent, dg.meters_per_cell)
+        else:
+            dg, cost, self.known_box = distances_and_costs(grid_or_distances, p, self.safe_threshold)
         self.dgrid = dg
+        self.cost_padded = cost
         self.width, self.height = dg.width, dg.height
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
-        self.safe_threshold = self.params.robot_radius + SAFETY_EPS
-        p = self.params
         self.pw = self.width + 2
-        # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
-        self.cost_padded = kern.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
-                                          p.robot_radius,
-                                          p.max_distance_with_cost, p.obstacle_cost_weight,
-                                          p.distance_cost_exponent, self.mpc)
         # the cheapest step as stored (float32 of one cell at cost 1 per meter): the heuristic's scale and the
         # sweep's bucket width; exactly the stored value, so f stays constant along straight free runs (ties)
         self.min_step = float(np.float32(self.mpc))
-        self._work = SearchWork(len(self.cost_padded))
+        self._search_work = None
         self._regions = None
         self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
             np.asarray(grid_or_distances.cells) > 0).ravel()
+
+    @property
+    def _work(self) -> SearchWork:
+        """The search work arrays, made on first use (a planner used only to rank frontiers never needs them)."""
+        if self._search_work is None:
+            self._search_work = SearchWork(len(self.cost_padded))
+        return self._search_work
 
     @property
     def cost_flat(self) -> np.ndarray:

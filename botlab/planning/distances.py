@@ -8,6 +8,7 @@ occupied cell gives +inf on its free cells.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -48,6 +49,9 @@ class DistanceGrid:
     origin_x: float
     origin_y: float
     meters_per_cell: float
+    limit: float = math.inf
+    """Distances are exact up to this (meters); a free cell farther from every obstacle holds +inf
+    (the planner's bounded transform: its cost and checks never look beyond the limit)."""
 
     @classmethod
     def from_grid(cls, grid) -> "DistanceGrid":

@@ -27,13 +27,23 @@ def known_bbox(cells):
 
 @njit(cache=True)
 def finish_distances(dist, cells, meters_per_cell):
-    """In place: cell distances to meters on free cells (log-odds < 0), 0 on unknown and occupied cells."""
+    """In place: cell distances to meters on free cells (log-odds < 0), 0 on unknown and occupied cells.
+
+    OpenCV's exact transform is at times one float32 step off the correctly rounded distance,
+    and not the same from call to call (its threads split the rows differently). A distance
+    in cells is the square root of an integer, so that integer is recovered (rounding d^2;
+    float32 is far finer than 1 in d^2 below 2000 cells) and its square root rounded once:
+    the same result on every call, and the same as the planner's bounded pass.
+    """
     h, w = cells.shape
     scale = np.float32(meters_per_cell)
     for y in range(h):
         for x in range(w):
             if cells[y, x] < 0:
-                dist[y, x] *= scale
+                d = np.float64(dist[y, x])
+                if d < np.inf:
+                    d = np.sqrt(np.floor(d * d + 0.5))
+                dist[y, x] = np.float32(d) * scale
             else:
                 dist[y, x] = 0.0
 

@@ -29,6 +29,12 @@ class PlannerParams:
     min_waypoint_spacing: float = 0.15
     """Way-points closer than this (m) to a neighbour are dropped when the segment replacing them is safe."""
 
+    @property
+    def distance_limit(self) -> float:
+        """The largest obstacle distance (m) the planner's cost and checks tell apart: beyond it a cell costs
+        1 per meter and passes every clearance test, so its exact distance is not needed."""
+        return max(self.max_distance_with_cost, self.prune_clearance, self.robot_radius)
+
 
 @dataclass(frozen=True)
 class FrontierParams:
