@@ -42,7 +42,7 @@ def test_bounded_distances_exact_within_the_limit_and_inf_beyond(seed, max_cost)
     cells = sparse_grid(seed, 60, 80, p_wall=0.003 * (0.3 / max_cost) ** 2 + 0.0005)
     grid = OccupancyGrid(cells, 0.0, 0.0, 0.05)
     params = PlannerParams(max_distance_with_cost=max_cost, prune_clearance=0.15)
-    dg, cost, box = distances_and_costs(grid, params, params.robot_radius + SAFETY_EPS)
+    dg, cost, box, safe = distances_and_costs(grid, params, params.robot_radius + SAFETY_EPS)
     ref = reference_distances(cells, 0.05)
     limit_cells = math.ceil(params.distance_limit / 0.05)
     assert dg.limit == pytest.approx(limit_cells * 0.05)
@@ -54,6 +54,9 @@ def test_bounded_distances_exact_within_the_limit_and_inf_beyond(seed, max_cost)
     expected = kern.cost_grid(ref, params.robot_radius + SAFETY_EPS, params.robot_radius, max_cost,
                               params.obstacle_cost_weight, params.distance_cost_exponent, 0.05)
     np.testing.assert_array_equal(cost, expected)
+    x0, y0, x1, y1 = box
+    np.testing.assert_array_equal(safe[:, :x1 - x0], np.isfinite(expected.reshape(62, 82)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]))
+    assert safe.shape[1] % 8 == 0 and not safe[:, x1 - x0:].any()
 
 
 def test_obstacle_distances_are_correctly_rounded_and_equal_the_bounded_pass():
@@ -76,18 +79,18 @@ def test_known_island_in_unknown_grid_and_empty_maps():
     island = np.full((30, 41), -60, np.int8)
     island[rng.random(island.shape) < 0.02] = 70
     cells[40:70, 90:131] = island
-    dg, cost, box = distances_and_costs(OccupancyGrid(cells, 0, 0, 0.05), PlannerParams(), 0.1 + SAFETY_EPS)
+    dg, cost, box, safe = distances_and_costs(OccupancyGrid(cells, 0, 0, 0.05), PlannerParams(), 0.1 + SAFETY_EPS)
     assert box == (90, 40, 131, 70)
     ref = reference_distances(cells, 0.05)
     fin = np.isfinite(dg.distances)
     np.testing.assert_array_equal(dg.distances[fin], ref[fin])
     assert (dg.distances[cells >= 0] == 0).all()
     # every cell unknown: nothing free, nothing safe
-    dg, cost, box = distances_and_costs(OccupancyGrid(np.zeros((5, 5), np.int8), 0, 0, 0.05), PlannerParams(), 0.1)
+    dg, cost, box, safe = distances_and_costs(OccupancyGrid(np.zeros((5, 5), np.int8), 0, 0, 0.05), PlannerParams(), 0.1)
     assert not dg.distances.any() and np.isinf(cost).all()
     # free cells and no obstacle at all: +inf distance, one meter's cost
     free = np.full((6, 7), -10, np.int8)
-    dg, cost, box = distances_and_costs(OccupancyGrid(free, 0, 0, 0.05), PlannerParams(), 0.1)
+    dg, cost, box, safe = distances_and_costs(OccupancyGrid(free, 0, 0, 0.05), PlannerParams(), 0.1)
     assert np.isinf(dg.distances).all()
     assert (cost.reshape(8, 9)[1:-1, 1:-1] == np.float32(0.05)).all()
 

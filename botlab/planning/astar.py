@@ -67,9 +67,16 @@ class PlanResult:
         return msg
 
 
+def padded_width(width: int) -> int:
+    """The row length of a safe-flag box: width rounded up to a multiple of 8 (rows read as 64-bit words)."""
+    return (width + 7) // 8 * 8
+
+
 def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
-    """(DistanceGrid, padded step costs, known box) of a map: one bounded pass (distance_kernels) exact up to
-    params.distance_limit, or OpenCV's exact transform then cost_grid() when the limit is too wide for it."""
+    """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None) of
+    a map: one bounded
+    pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact transform then cost_grid()
+    when the limit is too wide for it."""
     from botlab.planning import distance_kernels as dk
     from botlab.planning import grid_kernels as gk
 
@@ -82,15 +89,16 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
         dg = DistanceGrid.from_grid(grid)
         cost = kern.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
                               params.obstacle_cost_weight, params.distance_cost_exponent, mpc)
-        return dg, cost, box
+        return dg, cost, box, None
     meters, step = dk.distance_luts(limit_cells, mpc, safe_threshold, params.robot_radius,
                                     params.max_distance_with_cost, params.obstacle_cost_weight,
                                     params.distance_cost_exponent)
     dist = np.zeros((h, w), np.float32)
     cost = np.full((h + 2) * (w + 2), np.inf, np.float32)
-    dk.bounded_distance_costs(cells, *box, limit_cells, meters, step, dist, cost)
+    safe = np.zeros((box[3] - box[1], padded_width(box[2] - box[0])), np.uint8)
+    dk.bounded_distance_costs(cells, *box, limit_cells, meters, step, dist, cost, safe)
     dg = DistanceGrid(dist, float(grid.origin_x), float(grid.origin_y), mpc, limit_cells * mpc)
-    return dg, cost, box
+    return dg, cost, box, safe
 
 
 def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
@@ -136,6 +144,7 @@ class Planner:
         p = self.params
         self.safe_threshold = p.robot_radius + SAFETY_EPS
         self.known_box = None  # (x0, y0, x1, y1) of the known cells, when built from a map
+        self._safe_box = None
         if isinstance(grid_or_distances, DistanceGrid):
             dg = grid_or_distances
             # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
@@ -143,7 +152,7 @@ class Planner:
                                   p.robot_radius, p.max_distance_with_cost, p.obstacle_cost_weight,
                                   p.distance_cost_exponent, dg.meters_per_cell)
         else:
-            dg, cost, self.known_box = distances_and_costs(grid_or_distances, p, self.safe_threshold)
+            dg, cost, self.known_box, self._safe_box = distances_and_costs(grid_or_distances, p, self.safe_threshold)
         self.dgrid = dg
         self.cost_padded = cost
         self.width, self.height = dg.width, dg.height
@@ -157,6 +166,17 @@ class Planner:
         self._regions = None
         self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
             np.asarray(grid_or_distances.cells) > 0).ravel()
+
+    def safe_in_box(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """uint8 (y1 - y0, w8), 1 on the safe cells of [y0:y1, x0:x1], 0 beyond column x1 - x0; rows padded to
+        w8, a multiple of 8, so a row reads as 64-bit words. The bounded pass's own flags for the known box,
+        else made from the costs."""
+        if self._safe_box is not None and (x0, y0, x1, y1) == tuple(self.known_box):
+            return self._safe_box
+        h, w = self.height, self.width
+        out = np.zeros((y1 - y0, padded_width(x1 - x0)), np.uint8)
+        out[:, :x1 - x0] = np.isfinite(self.cost_padded.reshape(h + 2, w + 2)[y0 + 1:y1 + 1, x0 + 1:x1 + 1])
+        return out
 
     @property
     def _work(self) -> SearchWork:

@@ -84,8 +84,8 @@ def distance_luts(limit, meters_per_cell, safe_threshold, radius, max_cost_dista
 def _row_min_squares(sq, best, limit, xa, xb):
     """best[x] = min over |k| <= limit of k^2 + sq[limit + x + k] for x in [xa, xb) (float32, all finite).
 
-    Slices and a conditional expression: the form numba vectorises (min() on offset indices
-    runs about 7x slower)."""
+    Slices and a conditional expression: the form numba vectorises (min() on offset indices runs
+    about 7x slower; so does an early exit between taps, measured)."""
     n = xb - xa
     out = best[xa:xb]
     mid = sq[limit + xa:limit + xb]
@@ -104,13 +104,16 @@ def _row_min_squares(sq, best, limit, xa, xb):
 
 
 @njit(cache=True)
-def bounded_distance_costs(cells, x0, y0, x1, y1, limit, meters_lut, cost_lut, dist, cost_padded):
-    """Fill dist (float32 (h, w), zeros) and cost_padded (float32 flat (h + 2) (w + 2), +inf) on the box.
+def bounded_distance_costs(cells, x0, y0, x1, y1, limit, meters_lut, cost_lut, dist, cost_padded, safe):
+    """Fill dist (float32 (h, w), zeros), cost_padded (float32 flat (h + 2) (w + 2), +inf) and safe (uint8
+    (y1 - y0, >= x1 - x0), zeros: 1 where the cost is finite, for labelling the safe regions) on the box.
 
     Free cells (< 0) within `limit` cells of an occupied cell get their exact distance in meters
     and its step cost (distance_luts() by squared cell distance); farther free cells get +inf
     distance and one meter's cost; unknown and occupied cells 0 and +inf. Every occupied cell must
-    lie inside the box [y0:y1, x0:x1] (the box of known cells).
+    lie inside the box [y0:y1, x0:x1] (the box of known cells). Serial: a version with the rows
+    over two threads (numba prange) took 445 us median on the 9 m bench map against 460 us for
+    this one, too little for taking the second core from SLAM.
     """
     bh = y1 - y0
     bw = x1 - x0
@@ -146,6 +149,7 @@ def bounded_distance_costs(cells, x0, y0, x1, y1, limit, meters_lut, cost_lut, d
         gy = y0 + y
         drow = dist[gy, x0 + xa:x0 + xb]
         crow = cost_padded[(gy + 1) * pw + x0 + xa + 1:(gy + 1) * pw + x0 + xb + 1]
+        srow = safe[y, xa:xb]
         for x in range(xb - xa):
             # branch-free: beyond the limit reads entry limit^2 + 1 (+inf, one meter's cost), a cell that is not
             # free limit^2 + 2 (0, +inf)
@@ -153,4 +157,6 @@ def bounded_distance_costs(cells, x0, y0, x1, y1, limit, meters_lut, cost_lut, d
             m = np.int64(b if b < beyond else beyond)
             m = m if row[xa + x] < 0 else not_free
             drow[x] = meters_lut[m]
-            crow[x] = cost_lut[m]
+            c = cost_lut[m]
+            crow[x] = c
+            srow[x] = c < np.inf

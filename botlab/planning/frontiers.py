@@ -1,12 +1,12 @@
 """Frontiers: free cells next to unknown ones, grouped into regions, each with a reachable target, ranked by path cost.
 
 A frontier cell is a free cell (log-odds < 0) with an unknown neighbour (log-odds 0,
-8-neighbourhood). Regions come from OpenCV's connected components; regions under
-`min_frontier_cells` are dropped. A region's target is its centroid cell if the robot
+8-neighbourhood). Regions come from one union-find pass over the frontier cells
+(frontier_kernels); regions under `min_frontier_cells` are dropped. A region's target is its centroid cell if the robot
 reaches it, else its reached cell nearest the centroid, else a reached safe cell within
 `target_search_radius` of the region that sees it; regions with no such cell are
 unreachable. "Reached" is the start's 8-connected component of safe cells (what a full
-sweep reaches), so the targets are fixed before the sweep; one Dijkstra sweep from the
+sweep reaches; labelled as row runs), so the targets are fixed before the sweep; one Dijkstra sweep from the
 robot over the safe cells (the planner's cost, so ranks follow real path cost, not
 straight-line distance) then stops as soon as every target is settled. A FrontierFinder
 keeps the sweep's work arrays from call to call.
@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from botlab.planning import frontier_kernels as fk
 from botlab.planning import grid_kernels as gk
 from botlab.planning import search_kernels as kern
 from botlab.planning.astar import SQRT2, Planner
@@ -87,8 +88,9 @@ class SweepWork:
 class FrontierResult:
     frontiers: list[Frontier]  # reachable regions, cheapest first
     unreachable: list[Frontier]  # regions kept by size but with no reachable safe target
-    label_crop: np.ndarray  # int32 component labels of the frontier cells' bounding box (0: none)
-    label_origin: tuple[int, int]  # (x, y) cell of label_crop[0, 0]
+    cell_xs: np.ndarray  # int64 x of every frontier cell, raster order
+    cell_ys: np.ndarray  # int64 y of every frontier cell
+    cell_labels: np.ndarray  # int32 region label of every frontier cell (1 ..)
     shape: tuple[int, int]  # (height, width) of the map
     planner: Planner
     work: SweepWork | None = None
@@ -101,11 +103,9 @@ class FrontierResult:
 
     @property
     def labels(self) -> np.ndarray:
-        """int32 (height, width) component labels of frontier cells (0: none)."""
+        """int32 (height, width) region labels of frontier cells (0: none)."""
         out = np.zeros(self.shape, np.int32)
-        x0, y0 = self.label_origin
-        ch, cw = self.label_crop.shape
-        out[y0:y0 + ch, x0:x0 + cw] = self.label_crop
+        out[self.cell_ys, self.cell_xs] = self.cell_labels
         return out
 
     def _work(self) -> SweepWork:
@@ -199,50 +199,37 @@ class FrontierFinder:
         timing["distances"] = (t1 - t0) * 1e6
         cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
         h, w = cells.shape
-        # frontier cells are free, so inside the box of known cells; their unknown neighbours at most one cell out
-        kx0, ky0, kx1, ky1 = gk.known_bbox(cells)
-        kx0, ky0, kx1, ky1 = max(0, kx0 - 1), max(0, ky0 - 1), min(w, kx1 + 1), min(h, ky1 + 1)
-        bx0 = bx1 = by0 = by1 = 0
-        n_labels = 1
-        stats = np.zeros((1, 7), np.int64)
-        crop = np.zeros((0, 0), np.int32)
-        if kx1 > kx0:
-            sub, bx0, by0, bx1, by1 = kern.frontier_cells(np.ascontiguousarray(cells[ky0:ky1, kx0:kx1]))
-            if bx1 > bx0:
-                # label only the bounding box of the frontier cells (much smaller than the map early on)
-                n_labels, crop = cv2.connectedComponents(np.ascontiguousarray(sub[by0:by1, bx0:bx1]),
-                                                         connectivity=params.connectivity, ltype=cv2.CV_32S)
-                stats = gk.label_stats(crop, n_labels)
-            bx0, bx1, by0, by1 = bx0 + kx0, bx1 + kx0, by0 + ky0, by1 + ky0
-            if bx1 > bx0:
-                stats[:, [3, 5]] += bx0
-                stats[:, [4, 6]] += by0
+        # frontier cells are free, so inside the box of known cells
+        box = planner.known_box if planner.known_box is not None else gk.known_bbox(cells)
+        kx0, ky0, kx1, ky1 = box
+        fxs_cells, fys_cells, flabels, stats = fk.frontier_regions(cells, kx0, ky0, kx1, ky1, params.connectivity)
+        n_labels = stats.shape[0]
         t2 = time.perf_counter()
         timing["detect"] = (t2 - t1) * 1e6
         sizes = stats[:, 0]
         keep = sizes >= params.min_frontier_cells
         keep[0] = False
         with np.errstate(divide="ignore", invalid="ignore"):
-            fxs = stats[:, 1] / sizes + bx0
-            fys = stats[:, 2] / sizes + by0
+            fxs = stats[:, 1] / sizes
+            fys = stats[:, 2] / sizes
         if start_cell is None:
             start_cell = planner.dgrid.world_to_cell(*robot_xy)
         settled = 0
         swept = planner.is_safe_cell(*start_cell)
         work = None
-        result = FrontierResult([], [], crop, (bx0, by0), (h, w), planner, None, -1, 0, timing,
+        result = FrontierResult([], [], fxs_cells, fys_cells, flabels, (h, w), planner, None, -1, 0, timing,
                                 max(1, int(params.ranking_downsample)))
         cand = np.full(n_labels, -1, np.int64)
         radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
         if swept and keep.any():
             # the cells a full sweep would reach: the start's 8-connected component of safe cells (all in the known box)
-            safe_box = np.isfinite(planner.cost_padded.reshape(h + 2, w + 2)[ky0 + 1:ky1 + 1, kx0 + 1:kx1 + 1])
-            _, comp = cv2.connectedComponents(safe_box.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-            reach = comp == comp[start_cell[1] - ky0, start_cell[0] - kx0]
-            cand = gk.target_candidates(crop, bx0, by0, w, h, keep, fxs, fys, reach.view(np.uint8), kx0, ky0,
-                                        planner.pw)
+            runs = fk.safe_run_regions(planner.safe_in_box(kx0, ky0, kx1, ky1), kx1 - kx0)
+            start_root = runs[3][fk.run_at(runs[0], runs[1], runs[2], start_cell[0] - kx0, start_cell[1] - ky0)]
+            cand = fk.region_targets(fxs_cells, fys_cells, flabels, w, keep, fxs, fys, *runs, start_root, kx0, ky0,
+                                     planner.pw)
             missing = np.flatnonzero(keep & (cand < 0))
             if len(missing):
+                reach = fk.region_mask(*runs, start_root, kx1 - kx0)
                 reached = _ReachCosts(reach, kx0, ky0, h, w)
                 labels = result.labels
                 for label in missing:  # no reached cell in the region: the widened search
