@@ -272,20 +272,20 @@ class FrontierFinder:
         t3 = time.perf_counter()
         timing["sweep"] = (t3 - t2) * 1e6
         reachable, unreachable = [], []
-        for label in np.flatnonzero(keep):
-            label = int(label)
+        ox, oy, mpc = float(grid.origin_x), float(grid.origin_y), planner.mpc
+        dg_x, dg_y = planner.dgrid.origin_x, planner.dgrid.origin_y
+        ds, pw = result.downsample, planner.pw
+        for label in np.flatnonzero(keep).tolist():
             size = int(stats[label, 0])
-            fx, fy = float(fxs[label]), float(fys[label])
-            centroid_world = (float(grid.origin_x + (fx + 0.5) * planner.mpc),
-                              float(grid.origin_y + (fy + 0.5) * planner.mpc))
+            centroid_world = (ox + (float(fxs[label]) + 0.5) * mpc, oy + (float(fys[label]) + 0.5) * mpc)
             c = int(cand[label])
             if c < 0:
                 unreachable.append(Frontier(size, centroid_world, None, None, math.inf, label))
                 continue
-            tx, ty = c % planner.pw - 1, c // planner.pw - 1
-            wx, wy = planner.dgrid.cell_to_world(tx, ty)
-            gi = c if result.downsample == 1 else (ty // result.downsample + 1) * result.sweep_pw + tx // result.downsample + 1
-            reachable.append(Frontier(size, centroid_world, (float(wx), float(wy)), (tx, ty), float(work.g[gi]), label))
+            tx, ty = c % pw - 1, c // pw - 1
+            target = (dg_x + (tx + 0.5) * mpc, dg_y + (ty + 0.5) * mpc)  # DistanceGrid.cell_to_world
+            gi = c if ds == 1 else (ty // ds + 1) * result.sweep_pw + tx // ds + 1
+            reachable.append(Frontier(size, centroid_world, target, (tx, ty), float(work.g[gi]), label))
         reachable.sort(key=lambda f: (f.cost, -f.size))
         result.frontiers, result.unreachable = reachable, unreachable
         timing["targets"] = (time.perf_counter() - t3) * 1e6

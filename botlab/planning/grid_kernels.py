@@ -114,14 +114,21 @@ def coarse_step_costs(cost_padded, pw, height, width, ds, x0, y0, x1, y1, use_me
     if not use_mean and ds == 2:
         # the common case unrolled: a partial block on the right or bottom edge reads the padded grid's +inf
         # border (column width + 1, row height + 1) in place of its missing cells; ~2x faster than the loop below
+        n = cx1 - cx0
+        two = np.float32(2.0)
         for cy in range(cy0, cy1):
-            r0 = (2 * cy + 1) * pw + 1
-            r1 = r0 + pw
-            row = (cy + 1) * cpw + 1
-            for cx in range(cx0, cx1):
-                f = 2 * cx
-                out[row + cx] = 2 * min(min(cost_padded[r0 + f], cost_padded[r0 + f + 1]),
-                                        min(cost_padded[r1 + f], cost_padded[r1 + f + 1]))
+            r0 = (2 * cy + 1) * pw + 1 + 2 * cx0
+            a = cost_padded[r0:r0 + 2 * n]  # slices indexed from range(): no wraparound checks, so it vectorises
+            b = cost_padded[r0 + pw:r0 + pw + 2 * n]
+            o = out[(cy + 1) * cpw + 1 + cx0:(cy + 1) * cpw + 1 + cx1]
+            for i in range(n):
+                p = a[2 * i]
+                q = a[2 * i + 1]
+                r = b[2 * i]
+                t = b[2 * i + 1]
+                p = p if p < q else q
+                r = r if r < t else t
+                o[i] = two * (p if p < r else r)
         return out
     if not use_mean:  # min() needs no finite test (+inf never wins)
         for cy in range(cy0, cy1):
