@@ -193,9 +193,11 @@ def _bench_frontiers(args) -> None:
           f"{default.ranking_cost}) and the exact sweep (ranking_downsample=1) in the same run")
     finder = FrontierFinder()  # held across maps, as a node holds it: its work arrays are reused
     print(f"{'known radius':>13}{'free cells':>11}{'frontiers':>10}{'distances+costs':>18}"
-          f"{'swept':>8}{'(sweep)':>16}{'total':>16}{'swept':>8}{'(sweep)':>16}{'total':>16}{'top-1':>7}{'cost err':>9}")
+          f"{'swept':>8}{'detect+rank':>16}{'total':>16}{'swept':>8}{'detect+rank':>16}{'total':>16}"
+          f"{'top-1':>7}{'cost err':>9}")
     print(f"{'':>39}{'':>18}{'---------- default ranking ----------':>40}{'---------- exact sweep ----------':>40}")
     robot = (0.3, 0.3)
+    worst_median = 0.0
     for frac in (0.1, 0.2, 0.3, 0.45):
         grid = synthetic_exploration_grid(known_fraction=frac)
         times = {"default": ([], [], []), "exact": ([], [], [])}
@@ -204,7 +206,7 @@ def _bench_frontiers(args) -> None:
             finder.find(grid, robot, PlannerParams(), fp)  # warm
         for _ in range(max(1, args.frontier_repeats)):
             for key, fp in (("default", default), ("exact", exact)):  # interleaved: both see the same machine load
-                setup, total, sweep = times[key]
+                setup, total, find = times[key]
                 t0 = time.perf_counter_ns()
                 planner = Planner(grid, PlannerParams())
                 t1 = time.perf_counter_ns()
@@ -212,7 +214,7 @@ def _bench_frontiers(args) -> None:
                 t2 = time.perf_counter_ns()
                 setup.append((t1 - t0) / 1000)
                 total.append((t2 - t0) / 1000)
-                sweep.append(result.timing_us["sweep"])
+                find.append((t2 - t1) / 1000)
                 results[key] = result
 
         def cell(t):
@@ -225,13 +227,18 @@ def _bench_frontiers(args) -> None:
         err = max((abs(f.cost - exact_cost[f.label]) / exact_cost[f.label] for f in rd.frontiers
                    if exact_cost[f.label] > 0), default=0.0)
         counts = grid.counts()
-        print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{len(rd.frontiers):>10}{cell(times['exact'][0]):>18}"
+        worst_median = max(worst_median, float(np.median(times["default"][1])))
+        print(f"{frac * 400 * 0.05:>11.1f} m{counts['free']:>11}{len(rd.frontiers):>10}{cell(times['default'][0]):>18}"
               f"{rd.reachable_cells:>8}{cell(times['default'][2]):>16}{cell(times['default'][1]):>16}"
               f"{rx.reachable_cells:>8}{cell(times['exact'][2]):>16}{cell(times['exact'][1]):>16}"
               f"{top1:>7}{err * 100:>8.1f}%")
-    print("distances+costs: the obstacle distance grid and cost grid (built once per map for planning too);")
-    print("total: distances+costs + frontier cells, regions, reachability, the sweep from the robot, targets, ranking;")
-    print("(sweep): its part from the reachability labels to the end of the Dijkstra sweep;")
+    print("distances+costs: Planner() on the map, the bounded obstacle distances, step costs and safe flags (built once")
+    print("  per map, and what A* plans on);")
+    print("detect+rank: FrontierFinder.find() given that planner: frontier cells, regions, reachability, targets, the")
+    print("  sweep from the robot, ranking; total: both;")
     print("swept: cells the sweep settled (it stops once every frontier target is settled; coarse cells for the default);")
     print("top-1: the default's first frontier is (same) the exact sweep's cheapest or (diff) not;")
     print("cost err: the default ranking's largest relative cost error against the exact sweep.")
+    verdict = "met" if worst_median < 2000.0 else "not met"
+    print(f"verdict: {verdict}: the default's largest median total (with distances+costs) is {worst_median / 1000:.2f} ms"
+          " (target: under 2 ms)")

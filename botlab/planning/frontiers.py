@@ -209,9 +209,9 @@ class FrontierFinder:
         sizes = stats[:, 0]
         keep = sizes >= params.min_frontier_cells
         keep[0] = False
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fxs = stats[:, 1] / sizes
-            fys = stats[:, 2] / sizes
+        count = np.maximum(sizes, 1)  # row 0 (no region) is empty; a true division keeps integer centroids exact
+        fxs = stats[:, 1] / count
+        fys = stats[:, 2] / count
         if start_cell is None:
             start_cell = planner.dgrid.world_to_cell(*robot_xy)
         settled = 0
