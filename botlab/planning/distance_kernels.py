@@ -84,14 +84,34 @@ def distance_luts(limit, meters_per_cell, safe_threshold, radius, max_cost_dista
 def _row_min_squares(sq, best, limit, xa, xb):
     """best[x] = min over |k| <= limit of k^2 + sq[limit + x + k] for x in [xa, xb) (float32, all finite).
 
-    Slices and a conditional expression: the form numba vectorises (min() on offset indices runs
-    about 7x slower; so does an early exit between taps, measured)."""
+    Slices and conditional expressions: the form numba vectorises (min() on offset indices runs
+    about 7x slower; so does an early exit between taps, measured). Taps go in pairs, so each
+    pass over the row loads and stores best once for two of them (~10 % faster)."""
     n = xb - xa
     out = best[xa:xb]
     mid = sq[limit + xa:limit + xb]
     for x in range(n):
         out[x] = mid[x]
-    for k in range(1, limit + 1):
+    k = 1
+    while k + 1 <= limit:
+        k1 = np.float32(k * k)
+        k2 = np.float32((k + 1) * (k + 1))
+        lo1 = sq[limit + xa - k:limit + xb - k]
+        hi1 = sq[limit + xa + k:limit + xb + k]
+        lo2 = sq[limit + xa - k - 1:limit + xb - k - 1]
+        hi2 = sq[limit + xa + k + 1:limit + xb + k + 1]
+        for x in range(n):
+            a = lo1[x]
+            b = hi1[x]
+            c = (a if a < b else b) + k1
+            a = lo2[x]
+            b = hi2[x]
+            d = (a if a < b else b) + k2
+            c = c if c < d else d
+            o = out[x]
+            out[x] = c if c < o else o
+        k += 2
+    if k <= limit:  # an odd limit's last tap
         kk = np.float32(k * k)
         lo = sq[limit + xa - k:limit + xb - k]
         hi = sq[limit + xa + k:limit + xb + k]
@@ -99,8 +119,8 @@ def _row_min_squares(sq, best, limit, xa, xb):
             a = lo[x]
             b = hi[x]
             c = (a if a < b else b) + kk
-            if c < out[x]:
-                out[x] = c
+            o = out[x]
+            out[x] = c if c < o else o
 
 
 @njit(cache=True)
