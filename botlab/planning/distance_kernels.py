@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from botlab.planning.search_kernels import step_cost
+
 MAX_LIMIT_CELLS = 32
 """Widest bound for the brute-force row pass (its cost grows with the bound): on the 400 x 400 bench map it
 takes about half the time of OpenCV's exact transform plus cost_grid() at 20 cells and as long at about 40."""
@@ -63,20 +65,10 @@ def distance_luts(limit, meters_per_cell, safe_threshold, radius, max_cost_dista
     meters[n + 1] = 0.0  # unknown or occupied
     cost[n + 1] = np.inf
     scale = np.float32(meters_per_cell)
-    span = max_cost_distance - radius
     for m in range(n):
         d = np.float32(np.sqrt(np.float64(m))) * scale
         meters[m] = d
-        if d <= safe_threshold:
-            cost[m] = np.inf
-            continue
-        c = 1.0
-        if d < max_cost_distance and span > 0.0 and weight > 0.0:
-            frac = (max_cost_distance - d) / span
-            if frac > 1.0:
-                frac = 1.0
-            c += weight * (frac if exponent == 1.0 else frac ** exponent)
-        cost[m] = c * meters_per_cell
+        cost[m] = step_cost(d, safe_threshold, radius, max_cost_distance, weight, exponent, meters_per_cell)
     return meters, cost
 
 

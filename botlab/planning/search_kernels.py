@@ -443,21 +443,28 @@ def cost_grid(dist, safe_threshold, radius, max_cost_distance, weight, exponent,
     h, w = dist.shape
     pw = w + 2
     out = np.full((h + 2) * pw, np.inf, np.float32)
-    span = max_cost_distance - radius
     for y in range(h):
         row = (y + 1) * pw + 1
         for x in range(w):
-            d = dist[y, x]
-            if d <= safe_threshold:
-                continue
-            c = 1.0
-            if d < max_cost_distance and span > 0.0 and weight > 0.0:
-                frac = (max_cost_distance - d) / span
-                if frac > 1.0:
-                    frac = 1.0
-                c += weight * (frac if exponent == 1.0 else frac ** exponent)
-            out[row + x] = c * meters_per_cell
+            out[row + x] = step_cost(dist[y, x], safe_threshold, radius, max_cost_distance, weight, exponent,
+                                     meters_per_cell)
     return out
+
+
+@njit(cache=True)
+def step_cost(d, safe_threshold, radius, max_cost_distance, weight, exponent, meters_per_cell):
+    """The cost of a straight step into a cell at obstacle distance d (meters): +inf when d <= safe_threshold,
+    else meters_per_cell x (1 + weight * ((max - d) / (max - radius)) ** exponent where d < max)."""
+    if d <= safe_threshold:
+        return np.inf
+    c = 1.0
+    span = max_cost_distance - radius
+    if d < max_cost_distance and span > 0.0 and weight > 0.0:
+        frac = (max_cost_distance - d) / span
+        if frac > 1.0:
+            frac = 1.0
+        c += weight * (frac if exponent == 1.0 else frac ** exponent)
+    return c * meters_per_cell
 
 
 @njit(cache=True)
