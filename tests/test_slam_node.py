@@ -116,7 +116,7 @@ def test_odometry_rate_pose_is_odometry_composed_onto_the_last_correction():
     scan_utime, slam_pose, odo_at_scan = node._correction
     t = node.odometry.last_time + ODOM_US
     assert t > scan_utime
-    odom = (truth(t)[0] + 0.3, truth(t)[1] - 0.1, truth(t)[2] + 0.2)  # wherever odometry says
+    odom = (truth(t)[0] + 0.05, truth(t)[1] - 0.02, truth(t)[2] + 0.1)  # wherever odometry says (not a jump)
     node.on_odometry(pose_msg(t, odom))
     (ch, msg), = bus.take()
     from botlab.geometry import compose, relative
@@ -124,6 +124,60 @@ def test_odometry_rate_pose_is_odometry_composed_onto_the_last_correction():
     want = compose(slam_pose, relative(odo_at_scan, odom))
     assert ch == "SLAM_POSE" and msg.utime == t
     assert (msg.x, msg.y, msg.theta) == pytest.approx(tuple(want), abs=1e-5)
+
+
+def drive_with_odometry(node: SlamNode, seconds: float, odometry, start_us: int, next_scan: int) -> int:
+    """drive() with odometry(t) in place of the truth; returns the next scan utime."""
+    t = start_us
+    while t <= start_us + int(seconds * 1e6):
+        node.on_odometry(pose_msg(t, odometry(t)))
+        if t >= next_scan + ODOM_US:
+            node.on_lidar(lidar_msg(next_scan, truth(next_scan)))
+            next_scan += SCAN_US
+        t += ODOM_US
+    return next_scan
+
+
+def restarted_odometry(at_us: int, pose):
+    """Odometry that restarts from `pose` at at_us: the truth's motion since then, composed onto `pose`."""
+    from botlab.geometry import compose, relative
+
+    return lambda t: tuple(compose(pose, relative(truth(at_us), truth(t))))
+
+
+@pytest.mark.parametrize("announced", [True, False])
+def test_an_odometry_reset_or_restart_reads_as_no_motion(announced):
+    """MBOT_ODOMETRY_RESET (announced) or a board restart (a jump, unannounced): SLAM keeps tracking the truth."""
+    from botlab.msgs.mbot_lcm_msgs import pose2D_t as reset_msg_t
+
+    node, bus = make_node(particles=200)
+    next_scan = drive_with_odometry(node, 3.0, truth, T0, T0 + SCAN_SHIFT_US)
+    assert node.stats["odometry_jumps"] == 0  # ordinary driving is never a jump
+    reset_at = T0 + 3_010_000  # between two odometry samples
+    new_origin = (5.0, -3.0, 1.0) if announced else (0.0, 0.0, 0.0)
+    if announced:
+        reset = reset_msg_t()
+        reset.x, reset.y, reset.theta = new_origin
+        node.on_odometry_reset(reset)
+    bus.take()
+    drive_with_odometry(node, 3.0, restarted_odometry(reset_at, new_origin), T0 + 3_020_000, next_scan)
+    # without the re-basing: 6.4 m (announced, to (5, -3, 1)) and 0.56 m (restart at 0) off; with it 0.7 cm
+    err = [math.hypot(p.x - truth(p.utime)[0], p.y - truth(p.utime)[1]) for p in poses(bus)]
+    assert len(err) > 100 and max(err) < 0.05
+    assert node.stats["odometry_jumps"] == 1
+    assert node.stats["odometry_resets_received"] == int(announced)
+
+
+def test_a_reset_to_the_current_pose_is_not_a_jump_and_a_stale_reset_expires():
+    from botlab.msgs.mbot_lcm_msgs import pose2D_t as reset_msg_t
+
+    node, bus = make_node()
+    next_scan = drive_with_odometry(node, 1.0, truth, T0, T0 + SCAN_SHIFT_US)
+    reset = reset_msg_t()
+    reset.x, reset.y, reset.theta = (9.0, 9.0, 0.0)  # never taken up
+    node.on_odometry_reset(reset)
+    drive_with_odometry(node, 2.0, truth, T0 + 1_020_000, next_scan)
+    assert node.stats["odometry_jumps"] == 0 and node._pending_odometry_reset is None
 
 
 def test_map_about_once_a_second_of_message_time_and_it_shows_the_walls():

@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
           f"{c['scans_processed']} processed, {c['scans_malformed']} malformed, {c['scans_out_of_order']} out of order, "
           f"{c['core_scans_skipped_few_rays']} with too few rays, {c['scans_forced_without_cover']} without odometry cover")
     print(f"odometry: {c['odometry_received']} received, {c['odometry_duplicates']} duplicates, "
-          f"{c['odometry_out_of_order']} out of order, {c['odometry_invalid']} invalid")
+          f"{c['odometry_out_of_order']} out of order, {c['odometry_invalid']} invalid, "
+          f"{c['odometry_jumps']} jumps re-based ({c['odometry_resets_received']} resets announced)")
     print(f"published: {c['poses_published']} per-scan poses, {c['odometry_poses_published']} odometry-rate poses, "
           f"{c['maps_published']} maps, {c['particles_published']} particle sets, {c['status_published']} status")
     print(f"trajectory: {result.trajectory_summary()}")

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import struct
 from collections import deque
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ import numpy as np
 
 from botlab.channels import F24, ChannelProfile
 from botlab.errors import BotlabError
-from botlab.geometry import compose, relative
+from botlab.geometry import compose, inverse, relative
 from botlab.maps import OccupancyGrid
 from botlab.msgs.mbot_lcm_msgs import particles_t, pose2D_t, slam_status_t
 from botlab.runtime.node import Bus, Handler, Node
@@ -75,6 +76,14 @@ class SlamNodeParams:
     """In localization mode, start with the particles spread over the map's free space."""
     max_ray_time_offset_us: int = 1_000_000
     """Ray times further than this from the scan's utime (a driver that leaves them 0) are replaced by the utime."""
+    odometry_jump_speed: float = 2.0
+    """Odometry that moves farther than this speed (m/s) times the time between two samples, plus 0.1 m, has
+    jumped (an odometry reset, a board restart): the jump is read as no motion (counted odometry_jumps)."""
+    odometry_jump_turn_rate: float = 10.0
+    """The same for heading (rad/s, plus 0.3 rad)."""
+    odometry_reset_window_us: int = 1_000_000
+    """After MBOT_ODOMETRY_RESET, the first odometry sample nearer the reset pose than the previous sample,
+    within this long, is the reset taking effect (a jump however small)."""
 
 
 def thetas_clockwise(thetas) -> bool | None:
@@ -152,7 +161,8 @@ MAX_SCAN_POSES_KEPT = 1_000_000
 
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
-    "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid",
+    "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid", "odometry_jumps",
+    "odometry_resets_received",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
     "poses_published", "odometry_poses_published", "maps_published", "particles_published", "status_published",
 )
@@ -194,7 +204,10 @@ class SlamNode(Node):
         if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
             self.core.global_localization()
         self.map_path = map_path
-        self.odometry = PoseBuffer()
+        self.odometry = PoseBuffer()  # continuous: raw odometry re-based across resets and jumps
+        self._odometry_offset = None  # pose composed onto raw odometry since the last jump (None: identity)
+        self._last_raw_odometry: tuple[int, tuple] | None = None
+        self._pending_odometry_reset: tuple[int, tuple] | None = None  # (utime seen, reset pose)
         self.reference = PoseBuffer()
         self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
         self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
@@ -211,6 +224,7 @@ class SlamNode(Node):
         return {
             self.profile.lidar: self.on_lidar,
             self.profile.odometry: self.on_odometry,
+            self.profile.odometry_reset: self.on_odometry_reset,
             self.profile.system_reset: self.on_reset,
             self.reference_channel: self.on_reference,
         }
@@ -270,11 +284,61 @@ class SlamNode(Node):
         if last is not None and utime == last:
             self.stats["odometry_duplicates"] += 1  # the classic firmware publishes each pose twice
             return
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            self.stats["odometry_invalid"] += 1
+            return
+        if last is not None and utime < last:
+            self.stats["odometry_out_of_order"] += 1
+            return
+        raw = (x, y, theta)
+        if self._jumped(utime, raw):
+            # read the jump as no motion: from here on raw odometry is composed onto the last continuous pose
+            held = self.odometry.last_pose()
+            self._odometry_offset = compose(held, inverse(raw))
+            self.stats["odometry_jumps"] += 1
+            _log.warning("odometry jumped at utime %d (reset or board restart): re-based onto the last pose", utime)
+        self._last_raw_odometry = (utime, raw)
+        if self._odometry_offset is not None:
+            x, y, theta = (float(v) for v in compose(self._odometry_offset, raw))
         if not self.odometry.append(utime, x, y, theta):
             return
         if self._pending:
             self._process_ready()
         self._publish_odometry_pose(utime, (x, y, theta))
+
+    def on_odometry_reset(self, msg: Any) -> None:
+        """MBOT_ODOMETRY_RESET (RESET_ODOMETRY on W20): the odometry will restart from this pose; the first sample
+        that takes it up is re-based (on_odometry), so SLAM sees no motion across the reset."""
+        self.stats["odometry_resets_received"] += 1
+        try:
+            pose = (float(msg.x), float(msg.y), float(msg.theta))
+        except (AttributeError, TypeError, ValueError):
+            return
+        seen = self._last_raw_odometry[0] if self._last_raw_odometry is not None else 0
+        self._pending_odometry_reset = (seen, pose)
+
+    def _jumped(self, utime: int, raw) -> bool:
+        """True when this raw sample is not a motion from the previous one: the pending odometry reset taking
+        effect (nearer the reset pose than the previous sample), or faster than a robot can move."""
+        if self._last_raw_odometry is None or self.odometry.last_pose() is None:
+            return False
+        t0, prev = self._last_raw_odometry
+        step = math.hypot(raw[0] - prev[0], raw[1] - prev[1])
+        turn = abs(math.remainder(raw[2] - prev[2], math.tau))
+        pending = self._pending_odometry_reset
+        if pending is not None:
+            seen, pose = pending
+            if utime - seen > self.node_params.odometry_reset_window_us:
+                self._pending_odometry_reset = None
+            else:
+                to_reset = math.hypot(raw[0] - pose[0], raw[1] - pose[1])
+                turn_to_reset = abs(math.remainder(raw[2] - pose[2], math.tau))
+                if to_reset < step or (to_reset <= step and turn_to_reset < turn):
+                    self._pending_odometry_reset = None
+                    return step > 0.0 or turn > 0.0
+        dt = max(0, utime - t0) / 1e6
+        p = self.node_params
+        return step > p.odometry_jump_speed * dt + 0.1 or turn > p.odometry_jump_turn_rate * dt + 0.3
 
     def on_reference(self, msg: Any) -> None:
         self.stats["reference_received"] += 1
