@@ -242,3 +242,37 @@ def test_replaying_a_replay_output_keeps_every_generation_apart(tmp_path):
     first_ours = [e.data for e in read_events(first.output_log) if e.channel == "SLAM_POSE"]
     kept = [e.data for e in read_events(second.output_log) if e.channel == "SLAM_POSE_REFERENCE2"]
     assert kept == first_ours  # the first replay's poses, untouched
+
+
+def test_offline_runs_score_in_parallel_from_fewer_particles_unless_configured(tmp_path):
+    """`botlab replay` owns the machine: parallel scoring from OFFLINE_PARALLEL_MIN_WORK, the same poses to
+    rounding; a config's own parallel_min_work wins."""
+    import argparse
+
+    from botlab.cli.slam_settings import slam_settings
+    from botlab.slam.params import OFFLINE_PARALLEL_MIN_WORK, offline
+
+    base = SlamParams()
+    assert offline(base).parallel_min_work == OFFLINE_PARALLEL_MIN_WORK < base.parallel_min_work
+    assert offline(base, {"parallel_min_work"}) == base
+
+    def settings(config, offline_run):
+        args = argparse.Namespace(config=config, particles=None, lidar_direction=None, global_localization=False,
+                                  mode="full", map=None)
+        return slam_settings(args, offline=offline_run)[0]
+
+    assert settings(None, True).parallel_min_work == OFFLINE_PARALLEL_MIN_WORK
+    assert settings(None, False).parallel_min_work == base.parallel_min_work  # live `botlab slam`
+    cfg = tmp_path / "slam.toml"
+    cfg.write_text("[slam]\nparallel_min_work = 5000000\nnum_particles = 300\n")
+    p = settings(str(cfg), True)
+    assert p.parallel_min_work == 5_000_000 and p.num_particles == 300
+    # parallel and serial scoring give the same poses (to rounding: the two builds sum rays in another order)
+    log = tmp_path / "in.log"
+    write_log(log)
+    out = []
+    for work in (0, 10**12):
+        r = replay(log, tmp_path / f"out{work}.log", params=SlamParams(num_particles=64, parallel_min_work=work),
+                   progress=False, write_png=False, say=lambda s: None)
+        out.append(np.asarray(r.scan_poses))
+    np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-9)

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.cli.slam_settings import slam_settings
     from botlab.slam.replay import replay, report_rms
 
-    params, node_params, mode, grid = slam_settings(args)
+    params, node_params, mode, grid = slam_settings(args, offline=True)
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
     result = replay(

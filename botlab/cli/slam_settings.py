@@ -8,17 +8,22 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from botlab.config import load_section, override
+from botlab.config import load_section, load_toml, override
 from botlab.errors import BotlabError
 
 
-def slam_settings(args: argparse.Namespace):
+def slam_settings(args: argparse.Namespace, offline: bool = False):
     """(SlamParams, SlamNodeParams, SlamMode, map grid or None) from --config, --particles,
-    --lidar-direction, --global, --mode and --map, validated, with errors that say what to do."""
+    --lidar-direction, --global, --mode and --map, validated, with errors that say what to do.
+    offline (log replay): parallel scoring from fewer particles (params.offline), unless configured."""
+    from botlab.slam import params as slam_params
     from botlab.slam.node import SlamNodeParams, parse_mode
     from botlab.slam.params import SlamMode, SlamParams
 
     params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
+    if offline:
+        table = load_toml(args.config).get("slam", {}) if args.config else {}
+        params = slam_params.offline(params, set(table) if isinstance(table, dict) else set())
     node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
     if args.global_localization:
         node_params = dataclasses.replace(node_params, global_localization=True)

@@ -133,9 +133,9 @@ def _node_replay_speed(path, num_particles):
         from botlab.slam.replay import replay
     except ImportError:
         return None
-    from botlab.slam.params import SlamParams
+    from botlab.slam.params import SlamParams, offline
 
-    params = dataclasses.replace(SlamParams(), num_particles=num_particles)
+    params = offline(dataclasses.replace(SlamParams(), num_particles=num_particles))  # as `botlab replay` runs
     with tempfile.TemporaryDirectory() as tmp:
         result = replay(path, Path(tmp) / "out.log", params=params, progress=False, write_png=False,
                         write_map_file=False, say=lambda s: None)

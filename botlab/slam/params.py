@@ -7,6 +7,7 @@ were chosen on the 2017 sweep logs and are documented beside each field.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -73,7 +74,8 @@ class SlamParams:
     """Score every ray_stride-th valid ray of a scan (1 = every ray)."""
     parallel_min_work: int = 8_000_000
     """Particles x rays from which scoring runs in parallel threads (below, one thread is faster:
-    waking threads on a loaded 2-core machine costs milliseconds; measured by `botlab bench slam`)."""
+    waking threads on a loaded 2-core machine costs milliseconds; measured by `botlab bench slam`).
+    Offline runs (`botlab replay`) use OFFLINE_PARALLEL_MIN_WORK unless a config sets this."""
     interpolate_likelihood: bool = False
     """Bilinear interpolation of the likelihood table (smoother scores, ~2x slower)."""
     subcell_likelihood: bool = True
@@ -145,3 +147,17 @@ class SlamParams:
             problems.append("max_injection_fraction must be in [0, 1]")
         if problems:
             raise SlamParamsError("[slam] " + "; ".join(problems))
+
+
+OFFLINE_PARALLEL_MIN_WORK = 100_000
+"""parallel_min_work for offline SLAM (log replay): no other node shares the machine, so both cores
+score from about 1000 particles x 100 rays. The demo log (360 rays, 8 Hz): 44-47x -> 56-66x real time
+(6 runs each), the same RMS (the poses agree to rounding); the 2017 log (208 rays, 5 Hz): ~100x either way."""
+
+
+def offline(params: SlamParams, configured: set[str] | frozenset[str] = frozenset()) -> SlamParams:
+    """params for an offline run: OFFLINE_PARALLEL_MIN_WORK unless parallel_min_work is in `configured`
+    (the [slam] keys a config file set)."""
+    if "parallel_min_work" in configured:
+        return params
+    return dataclasses.replace(params, parallel_min_work=OFFLINE_PARALLEL_MIN_WORK)

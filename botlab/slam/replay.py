@@ -234,15 +234,20 @@ def warm_up(params: SlamParams | None) -> float:
     from botlab.slam.scan import Scan
 
     start = time.perf_counter()
-    p = dataclasses.replace(params if params is not None else SlamParams(), num_particles=16)
-    core = SlamCore(p, SlamMode.FULL_SLAM)
-    odometry = PoseBuffer()
+    base = params if params is not None else SlamParams()
+    # the serial scoring kernels, and the parallel ones too when the run may reach parallel_min_work
+    variants = [dataclasses.replace(base, num_particles=16)]
+    if base.parallel_min_work <= base.num_particles * 360:
+        variants.append(dataclasses.replace(base, num_particles=16, parallel_min_work=0))
     angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
     ranges = 2.0 + 0.5 * np.cos(3 * angles)
-    for k in range(4):
-        t = k * 200_000
-        odometry.append(t, 0.05 * k, 0.0, 0.02 * k)
-        core.update(Scan.from_arrays(t, ranges, angles), odometry)
+    for p in variants:
+        core = SlamCore(p, SlamMode.FULL_SLAM)
+        odometry = PoseBuffer()
+        for k in range(4):
+            t = k * 200_000
+            odometry.append(t, 0.05 * k, 0.0, 0.02 * k)
+            core.update(Scan.from_arrays(t, ranges, angles), odometry)
     return time.perf_counter() - start
 
 
