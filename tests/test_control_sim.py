@@ -68,6 +68,31 @@ def test_maze_astar_path_pure_pursuit_is_faster_than_rtr_without_collision():
     _check_maze(*_maze_pair(ref), 1.5)
 
 
+@pytest.mark.parametrize("controller", ["rtr", "pp"])
+def test_final_heading_lands_inside_the_tolerance_through_the_drive_lag(controller):
+    """Through the bridge (its 1 Hz low-pass lags the drive) the robot turns on after a zero command; the final
+    rotation steers on the error left after that turn (ControllerNode.coast) and ends inside the heading
+    tolerance. Stopping as the heading entered the tolerance ended 3.5-3.8 degrees off (0.061-0.066 rad)."""
+    _sim_available()
+    from botlab.control.params import PurePursuitParams
+
+    r = run_path(square(1.0, 1), controller, backend=_backend(), world=_empty(), label="square")
+    assert r.completion_time is not None
+    assert r.final_heading_error < PurePursuitParams().heading_tolerance  # 0.03 rad, both controllers'
+
+
+def test_final_turn_steers_on_the_error_left_after_the_coast():
+    from botlab.control.limits import final_turn
+
+    assert final_turn(0.5, 0.0, 0.03) == 0.5  # nothing owed: the plain error
+    assert final_turn(0.5, 0.2, 0.03) == pytest.approx(0.3)  # 0.2 rad still to come: steer on the rest
+    assert final_turn(-0.5, -0.2, 0.03) == pytest.approx(-0.3)
+    assert final_turn(0.1, 0.09, 0.03) is None  # the coast lands within half the tolerance: stop
+    assert final_turn(0.1, 0.2, 0.03) is None  # it would overshoot: stop now
+    assert final_turn(0.02, 0.0, 0.03) == 0.02  # inside the band but not its middle half, at rest: go on
+    assert final_turn(0.01, 0.0, 0.03) is None
+
+
 def test_square_with_odometry_only_in_the_simulator_stays_close():
     """The original checkpoint: dead reckoning on the bridge's (or simulator's) odometry, judged on TRUE_POSE."""
     _sim_available()

@@ -29,13 +29,14 @@ from botlab.control.params import ControllerParams
 from botlab.control.path import Path
 from botlab.control.pure_pursuit import PurePursuitController
 from botlab.control.rtr import RTRController
-from botlab.geometry import Pose2D, compose, interpolate_poses, inverse
+from botlab.geometry import Pose2D, compose, interpolate_poses, inverse, wrap_angle
 from botlab.msgs.mbot_classic.mbot_motor_command_t import mbot_motor_command_t
 from botlab.msgs.mbot_lcm_msgs.twist2D_t import twist2D_t
 from botlab.runtime.node import Bus, Node
 
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
 CONTROLLERS = ("auto", "pp", "rtr")
+OWED_TURN_AT_REST = 0.01  # rad: an owed turn below this, with no turn commanded, is reset to zero
 
 
 class ControllerNode(Node):
@@ -69,6 +70,11 @@ class ControllerNode(Node):
         self.stale = False
         self._stale_sent = 0
         self.pose: Pose2D | None = None  # last pose a control step used
+        # rad the drive still owes: commanded turn (the integral of w) minus the heading change measured. A drive
+        # that tracks its command through a lag (the bridge's low-pass) turns all of it in the end, so the final
+        # rotation stops that much (plus the ramp-down) ahead of its goal
+        self.owed_turn = 0.0
+        self._heading_from: tuple[int, float] | None = None  # (utime, heading) of the last step
         self.completed: list[int] = []  # utimes at which a path was completed (final heading reached)
         self.dropped_paths = 0  # malformed paths (non-finite coordinates)
         self.published = 0
@@ -196,9 +202,32 @@ class ControllerNode(Node):
             return compose(self.correction, self._odom[-1][1:])
         return self._global[1] if self._global else None
 
+    def _track_owed_turn(self, utime: int, pose: Pose2D) -> None:
+        """owed_turn += what was commanded since the last step minus what the heading did (the raw odometry's
+        heading when fresh: a SLAM correction moving the global pose is not a turn)."""
+        heading = self._odom[-1][3] if self._odom_fresh() else pose.theta
+        last = self._heading_from
+        self._heading_from = (utime, heading)
+        if last is None or utime <= last[0] or utime - last[0] > self.params.stale_pose * 1e6:
+            self.owed_turn = 0.0
+            return
+        dt = (utime - last[0]) * 1e-6
+        self.owed_turn += self.w * dt - wrap_angle(heading - last[1])
+        if self.w == 0.0 and abs(self.owed_turn) < OWED_TURN_AT_REST:
+            self.owed_turn = 0.0  # at rest: what is left is measurement noise, not owed motion
+
+    @property
+    def coast(self) -> float:
+        """The turn (rad, signed) still to come if the command went to zero now: the owed turn, plus the ramp-down
+        of the commanded w at max_angular_accel."""
+        a = self.params.max_angular_accel
+        ramp = self.w * abs(self.w) / (2.0 * a) if a > 0 else 0.0
+        return self.owed_turn + ramp
+
     def _step(self, utime: int, pose: Pose2D) -> None:
         """One control step at message time `utime` with the robot at `pose`."""
         self.pose = pose
+        self._track_owed_turn(utime, pose)
         dt = 0.0 if self._last_step is None else min(max(utime - self._last_step, 0) * 1e-6, self.params.max_step)
         self._last_step = utime
         if self.stale:
@@ -212,9 +241,9 @@ class ControllerNode(Node):
                 ctrl.set_path(self._path, pose.x, pose.y)
                 self._pending = False
             if isinstance(ctrl, PurePursuitController):
-                v_target, w_target, done = ctrl.update(pose.x, pose.y, pose.theta, self.v)
+                v_target, w_target, done = ctrl.update(pose.x, pose.y, pose.theta, self.v, self.coast)
             else:
-                v_target, w_target, done = ctrl.update(pose.x, pose.y, pose.theta)
+                v_target, w_target, done = ctrl.update(pose.x, pose.y, pose.theta, self.coast)
             if done:
                 self.mode = STOPPING
                 self.completed.append(utime)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from botlab.control.kernels import closest_point, lookahead_point
+from botlab.control.limits import final_turn
 from botlab.control.params import PurePursuitParams
 from botlab.control.path import Path
 from botlab.geometry import wrap_angle
@@ -73,8 +74,10 @@ class PurePursuitController:
         if len(path) > 1:
             self.seg, self.t, _ = closest_point(path.xs, path.ys, path.cum, x, y, 0, 0.0, math.inf)
 
-    def update(self, x: float, y: float, theta: float, speed: float = 0.0) -> tuple[float, float, bool]:
-        """Commanded (v, w, done) for pose (x, y, theta) while moving at `speed` (the last command)."""
+    def update(self, x: float, y: float, theta: float, speed: float = 0.0,
+               coast: float = 0.0) -> tuple[float, float, bool]:
+        """Commanded (v, w, done) for pose (x, y, theta) while moving at `speed` (the last command); coast: the turn
+        still to come after a zero command (rad, signed), so the final rotation stops ahead of it."""
         p = self.params
         path = self.path
         if path is None or self.phase == DONE or len(path) < 2:
@@ -89,11 +92,11 @@ class PurePursuitController:
             if (goal_dist <= p.goal_tolerance and near_end) or overshot:
                 self.phase = FINAL
         if self.phase == FINAL:
-            beta = wrap_angle(path.thetas[-1] - theta)
-            if abs(beta) <= p.heading_tolerance:
+            ahead = final_turn(wrap_angle(path.thetas[-1] - theta), coast, p.heading_tolerance)
+            if ahead is None:
                 self.phase = DONE
                 return 0.0, 0.0, True
-            w = math.copysign(max(abs(p.rotate_gain * beta), p.min_angular_speed), beta)
+            w = math.copysign(max(abs(p.rotate_gain * ahead), p.min_angular_speed), ahead)
             return 0.0, max(-p.max_angular_speed, min(p.max_angular_speed, w)), False
         lx, ly, _, _, _ = lookahead_point(path.xs, path.ys, self.seg, self.t, x, y, lookahead_distance(speed, p))
         self.lookahead = (lx, ly)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from botlab.control.kernels import closest_point
+from botlab.control.limits import final_turn
 from botlab.control.params import RTRParams
 from botlab.control.path import Path
 from botlab.geometry import wrap_angle
@@ -52,19 +53,20 @@ class RTRController:
             if d <= self.params.start_skip_distance:
                 self.target = seg + 1
 
-    def update(self, x: float, y: float, theta: float) -> tuple[float, float, bool]:
-        """Commanded (v, w, done) for the pose (x, y, theta)."""
+    def update(self, x: float, y: float, theta: float, coast: float = 0.0) -> tuple[float, float, bool]:
+        """Commanded (v, w, done) for the pose (x, y, theta); coast: the turn still to come after a zero command
+        (rad, signed), so the final rotation stops ahead of it."""
         p = self.params
         path = self.path
         if path is None or self.phase == DONE:
             return 0.0, 0.0, True
         for _ in range(len(path) + 3):  # phase changes happen within one update
             if self.phase == FINAL:
-                beta = wrap_angle(path.thetas[-1] - theta)
-                if abs(beta) <= p.heading_tolerance:
+                ahead = final_turn(wrap_angle(path.thetas[-1] - theta), coast, p.heading_tolerance)
+                if ahead is None:
                     self.phase = DONE
                     return 0.0, 0.0, True
-                return 0.0, _clip(_floor(p.kw * beta, p.min_angular_speed), p.max_angular_speed), False
+                return 0.0, _clip(_floor(p.kw * ahead, p.min_angular_speed), p.max_angular_speed), False
             dx = path.xs[self.target] - x
             dy = path.ys[self.target] - y
             d = math.hypot(dx, dy)
