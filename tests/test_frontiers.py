@@ -207,11 +207,7 @@ def random_grid(seed, h=40, w=55):
 @pytest.mark.parametrize("seed", range(6))
 def test_frontier_cells_match_reference_on_noisy_maps(seed):
     grid = random_grid(seed, 13 + seed, 7 + 3 * seed)
-    mask, x0, y0, x1, y1 = kern.frontier_cells(grid.cells)
-    ref = reference_mask(grid.cells)
-    np.testing.assert_array_equal(mask, ref)
-    ys, xs = np.nonzero(ref)
-    assert (x0, y0, x1, y1) == (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    np.testing.assert_array_equal(frontier_mask(grid.cells), reference_mask(grid.cells))
 
 
 def _sweep_work(planner):

@@ -307,7 +307,7 @@ class ExplorerNode(Node):
 
     def _frontier_near(self, goal: Goal) -> bool:
         """Whether frontier cells remain within frontier_keep_radius of the goal (it is still worth going)."""
-        from botlab.planning import search_kernels as kern
+        from botlab.planning import frontier_kernels as fk
 
         g = self.grid
         r = int(math.ceil(self.params.frontier_keep_radius / g.meters_per_cell))
@@ -316,10 +316,8 @@ class ExplorerNode(Node):
         x1, y1 = min(g.width, cx + r + 2), min(g.height, cy + r + 2)
         if x1 <= x0 or y1 <= y0:
             return False
-        mask = kern.frontier_cells(np.ascontiguousarray(g.cells[y0:y1, x0:x1]))[0]
-        # cells on the crop's border may touch unknown cells outside it: harmless for "is it still a frontier"
-        ys, xs = np.nonzero(mask)
-        return bool(len(xs)) and bool(np.min(np.hypot(xs + x0 - cx, ys + y0 - cy)) <= r)
+        xs, ys, _, _ = fk.frontier_regions(np.ascontiguousarray(g.cells, dtype=np.int8), x0, y0, x1, y1, 8)
+        return bool(len(xs)) and bool(np.min(np.hypot(xs - cx, ys - cy)) <= r)
 
     def _blacklisted(self, x: float, y: float) -> bool:
         r = self.params.blacklist_radius

@@ -158,7 +158,12 @@ class FrontierResult:
 
 def frontier_mask(cells: np.ndarray) -> np.ndarray:
     """uint8 mask of free cells that touch an unknown cell (8-neighbourhood; outside the map is not unknown)."""
-    return kern.frontier_cells(np.ascontiguousarray(cells, dtype=np.int8))[0]
+    cells = np.ascontiguousarray(cells, dtype=np.int8)
+    h, w = cells.shape
+    xs, ys, _, _ = fk.frontier_regions(cells, 0, 0, w, h, 8)
+    mask = np.zeros((h, w), np.uint8)
+    mask[ys, xs] = 1
+    return mask
 
 
 class FrontierFinder:

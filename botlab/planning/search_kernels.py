@@ -468,47 +468,6 @@ def step_cost(d, safe_threshold, radius, max_cost_distance, weight, exponent, me
 
 
 @njit(cache=True)
-def frontier_cells(cells):
-    """uint8 (height, width): free cells (< 0) with an unknown (== 0) 8-neighbour inside the map,
-    and the bounding box (x0, y0, x1, y1), exclusive ends, of those cells (x1 = 0 when there are none).
-
-    Branch-free per row (so it vectorises): the unknown flags of three rows ORed into one,
-    then each free cell ORs its left, own and right column of that (outside the map is not unknown).
-    """
-    h, w = cells.shape
-    out = np.zeros((h, w), np.uint8)
-    vu = np.zeros(w + 2, np.uint8)  # vertical OR of unknown flags, one cell of padding each side
-    x0 = w
-    y0 = h
-    x1 = 0
-    y1 = 0
-    for y in range(h):
-        ya = y - 1 if y > 0 else y
-        yb = y + 1 if y < h - 1 else y
-        for x in range(w):
-            vu[x + 1] = (cells[ya, x] == 0) | (cells[y, x] == 0) | (cells[yb, x] == 0)
-        n = 0
-        for x in range(w):
-            f = (cells[y, x] < 0) & ((vu[x] | vu[x + 1] | vu[x + 2]) != 0)
-            out[y, x] = f
-            n += f
-        if n > 0:
-            if y < y0:
-                y0 = y
-            y1 = y + 1
-            for x in range(w):
-                if out[y, x]:
-                    if x < x0:
-                        x0 = x
-                    break
-            for x in range(w - 1, -1, -1):
-                if out[y, x]:
-                    if x + 1 > x1:
-                        x1 = x + 1
-                    break
-    return out, x0, y0, x1, y1
-
-@njit(cache=True)
 def reset_sweep(g, closed, touched, n_touched):
     """Undo a sweep_targets() run: g back to +inf and closed to 0 on the cells it touched (cheaper than a refill)."""
     for i in range(n_touched):
