@@ -37,6 +37,7 @@ from botlab.runtime.node import Bus, Node
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
 CONTROLLERS = ("auto", "pp", "rtr")
 OWED_TURN_AT_REST = 0.01  # rad: an owed turn below this, with no turn commanded, is reset to zero
+MAX_TURN_PER_STEP = 1.0  # rad between two control steps: more is a reset or a jump of the pose, not a turn
 
 
 class ControllerNode(Node):
@@ -212,7 +213,11 @@ class ControllerNode(Node):
             self.owed_turn = 0.0
             return
         dt = (utime - last[0]) * 1e-6
-        self.owed_turn += self.w * dt - wrap_angle(heading - last[1])
+        turned = wrap_angle(heading - last[1])
+        if abs(turned) > MAX_TURN_PER_STEP:
+            self.owed_turn = 0.0  # an odometry reset or a jump of the pose, not a turn
+            return
+        self.owed_turn += self.w * dt - turned
         if self.w == 0.0 and abs(self.owed_turn) < OWED_TURN_AT_REST:
             self.owed_turn = 0.0  # at rest: what is left is measurement noise, not owed motion
 

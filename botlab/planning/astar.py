@@ -73,10 +73,9 @@ def padded_width(width: int) -> int:
 
 
 def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
-    """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None) of
-    a map: one bounded
-    pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact transform then cost_grid()
-    when the limit is too wide for it."""
+    """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None)
+    of a map: one bounded pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact
+    transform then cost_grid() when the limit is too wide for it."""
     from botlab.planning import distance_kernels as dk
     from botlab.planning import grid_kernels as gk
 
