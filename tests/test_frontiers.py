@@ -252,6 +252,58 @@ def test_target_sweep_matches_reference_and_stops_early(seed):
         assert closed[t] and g[t] == full[y, x]
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_cost_only_sweep_matches_reference_stops_early_and_reports_a_full_bucket(seed):
+    grid = partly_known_grid(seed)
+    planner = Planner(grid, PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4, obstacle_cost_weight=2.0))
+    ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
+    start = planner.padded_index(20, 20)
+    n = len(planner.cost_padded)
+    g, closed, touched = np.full(n, np.inf), np.zeros(n, np.uint8), np.empty(n, np.int32)
+    counts = np.zeros(8, np.int64)
+
+    def sweep(targets, cap):
+        stack = np.empty(8 * cap, np.int32)
+        return kern.sweep_target_costs(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8, targets,
+                                       g, closed, touched, stack, counts, cap)
+
+    # buckets of 2 entries overflow: reported, nothing written past them, and the arrays reset cleanly
+    settled, n_touched, done = sweep(np.array([0]), 2)
+    assert settled == -1 and done == 0 and not counts.any()
+    kern.reset_sweep(g, closed, touched, n_touched)
+    assert np.isinf(g).all() and not closed.any()
+    # room enough, an unreachable target (the border): the sweep runs to the end with the reference's costs
+    settled, n_touched, done = sweep(np.array([0]), n)
+    ours = np.where(closed != 0, g, np.inf).reshape(grid.height + 2, grid.width + 2)[1:-1, 1:-1]
+    np.testing.assert_array_equal(np.isfinite(ours), np.isfinite(ref))
+    np.testing.assert_allclose(ours[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
+    assert done == 0 and settled == np.isfinite(ref).sum() and not counts.any()
+    planner.sweep((20, 20))
+    np.testing.assert_array_equal(ours, planner.swept_costs())  # the same costs as the linked-bucket sweep
+    # two near targets: their costs exact, far fewer cells settled
+    kern.reset_sweep(g, closed, touched, n_touched)
+    full = planner.swept_costs()
+    ys, xs = np.nonzero((full > 0.2) & (full < 0.4))
+    near = [(int(xs[0]), int(ys[0])), (int(xs[-1]), int(ys[-1]))]
+    targets = np.array([planner.padded_index(x, y) for x, y in near])
+    settled2, _, done2 = sweep(targets, n)
+    assert done2 == 2 and settled2 < settled / 4
+    for (x, y), t in zip(near, targets):
+        assert closed[t] and g[t] == full[y, x]
+
+
+def test_coarse_ranking_survives_a_bucket_overflow():
+    """FrontierFinder grows the bucket stacks and sweeps again: the same ranking as with room to spare."""
+    grid = partly_known_grid(2)
+    finder = FrontierFinder()
+    want = [(f.label, f.cost) for f in finder.find(grid, grid.cell_to_world(20, 20)).frontiers]
+    work = next(iter(finder._works.values()))
+    work.stack_cap = 1  # the next sweep starts with one entry per bucket
+    sweeps = work.sweeps
+    got = [(f.label, f.cost) for f in finder.find(grid, grid.cell_to_world(20, 20)).frontiers]
+    assert got == want and work.stack_cap >= 8 and work.sweeps - sweeps >= 4  # it doubled three times or more
+
+
 def reference_find(grid, robot_cell, planner_params, params):
     """The ranking rules on a full sweep (Planner.sweep, checked against reference_sweep above)."""
     from botlab.planning import frontiers as fr

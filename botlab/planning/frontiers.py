@@ -62,6 +62,9 @@ class SweepWork:
         self.prv = np.empty(n, np.int32)
         self.via = np.empty(n, np.uint8)  # the move that reached each cell (which neighbours it relaxes)
         self.n_touched = 0
+        self.stack = np.empty(0, np.int32)  # sweep_target_costs' bucket stacks (made on first use, grown on demand)
+        self.counts = np.zeros(0, np.int64)
+        self.stack_cap = max(1024, n // 4)  # entries per bucket: a wavefront's worth, far more than one holds
         self.heads: dict[int, np.ndarray] = {}
         self._relax: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.sweeps = 0  # bumped by every sweep: results of older sweeps refuse to read the arrays
@@ -76,6 +79,16 @@ class SweepWork:
         if tables is None:
             tables = self._relax[max_cost_ratio] = kern.relax_tables(max_cost_ratio, SQRT2)
         return tables
+
+    def buckets(self, nbuckets: int, grow: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
+        """(stack, counts, cap) for sweep_target_costs: nbuckets stacks of stack_cap entries (twice as many
+        after a sweep that overflowed: grow)."""
+        if grow:
+            self.stack_cap *= 2
+        if len(self.counts) != nbuckets or len(self.stack) != nbuckets * self.stack_cap:
+            self.stack = np.empty(nbuckets * self.stack_cap, np.int32)  # untouched pages cost nothing
+            self.counts = np.zeros(nbuckets, np.int64)
+        return self.stack, self.counts, self.stack_cap
 
     def head(self, nbuckets: int) -> np.ndarray:
         h = self.heads.get(nbuckets)
@@ -266,10 +279,22 @@ class FrontierFinder:
                 dearest = ds * planner.mpc * (1.0 + weight) * SQRT2
                 nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
                 # dearest / cheapest step cost (cost_grid: 1 to 1 + weight per meter), a little slack for float32
-                relax_q, relax_n = work.relax((1.0 + weight) * COST_RATIO_SLACK)
-                settled, work.n_touched, done = kern.sweep_targets(
-                    step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.parent, work.closed,
-                    work.touched, work.head(nbuckets), work.nxt, work.prv, work.via, relax_q, relax_n)
+                if ds == 1:  # the parent tree is kept: path_to() traces the exact path back
+                    relax_q, relax_n = work.relax((1.0 + weight) * COST_RATIO_SLACK)
+                    settled, work.n_touched, done = kern.sweep_targets(
+                        step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.parent,
+                        work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv, work.via, relax_q, relax_n)
+                else:  # costs only: path_to() plans the chosen target's exact A* path
+                    grow = False
+                    while True:
+                        stack, counts, cap = work.buckets(nbuckets, grow)
+                        settled, work.n_touched, done = kern.sweep_target_costs(
+                            step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.closed,
+                            work.touched, stack, counts, cap)
+                        if settled >= 0:
+                            break
+                        work.reset()  # a bucket overflowed: sweep again with room for twice as many
+                        grow = True
                 if done != len(targets):
                     raise RuntimeError("frontier sweep did not reach a target of the start's component")
                 result.work, result.sweep_id, result.reachable_cells = work, work.sweeps, settled

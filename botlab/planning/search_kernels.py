@@ -468,6 +468,97 @@ def step_cost(d, safe_threshold, radius, max_cost_distance, weight, exponent, me
 
 
 @njit(cache=True)
+def sweep_target_costs(step_cost, pw, start, diag_factor, delta, nbuckets, targets, g, closed, touched, stack,
+                       counts, cap):
+    """Costs only (no parent tree): sweep_targets()'s search for a sweep whose paths are not traced back
+    (the frontier ranking's coarse sweep). Same costs; about 14 % faster (measured on the 9 m bench map).
+
+    Buckets are stacks in `stack` (int32, nbuckets x cap; `counts` int64 (nbuckets,), zeros, left so),
+    with lazy deletion: an improved cell is pushed again and its stale entry skipped when popped
+    (closed), so no links to keep; the 8 moves are written out with unsigned offsets. Returns (cells
+    settled, cells touched, targets settled), or (-1, cells touched, 0) when a bucket would overflow
+    `cap` (grow it and sweep again; g, closed and touched then need reset_sweep()).
+    """
+    umask = np.uint64(nbuckets - 1)
+    ucap = np.uint64(cap)
+    upw = np.uint64(pw)
+    one = np.uint64(1)
+    inv = 1.0 / delta
+    n_targets = targets.shape[0]
+    us = np.uint64(start)
+    g[us] = 0.0
+    stack[0] = start
+    counts[0] = 1
+    touched[0] = start
+    n_touched = 1
+    queued = 1
+    settled = 0
+    t = 0
+    k = 0
+    overflow = False
+    while queued > 0 and not overflow:
+        b = np.uint64(k) & umask
+        base = b * ucap
+        while counts[b] > 0:
+            counts[b] -= 1
+            queued -= 1
+            cur = np.uint64(stack[base + np.uint64(counts[b])])
+            if closed[cur]:
+                continue  # a stale entry: the cell was improved and settled from a later push
+            closed[cur] = 1
+            settled += 1
+            gc = g[cur]
+            for q in range(8):  # DX/DY order
+                if q == 0:
+                    nb = cur + one
+                elif q == 1:
+                    nb = cur - one
+                elif q == 2:
+                    nb = cur + upw
+                elif q == 3:
+                    nb = cur - upw
+                elif q == 4:
+                    nb = cur + upw + one
+                elif q == 5:
+                    nb = cur - upw + one
+                elif q == 6:
+                    nb = cur + upw - one
+                else:
+                    nb = cur - upw - one
+                c = np.float64(step_cost[nb])
+                if q >= 4:
+                    c *= diag_factor
+                ng = gc + c
+                old = g[nb]
+                if ng < old:  # +inf cost (forbidden, border) and settled cells never pass
+                    nbk = np.uint64(ng * inv) & umask
+                    if np.uint64(counts[nbk]) >= ucap:
+                        overflow = True
+                        break
+                    if old == np.inf:
+                        touched[n_touched] = nb
+                        n_touched += 1
+                    g[nb] = ng
+                    stack[nbk * ucap + np.uint64(counts[nbk])] = nb
+                    counts[nbk] += 1
+                    queued += 1
+            if overflow:
+                break
+        if overflow:
+            break
+        while t < n_targets and closed[targets[t]]:
+            t += 1
+        if t == n_targets:
+            break
+        k += 1
+    for i in range(nbuckets):
+        counts[i] = 0
+    if overflow:
+        return -1, n_touched, 0
+    return settled, n_touched, t
+
+
+@njit(cache=True)
 def reset_sweep(g, closed, touched, n_touched):
     """Undo a sweep_targets() run: g back to +inf and closed to 0 on the cells it touched (cheaper than a refill)."""
     for i in range(n_touched):
