@@ -216,12 +216,17 @@ def _sweep_work(planner):
             np.full(8, -1, np.int64), np.empty(n, np.int32), np.empty(n, np.int32), np.empty(n, np.uint8))
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_target_sweep_matches_reference_and_stops_early(seed):
+def sweep_case(seed):
+    """(grid, planner, reference costs from cell (20, 20), padded start index) for the sweep tests."""
     grid = partly_known_grid(seed)
     planner = Planner(grid, PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4, obstacle_cost_weight=2.0))
     ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
-    start = planner.padded_index(20, 20)
+    return grid, planner, ref, planner.padded_index(20, 20)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_target_sweep_matches_reference_and_stops_early(seed):
+    grid, planner, ref, start = sweep_case(seed)
     g, parent, closed, touched, head, nxt, prv, via = _sweep_work(planner)
     relax = kern.relax_tables(3.0 * 1.000001, SQRT2)  # cost ratio 1 + weight 2
     # an unreachable target (the border): the sweep runs to the end, as the full sweep
@@ -254,10 +259,7 @@ def test_target_sweep_matches_reference_and_stops_early(seed):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_cost_only_sweep_matches_reference_stops_early_and_reports_a_full_bucket(seed):
-    grid = partly_known_grid(seed)
-    planner = Planner(grid, PlannerParams(robot_radius=0.05, max_distance_with_cost=0.4, obstacle_cost_weight=2.0))
-    ref = reference_sweep(planner.cost_flat.reshape(grid.height, grid.width), (20, 20))
-    start = planner.padded_index(20, 20)
+    grid, planner, ref, start = sweep_case(seed)
     n = len(planner.cost_padded)
     g, closed, touched = np.full(n, np.inf), np.zeros(n, np.uint8), np.empty(n, np.int32)
     counts = np.zeros(8, np.int64)
