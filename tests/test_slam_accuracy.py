@@ -86,7 +86,7 @@ def test_full_slam_beats_staff_on_drive_square():
     fresh = LikelihoodField(core.params)
     fresh.rebuild(core.grid)
     assert core.field.partial_rebuilds > 100
-    np.testing.assert_allclose(core.field.table, fresh.table, atol=1e-5)
+    assert core.field.table is None and fresh.table is None  # the sub-cell model scores without a table
     np.testing.assert_array_equal(core.field.nearest, fresh.nearest)  # the sub-cell model's nearest-cell labels
 
 

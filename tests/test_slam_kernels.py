@@ -126,7 +126,7 @@ def ref_table(cells, res, sigma, dmax, thr):
 
 
 def test_likelihood_table_matches_brute_force_and_incremental_update():
-    p = SlamParams(sensor_sigma=0.05, sensor_max_distance=0.2)
+    p = SlamParams(sensor_sigma=0.05, sensor_max_distance=0.2, subcell_likelihood=False)  # the cell-centre model
     rng = np.random.default_rng(3)
     cells = np.where(rng.random((30, 36)) < 0.03, 50, -20).astype(np.int8)
     grid = OccupancyGrid(cells.copy(), -0.9, -0.75, 0.05)

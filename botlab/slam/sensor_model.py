@@ -34,6 +34,9 @@ from botlab.slam.sensor_kernels import (
 class LikelihoodField:
     def __init__(self, params: SlamParams):
         self.params = params
+        self.shape: tuple[int, int] | None = None  # the grid the field was built for (None: no map yet)
+        # log-likelihood per cell, for the cell-centre model only (the sub-cell model scores from `nearest` and
+        # the wall pieces, so it keeps no table: an exact distance transform per scan saved)
         self.table: np.ndarray | None = None
         self.origin_x = 0.0
         self.origin_y = 0.0
@@ -71,13 +74,15 @@ class LikelihoodField:
         self.origin_y = float(grid.origin_y)
         self.meters_per_cell = float(grid.meters_per_cell)
         occupied = grid.cells > self.params.occupied_threshold
-        if not occupied.any():
+        self.shape = grid.cells.shape
+        if self.params.subcell_likelihood:
+            self.table = None
+            self._reset_hits(grid.cells.shape)
+            self.nearest = self._labels(occupied, 0, 0, grid.cells.shape[1])
+        elif not occupied.any():
             self.table = np.full(grid.cells.shape, self.floor_ll, dtype=np.float32)
         else:
             self.table = self._ll(self._distances(occupied)).astype(np.float32)
-        if self.params.subcell_likelihood:
-            self._reset_hits(grid.cells.shape)
-            self.nearest = self._labels(occupied, 0, 0, grid.cells.shape[1])
         self.full_rebuilds += 1
 
     def _reset_hits(self, shape) -> None:
@@ -142,7 +147,7 @@ class LikelihoodField:
 
     def update(self, grid, box) -> None:
         """Recompute the table around box (minx, miny, maxx, maxy) of cells whose occupancy flipped."""
-        if self.table is None or self.table.shape != grid.cells.shape:
+        if self.shape != grid.cells.shape:
             self.rebuild(grid)
             return
         minx, miny, maxx, maxy = (int(v) for v in box)
@@ -153,24 +158,19 @@ class LikelihoodField:
         ax0, ay0 = max(minx - 2 * r, 0), max(miny - 2 * r, 0)
         ax1, ay1 = min(maxx + 2 * r + 1, w), min(maxy + 2 * r + 1, h)
         occupied = grid.cells[ay0:ay1, ax0:ax1] > self.params.occupied_threshold
-        if occupied.any():
-            ll = self._ll(self._distances(occupied))
-        else:
-            ll = np.full(occupied.shape, self.floor_ll)
         bx0, by0 = max(minx - r, 0), max(miny - r, 0)
         bx1, by1 = min(maxx + r + 1, w), min(maxy + r + 1, h)
-        self.table[by0:by1, bx0:bx1] = ll[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
         if self.params.subcell_likelihood:
-            if self.nearest is None or self.nearest.shape != grid.cells.shape:
-                self.rebuild(grid)
-                return
             lab = self._labels(occupied, ax0, ay0, w)
             self.nearest[by0:by1, bx0:bx1] = lab[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
+        else:
+            ll = self._ll(self._distances(occupied)) if occupied.any() else np.full(occupied.shape, self.floor_ll)
+            self.table[by0:by1, bx0:bx1] = ll[by0 - ay0 : by1 - ay0, bx0 - ax0 : bx1 - ax0]
         self.partial_rebuilds += 1
 
     def score(self, x, y, theta, ex, ey, out=None) -> np.ndarray:
         """Sum of per-ray log-likelihoods for each particle (ex, ey: ray end points, scan-pose frame)."""
-        if self.table is None:
+        if self.shape is None:
             raise RuntimeError("likelihood field has no map yet")
         if out is None:
             out = np.empty(x.size, dtype=np.float64)
