@@ -220,3 +220,28 @@ def test_a_truncated_log_is_evaluated_up_to_the_damage_with_a_note(tmp_path):
     r = evaluate_log(cut)
     assert r.errors.count > 10 and any("broken" in n for n in r.notes)
     assert "note: the log is broken" in r.describe()
+
+
+def test_one_clock_holds_through_a_few_late_deliveries_but_not_a_robot_clock():
+    """botlab's own logs: message utimes and logger timestamps are one clock, even when a busy machine delivers
+    some messages late (a live `botlab launch sim` recording: 5 % of scans 24-106 ms late, median 3.8 ms).
+    A robot's log: scans at least 53 ms late (median 132-162 ms on the 2017 logs)."""
+    from botlab.evaluation.rms import one_clock
+
+    rng = np.random.default_rng(0)
+    t = np.arange(1000, dtype=np.int64) * 20_000
+
+    def track(lag):
+        return PoseTrack("TRUE_POSE", t + lag, t, np.zeros((t.size, 3)))
+
+    def scans(lag):
+        s = t[::10]
+        return ScanTimes(s + lag[::10], s, s - 100_000, s)
+
+    small = rng.integers(0, 5_000, t.size)
+    tail = small.copy()
+    tail[rng.random(t.size) < 0.08] = 60_000  # 8 % delivered 60 ms late
+    assert one_clock(track(small), scans(small))
+    assert one_clock(track(tail), scans(tail))
+    robot = 50_000 + rng.integers(0, 400_000, t.size)
+    assert not one_clock(track(small), scans(robot))

@@ -39,8 +39,10 @@ SEARCH_COARSE_STEP_US = 5_000
 SEARCH_FINE_STEP_US = 500
 
 # A log whose ground truth and scans are stamped within this of their logger timestamps
-# (95th percentile) has one clock for everything: botlab's own simulator logs. There
-# `--clock auto` compares on message utimes, with no shift.
+# (median) has one clock for everything: botlab's own simulator logs. There `--clock auto`
+# compares on message utimes, with no shift. The median, not a high percentile: on a busy
+# machine a live `botlab launch sim` recording delivered 5 % of its scans 24-106 ms late
+# (median 3.8 ms), while the robot logs' scans are never under 53 ms late (median 132-162 ms).
 ONE_CLOCK_TOLERANCE_US = 20_000
 
 REFERENCE_SUFFIX = "_REFERENCE"  # what replay renames a log's own SLAM channels to
@@ -164,7 +166,7 @@ def one_clock(reference: PoseTrack, scans: ScanTimes | None) -> bool:
     if scans is None or scans.size == 0 or reference.size == 0:
         return False
     lags = (reference.event_times - reference.utimes, scans.event_times - scans.last_ray)
-    return all(float(np.percentile(np.abs(lag), 95)) < ONE_CLOCK_TOLERANCE_US for lag in lags)
+    return all(float(np.median(np.abs(lag))) < ONE_CLOCK_TOLERANCE_US for lag in lags)
 
 
 def evaluate_tracks(
