@@ -30,8 +30,31 @@ def from_dict(cls: type[T], values: dict[str, Any], where: str = "") -> T:
         if dataclasses.is_dataclass(current) and isinstance(value, dict):
             kwargs[key] = from_dict(type(current), value, f"{where}{key}.")
         else:
-            kwargs[key] = value
+            kwargs[key] = _checked(value, current, f"{where}{key}")
     return cls(**kwargs)
+
+
+def _checked(value: Any, default: Any, name: str) -> Any:
+    """value, if it has the default's kind (an int serves for a float); a clear error otherwise, so that a
+    wrong type in a file stops at loading, not as a traceback deep inside the node that reads it."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+        kind = "true or false"
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+        kind = "an integer"
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        kind = "a number"
+        value = float(value) if ok else value
+    elif isinstance(default, str):
+        ok = isinstance(value, str)
+        kind = "a string"
+    else:
+        return value  # None defaults, tuples, enums: the dataclass validates them
+    if not ok:
+        raise BotlabError(f"parameter {name} must be {kind}, not {value!r}")
+    return value
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:

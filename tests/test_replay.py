@@ -276,3 +276,25 @@ def test_offline_runs_score_in_parallel_from_fewer_particles_unless_configured(t
                    progress=False, write_png=False, say=lambda s: None)
         out.append(np.asarray(r.scan_poses))
     np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-9)
+
+
+def test_a_config_value_of_the_wrong_kind_is_a_clear_error(tmp_path, capsys):
+    """A string for an integer used to pass loading and crash in SlamParams.validate with a traceback."""
+    from botlab.config import load_section
+    from botlab.errors import BotlabError
+
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('[slam]\nnum_particles = "many"\n')
+    with pytest.raises(BotlabError, match=r"\[slam\] num_particles must be an integer, not 'many'"):
+        load_section(SlamParams, cfg, "slam")
+    log = tmp_path / "in.log"
+    write_log(log)
+    assert cli_main(["replay", str(log), "-o", str(tmp_path / "out.log"), "--config", str(cfg)]) == 2
+    assert "num_particles must be an integer" in capsys.readouterr().err
+    for text, field, value in (("sensor_sigma = 1", "sensor_sigma", 1.0), ("subcell_likelihood = false",
+                                                                           "subcell_likelihood", False)):
+        cfg.write_text(f"[slam]\n{text}\n")
+        assert getattr(load_section(SlamParams, cfg, "slam"), field) == value  # an int serves for a float
+    cfg.write_text("[slam]\nsubcell_likelihood = 1\n")
+    with pytest.raises(BotlabError, match="must be true or false"):
+        load_section(SlamParams, cfg, "slam")

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from botlab.config import load_section, load_toml, override
+from botlab.config import from_dict, load_toml, override
 from botlab.errors import BotlabError
 
 
@@ -20,11 +20,15 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
     from botlab.slam.node import SlamNodeParams, parse_mode
     from botlab.slam.params import SlamMode, SlamParams
 
-    params = override(load_section(SlamParams, args.config, "slam"), num_particles=args.particles)
+    config = load_toml(args.config) if args.config else {}
+    table = config.get("slam", {})
+    table = table if isinstance(table, dict) else {}
+    params = override(from_dict(SlamParams, table, "[slam] "), num_particles=args.particles)
     if offline:
-        table = load_toml(args.config).get("slam", {}) if args.config else {}
-        params = slam_params.offline(params, set(table) if isinstance(table, dict) else set())
-    node_params = override(load_section(SlamNodeParams, args.config, "slam_node"), lidar_direction=args.lidar_direction)
+        params = slam_params.offline(params, set(table))  # unless the config set parallel_min_work itself
+    node_table = config.get("slam_node", {})
+    node_params = override(from_dict(SlamNodeParams, node_table if isinstance(node_table, dict) else {}, "[slam_node] "),
+                           lidar_direction=args.lidar_direction)
     if args.global_localization:
         node_params = dataclasses.replace(node_params, global_localization=True)
     try:
