@@ -31,6 +31,13 @@ COMMANDS = {
     "explore": "explore",
     "launch": "launch",
     "bench": "bench",
+    "vision": "vision",
+    "teleop": "teleop",
+    "gui": "gui",
+    "lidar": "lidar",
+    "spy": "spy",
+    "convert": "convert",
+    "eval": "eval",
 }
 
 

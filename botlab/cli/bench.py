@@ -9,14 +9,31 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 
-BENCHES = {
+_ALL_BENCHES = {
     "slam": ("botlab.slam.bench", "SLAM update time vs particle count, mapping, replay speed, start-up"),
     "plan": ("botlab.planning.bench", "A* time per map against pyastar2d on the same cost grid; frontiers"),
     "control": ("botlab.control.bench", "cost of one controller update"),
     "logs": ("botlab.logs.bench", "log reading/decoding and .map I/O speed"),
     "sim": ("botlab.sim.bench", "simulator speed vs real time, raycast and clearance rates"),
+    "vision": ("botlab.bench.vision", "AprilTag detection: recall, corner error and time against the usual detectors"),
+    "gui": ("botlab.bench.gui", "web GUI: frames per second, latency, socket bytes"),
+    "export": ("botlab.bench.export", "log export speed (MCAP, TUM)"),
+    "datasets": ("botlab.bench.datasets", "SLAM on real-world datasets: relations metric and replay speed"),
+    "eval": ("botlab.bench.eval", "batch evaluation: jobs per hour per core, local pool against Ray"),
 }
+
+
+def _exists(module_name: str) -> bool:
+    try:
+        return importlib.util.find_spec(module_name) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+# Only the benchmarks whose module is built.
+BENCHES = {name: entry for name, entry in _ALL_BENCHES.items() if _exists(entry[0])}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
