@@ -18,10 +18,11 @@ from firmware_bridge.params import OdometryParams, RobotGeometry
 #: The F22 MBot of ../shared/data/odometry_logs (fitted, see fit_constants): 20-count encoders on
 #: the 78:1 gearbox (1560 ticks per wheel turn), 80 mm wheels, 155 mm wheel base.
 F22_GEOMETRY = RobotGeometry(ticks_per_rev=1560.0, wheel_radius=0.04, wheel_base=0.155)
-#: Its gyrodometry rule, read off the logs: the fused IMU yaw replaces the encoders' heading change
-#: whenever they differ by more than 10 % of the yaw change, while a wheel turns.
+#: Its firmware's gyrodometry rule: the fused IMU yaw change (tb[2] - last tb[2], not wrapped, as the
+#: F22 Pico firmware computes it) replaces the encoders' heading change whenever they differ by more
+#: than 10 % of the yaw change (threshold read off the logs), while a wheel turns.
 F22_ODOMETRY = OdometryParams(gyrodometry=True, gyro_threshold_rad_s=0.0, gyro_relative_threshold=0.1,
-                              gyro_only_when_moving=True, gyro_source="yaw")
+                              gyro_only_when_moving=True, gyro_source="yaw", gyro_yaw_unwrapped=True)
 
 
 @dataclass
@@ -88,8 +89,9 @@ def recompute(log: LogOdometry, geometry: RobotGeometry, params: OdometryParams)
     from firmware_bridge.odometry_kernels import integrate_odometry
 
     mpt = geometry.meters_per_tick
-    dyaw = np.diff(log.yaw)
-    dyaw = (dyaw + math.pi) % (2 * math.pi) - math.pi  # NaN stays NaN: no gyro that step
+    dyaw = np.diff(log.yaw)  # NaN stays NaN: no gyro that step
+    if not params.gyro_yaw_unwrapped:
+        dyaw = (dyaw + math.pi) % (2 * math.pi) - math.pi
     if params.gyro_source != "yaw":
         dyaw[:] = math.nan  # the logs carry no usable gyro rates (all zero), only the fused yaw
     dt = np.diff(log.utime) * 1e-6

@@ -242,7 +242,10 @@ class BridgeNode(Node):
             if not before:
                 return math.nan
             prev, self._yaw_ref = self._yaw_ref, before[-1]
-            return math.nan if prev is None else wrap_angle(before[-1] - prev)
+            if prev is None:
+                return math.nan
+            change = before[-1] - prev
+            return change if self.params.odometry.gyro_yaw_unwrapped else wrap_angle(change)
         rates = [g for u, g, _ in imu if (t_prev is None or u > t_prev) and u <= t]
         return math.nan if not rates else sum(rates) / len(rates) * dt
 

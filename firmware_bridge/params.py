@@ -80,8 +80,13 @@ class OdometryParams:
     step; "yaw" differences the IMU's fused yaw angle (angles_rpy[2]).
     The F22 MBot that recorded ../shared/data/odometry_logs used a purely relative
     rule (absolute 0, relative 0.1, yaw source, only while a wheel turns): see
-    tests/test_odometry_logs.py. gyro_only_when_moving keeps a parked robot's heading
+    tests/test_odometry.py. gyro_only_when_moving keeps a parked robot's heading
     from integrating gyro bias.
+    gyro_yaw_unwrapped: the F22 firmware differences the fused yaw as it comes
+    (``tb[2] - last_tb2``), without wrapping at +-pi. A step across the seam then
+    reads as a ~2 pi turn: the rule takes it, the heading comes out right once
+    clamped, but the step's mid heading is off by pi and its distance is integrated
+    backwards. True reproduces that robot; False (default) wraps the difference.
     """
 
     gyrodometry: bool = True
@@ -89,6 +94,7 @@ class OdometryParams:
     gyro_relative_threshold: float = 0.0
     gyro_only_when_moving: bool = True
     gyro_source: str = "rate"
+    gyro_yaw_unwrapped: bool = False
 
 
 @dataclass

@@ -149,3 +149,47 @@ def test_recomputed_odometry_reproduces_each_logs_own_odometry(capsys):
                   f"      {1e3 * c.max_heading_error:7.2f} / {1e3 * c.final_heading_error:5.2f}"
                   f"            {c.gyro_steps:4d}/{c.steps:4d}  | {1e3 * p.max_position_error:6.1f}, "
                   f"{1e3 * p.max_heading_error:6.1f}")
+
+
+# ------------------------------------------------------------------ the F22 firmware's rule (issue 13)
+
+def _seam_log(yaw_before: float, yaw_after: float) -> "LogOdometry":
+    """Two encoder steps driving 50 ticks a wheel, the IMU yaw crossing the +-pi seam in the second."""
+    from firmware_bridge.log_odometry import LogOdometry
+
+    nan3 = (math.nan,) * 3
+    return LogOdometry(utime=np.array([0, 20000, 40000]), delta_left=np.array([0.0, 50.0, 60.0]),
+                       delta_right=np.array([0.0, 50.0, 40.0]), yaw=np.array([yaw_before, yaw_before, yaw_after]),
+                       robot_pose=np.array([(0.0, 0.0, math.pi - 0.01), nan3, nan3]))
+
+
+def test_f22_rule_takes_the_unwrapped_yaw_change_across_the_seam():
+    """The firmware differences tb[2] as it comes: across +-pi the change reads ~ -2 pi, the rule takes it,
+    and the step's mid heading is off by pi, so its distance goes backwards. Wrapped, it goes forwards."""
+    log = _seam_log(math.pi - 0.01, -math.pi + 0.01)
+    firmware, n_fw = recompute(log, F22_GEOMETRY, F22_ODOMETRY)
+    from dataclasses import replace
+    wrapped, n_wr = recompute(log, F22_GEOMETRY, replace(F22_ODOMETRY, gyro_yaw_unwrapped=False))
+    # The heading ends the same either way (the yaw), once clamped to (-pi, pi].
+    assert math.cos(firmware[-1, 2] - (-math.pi + 0.01)) == pytest.approx(1.0)
+    assert math.cos(wrapped[-1, 2] - (-math.pi + 0.01)) == pytest.approx(1.0)
+    assert n_fw == n_wr == 1
+    step_fw = firmware[2, 0] - firmware[1, 0]
+    step_wr = wrapped[2, 0] - wrapped[1, 0]
+    assert step_wr < 0 < step_fw  # heading ~pi: forward is -x; the firmware's mid heading is ~0
+    assert abs(step_fw) == pytest.approx(abs(step_wr), rel=1e-3)
+    assert OdometryParams().gyro_yaw_unwrapped is False  # botlab's own default stays the wrapped rule
+
+
+def test_f22_rule_reproduces_the_four_logs_within_5_mm_and_5_mrad():
+    """Issue 13 finding 4: the robot's rule (constants F22_GEOMETRY, F22_ODOMETRY) within 5 mm / 5 mrad
+    of each log's own ODOMETRY. On main (33cd883) drive_square_one_loop was 5.90 mm off: where the
+    yaw crosses +-pi, the robot integrated the step along the unwrapped (pi-off) mid heading."""
+    paths = _logs()
+    if not paths:
+        pytest.skip("../shared/data/odometry_logs absent")
+    for path in paths:
+        log = read_log_odometry(path)
+        c = compare(log, *recompute(log, F22_GEOMETRY, F22_ODOMETRY))
+        assert c.max_position_error < 0.005, (path, c)
+        assert c.max_heading_error < 0.005, (path, c)

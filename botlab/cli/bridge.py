@@ -123,21 +123,28 @@ def _odometry_from_logs(paths) -> int:
     import math
 
     from firmware_bridge.log_odometry import F22_GEOMETRY, F22_ODOMETRY, compare, fit_constants, read_log_odometry, recompute
+    from dataclasses import replace
+
     from firmware_bridge.params import OdometryParams, RobotGeometry
 
+    wrapped = replace(F22_ODOMETRY, gyro_yaw_unwrapped=False)  # botlab's own rule on the same constants
     print(f"{'log':28s} {'m/tick':>10s} {'base m':>7s} {'path m':>7s} {'pos err mm':>11s} {'head err mrad':>13s} "
+          f"{'| yaw wrapped: mm':>17s} {'mrad':>6s} "
           f"{'| Classic consts: mm':>20s} {'mrad':>6s} {'| no gyro: mm':>14s} {'mrad':>6s}")
     for path in paths:
         log = read_log_odometry(path)
         mpt, base = fit_constants(log)
         c = compare(log, *recompute(log, F22_GEOMETRY, F22_ODOMETRY))
+        w = compare(log, *recompute(log, F22_GEOMETRY, wrapped))
         k = compare(log, *recompute(log, RobotGeometry(), F22_ODOMETRY))
         n = compare(log, *recompute(log, F22_GEOMETRY, OdometryParams(gyrodometry=False)))
         fit = f"{mpt:10.4e} {base:7.4f}" if not math.isnan(mpt) else f"{'-':>10s} {'-':>7s}"
         print(f"{os.path.basename(str(path)):28s} {fit} {c.path_length:7.2f} {1e3 * c.max_position_error:11.2f} "
-              f"{1e3 * c.max_heading_error:13.2f} {1e3 * k.max_position_error:20.1f} {1e3 * k.max_heading_error:6.1f} "
+              f"{1e3 * c.max_heading_error:13.2f} {1e3 * w.max_position_error:17.2f} {1e3 * w.max_heading_error:6.2f} "
+              f"{1e3 * k.max_position_error:20.1f} {1e3 * k.max_heading_error:6.1f} "
               f"{1e3 * n.max_position_error:14.1f} {1e3 * n.max_heading_error:6.1f}")
     print(f"constants used: {F22_GEOMETRY.ticks_per_rev:g} ticks/turn, wheel radius {F22_GEOMETRY.wheel_radius} m, "
           f"wheel base {F22_GEOMETRY.wheel_base} m; gyrodometry: IMU yaw when |yaw - encoders| > "
-          f"{F22_ODOMETRY.gyro_relative_threshold:g} x |yaw| while a wheel turns")
+          f"{F22_ODOMETRY.gyro_relative_threshold:g} x |yaw| while a wheel turns, the yaw change not wrapped at "
+          f"+-pi (the F22 firmware's rule; 'yaw wrapped': botlab's)")
     return 0
