@@ -2,7 +2,11 @@
 
 Cost of a path: its length in meters, where each meter travelled inside a cell closer
 than `max_distance_with_cost` to an obstacle costs 1 + weight * ((max - d) / (max - r)) ** exponent
-(r the robot radius). Cells within the robot radius are forbidden. The optimal cell
+(r the robot radius). Cells within the robot radius are forbidden. A start the original harness calls safe
+(botlab.planning.safety: its radius test in its own float arithmetic, which passes a
+start exactly at the radius) is searched from as it is, as the original planner does
+with its start; a start inside the robot radius is not refused: the path first leaves
+to the nearest safe cell within `escape_radius`, and says so. The optimal cell
 path is pruned by line-of-sight shortcuts that stay safe and keep the clearance of the
 path they replace, so way-points do not cluster; each pose heads along the path.
 """
@@ -17,9 +21,12 @@ import numpy as np
 from botlab.planning import search_kernels as kern
 from botlab.planning.distances import DistanceGrid
 from botlab.planning.params import PlannerParams
+from botlab.planning.safety import counted_offset, recovered_square
 
 SQRT2 = math.sqrt(2.0)
-SAFETY_EPS = 1e-6  # meters: distances are float32, radii are decimal; d <= r + eps is unsafe
+SAFETY_EPS = 1e-6  # meters: distances are float32, radii are decimal; d <= r + eps is unsafe (the original planner's
+# float test `distance > minDistanceToObstacle` forbids a cell exactly at the radius, which keeps the 3-cell gap of
+# the shared `narrow` map closed for a 0.1 m robot)
 
 # no-path reasons
 START_OUTSIDE = "start is outside the map"
@@ -28,6 +35,7 @@ START_BLOCKED = "start is blocked (within the robot radius of an obstacle, or no
 GOAL_BLOCKED = "goal is blocked (within the robot radius of an obstacle, or not known free)"
 UNREACHABLE = "goal is unreachable from the start"
 NOT_FINITE = "start or goal is not a finite position"
+NO_ESCAPE = "start is blocked (within the robot radius of an obstacle) and no safe cell is within the escape radius"
 
 
 @dataclass(eq=False)
@@ -40,6 +48,14 @@ class PlanResult:
     cost: float = math.inf
     cells: np.ndarray = field(default_factory=lambda: np.empty((0, 2), np.int64))
     expanded: int = 0
+    escape: tuple[float, float] | None = None
+    """When the start was inside the robot radius: the safe cell centre the path leaves to first (its second
+    pose); `cost` and `cells` are of the path from there."""
+    note: str = ""
+
+    @property
+    def escaped(self) -> bool:
+        return self.escape is not None
 
     def __bool__(self) -> bool:
         return self.ok
@@ -284,11 +300,20 @@ class Planner:
             return PlanResult(False, start_pose, START_OUTSIDE)
         if not self.dgrid.in_bounds(gcx, gcy):
             return PlanResult(False, start_pose, GOAL_OUTSIDE)
-        if not self.is_safe_cell(scx, scy):
-            return PlanResult(False, start_pose, START_BLOCKED)
         if not self.is_safe_cell(gcx, gcy):
             return PlanResult(False, start_pose, GOAL_BLOCKED)
-        if self.region_flat[scy * self.width + scx] != self.region_flat[gcy * self.width + gcx]:
+        goal_region = self.region_flat[gcy * self.width + gcx]
+        escape = None
+        if not self.is_safe_cell(scx, scy) and not self._root_start_ok(scx, scy, goal_region):
+            # only a known-free start that is too near an obstacle escapes; one in a wall or the unknown is refused
+            may_escape = self.params.escape_radius > 0 and self.dist_flat[scy * self.width + scx] > 0.0
+            escape = self.nearest_safe_cell(scx, scy, self.params.escape_radius, goal_region) if may_escape else None
+            if escape is None:
+                if may_escape and self.nearest_safe_cell(scx, scy, self.params.escape_radius) is not None:
+                    return PlanResult(False, start_pose, UNREACHABLE)
+                return PlanResult(False, start_pose, NO_ESCAPE if may_escape else START_BLOCKED)
+            scx, scy = escape
+        elif self.region_flat[scy * self.width + scx] not in (0, goal_region):
             return PlanResult(False, start_pose, UNREACHABLE)
         w = self._work
         goal = self.padded_index(gcx, gcy)
@@ -297,8 +322,58 @@ class Planner:
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
         cells = kern.trace_back(w.parent, goal, self.pw)
-        return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
-                          float(cost), cells, expanded)
+        if escape is None:
+            return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
+                              float(cost), cells, expanded)
+        ex, ey = (float(v) for v in self.dgrid.cell_to_world(*escape))
+        poses = self.poses_from_cells(cells, (ex, ey), (gx, gy), goal_theta, prune)
+        poses = with_headings(np.vstack([[sx, sy], poses[:, :2]]), goal_theta)
+        note = (f"start ({sx:.3f}, {sy:.3f}) is within the robot radius of an obstacle: the path first leaves to "
+                f"the nearest safe cell ({ex:.3f}, {ey:.3f}), {math.hypot(ex - sx, ey - sy):.3f} m away")
+        return PlanResult(True, poses, "", float(cost), cells, expanded, escape=(ex, ey), note=note)
+
+    def start_safe_by_original(self, cx: int, cy: int) -> bool:
+        """The original harness's is_safe_cell on the start: known free, and no occupied cell counted within the
+        robot radius in its float arithmetic (an obstacle exactly at the radius is not counted)."""
+        d = float(self.dist_flat[cy * self.width + cx])
+        if not d > 0.0:
+            return False
+        if math.isinf(d):
+            return True
+        return not counted_offset(recovered_square(d, self.mpc), self.params.robot_radius, self.mpc)
+
+    def _root_start_ok(self, cx: int, cy: int, goal_region: int) -> bool:
+        """A start the original passes but this planner's cells forbid (exactly at the radius): searched from as
+        the root, as the original planner never tests its start, when a neighbour lies in the goal's region."""
+        if not self.start_safe_by_original(cx, cy):
+            return False
+        for dx, dy in zip(kern.DX, kern.DY):
+            nx, ny = cx + int(dx), cy + int(dy)
+            if self.is_safe_cell(nx, ny) and self.region_flat[ny * self.width + nx] == goal_region:
+                return True
+        return False
+
+    def nearest_safe_cell(self, cx: int, cy: int, radius: float, region: int | None = None) -> tuple[int, int] | None:
+        """The safe cell whose centre is nearest cell (cx, cy)'s, within `radius` (m), reached by a straight line
+        that crosses no occupied or unknown cell (never through a thin wall); None when there is none (also
+        when cell (cx, cy) itself is occupied or unknown). `region`: only cells of that safe region."""
+        r = int(math.ceil(radius / self.mpc))
+        x0, y0 = max(0, cx - r), max(0, cy - r)
+        x1, y1 = min(self.width, cx + r + 1), min(self.height, cy + r + 1)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        box = self.cost_padded.reshape(self.height + 2, self.pw)[y0 + 1:y1 + 1, x0 + 1:x1 + 1]
+        ys, xs = np.nonzero(np.isfinite(box))
+        xs, ys = xs + x0, ys + y0
+        d2 = (xs - cx) ** 2 + (ys - cy) ** 2
+        for i in np.argsort(d2, kind="stable"):
+            if d2[i] * self.mpc * self.mpc > radius * radius:
+                break
+            if region is not None and self.region_flat[ys[i] * self.width + xs[i]] != region:
+                continue
+            if kern.line_min_distance(self.dist_flat, self.width, cx, cy, int(xs[i]), int(ys[i])) > 0.0:
+                return int(xs[i]), int(ys[i])
+        return None
 
     def poses_from_cells(self, cells: np.ndarray, start_xy, goal_xy, goal_theta=None, prune: bool = True) -> np.ndarray:
         """Way-points (pruned cell centres, the exact start and goal at the ends) with headings along the path."""

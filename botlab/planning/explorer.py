@@ -358,17 +358,7 @@ class ExplorerNode(Node):
         cx, cy = planner.dgrid.world_to_cell(*self.pose[:2])
         if planner.is_safe_cell(cx, cy):
             return cx, cy
-        r = int(math.ceil(self.params.escape_radius / planner.mpc))
-        x0, y0 = max(0, cx - r), max(0, cy - r)
-        x1, y1 = min(planner.width, cx + r + 1), min(planner.height, cy + r + 1)
-        if x1 <= x0 or y1 <= y0:
-            return None
-        safe = planner.safe[y0:y1, x0:x1]
-        ys, xs = np.nonzero(safe)
-        if not len(xs):
-            return None
-        i = int(np.argmin(np.hypot(xs + x0 - cx, ys + y0 - cy)))
-        return int(xs[i] + x0), int(ys[i] + y0)
+        return planner.nearest_safe_cell(cx, cy, self.params.escape_radius)
 
     def _plan(self, planner: Planner, goal: Goal) -> PlanResult:
         start = self._start_cell(planner)

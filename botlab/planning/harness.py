@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
 
@@ -20,6 +20,7 @@ import numpy as np
 
 from botlab.errors import BotlabError
 from botlab.planning.params import PlannerParams
+from botlab.planning.safety import counted_offset
 
 MAP_ORDER = ("empty", "filled", "narrow", "wide", "convex", "maze")
 TEST_ROBOT_RADIUS = 0.1
@@ -86,12 +87,13 @@ def read_cases(path) -> list[Case]:
 
 
 def is_safe_cell(cells: np.ndarray, cx: int, cy: int, robot_radius: float, meters_per_cell: float) -> bool:
-    """The original test's check: no cell with log-odds > 0 within robot_radius of cell (cx, cy)."""
+    """The original test's check: no cell with log-odds > 0 within robot_radius of cell (cx, cy), the radius
+    test in the original's float arithmetic (botlab.planning.safety)."""
     r = int(math.ceil(robot_radius / meters_per_cell))
     h, w = cells.shape
     for dy in range(-r, r + 1):
         for dx in range(-r, r + 1):
-            if math.sqrt(dx * dx + dy * dy) * meters_per_cell > robot_radius:
+            if not counted_offset(dx * dx + dy * dy, robot_radius, meters_per_cell):
                 continue
             x, y = cx + dx, cy + dy
             if 0 <= x < w and 0 <= y < h and cells[y, x] > 0:
@@ -127,7 +129,7 @@ def run_map(map_path, poses_path, params: PlannerParams, repeats: int = 1) -> li
     grid = load_map(map_path)
     cases = read_cases(poses_path)
     warm_up()  # JIT compile / cache load is not part of a plan's time
-    planner = Planner(grid, params)
+    planner = Planner(grid, replace(params, escape_radius=0.0))  # the original refuses a blocked start
     name = Path(map_path).stem
     out = []
     for case in cases:

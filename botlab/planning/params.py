@@ -28,6 +28,10 @@ class PlannerParams:
     """... minus this many cells (a straight line crosses cells beside a diagonal step)."""
     min_waypoint_spacing: float = 0.15
     """Way-points closer than this (m) to a neighbour are dropped when the segment replacing them is safe."""
+    escape_radius: float = 0.3
+    """A start inside the robot radius of an obstacle (after a SLAM correction, at start-up near a wall) is not
+    refused: the path first goes straight to the nearest safe cell within this distance (m), as Nav2 does, and
+    the result says so. 0 refuses such a start, as the original A* test expects."""
 
     @property
     def distance_limit(self) -> float:
