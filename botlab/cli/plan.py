@@ -63,6 +63,8 @@ def _run_one(args) -> int:
     if result.ok:
         print(f"path: {len(result.poses)} poses, cost {result.cost:.3f}, {len(result.cells)} cells, "
               f"{result.expanded} expanded")
+        if result.note:
+            print(f"note: {result.note}")
         for x, y, t in result.poses:
             print(f"  {x:9.3f} {y:9.3f} {t:8.3f}")
     else:

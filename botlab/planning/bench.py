@@ -19,6 +19,7 @@ import argparse
 import math
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -154,6 +155,56 @@ def run(args: argparse.Namespace) -> int:
     print(f"verdict: {'met: every map plan mean < 2 ms' + (', botlab at least as fast warm and cold, same optimum' if pyastar else '') if all(verdicts) else 'NOT MET on some map'}")
     _bench_frontiers(args)
     return 0 if all(verdicts) else 1
+
+
+class GeneratedCase(NamedTuple):
+    name: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    expect: str  # "path", "escape" or "refused" (with escape_radius 0)
+
+
+def _cell_centre(grid, cx: int, cy: int) -> tuple[float, float]:
+    return (grid.origin_x + (cx + 0.5) * grid.meters_per_cell, grid.origin_y + (cy + 0.5) * grid.meters_per_cell)
+
+
+def edge_gap_map(size: int = 300, gap_cells: int = 12):
+    """The worst A* case: a size x size free map at 0.05 m (origin -7.5, -7.5 like the shared maps) cut by a
+    wall 4 cells thick whose only gap, gap_cells wide, is at the map's left edge; a one-cell pillar below
+    the wall for the boundary and escape starts. Cases: start and goal on either side of the wall, far from
+    the gap; a start exactly 2 cells (0.100 m) from the pillar, which the original harness passes; a start
+    1 cell from it, inside the robot radius, which escapes."""
+    from botlab.maps.grid import OccupancyGrid
+
+    cells = np.full((size, size), -127, np.int8)
+    mid = size // 2
+    cells[mid - 2:mid + 2, gap_cells:] = 127
+    pillar = (size // 2, size // 5)
+    cells[pillar[1], pillar[0]] = 127
+    grid = OccupancyGrid(cells, -size * 0.025, -size * 0.025, 0.05)
+    far_x = size - size // 15
+    goal = _cell_centre(grid, far_x, size - size // 5)
+    cases = [GeneratedCase("edge gap", _cell_centre(grid, far_x, size // 5), goal, "path"),
+             GeneratedCase("edge gap, back", goal, _cell_centre(grid, far_x, size // 5), "path"),
+             GeneratedCase("start 2 cells from an obstacle (0.05 m cells)", _cell_centre(grid, pillar[0] + 2, pillar[1]),
+                           goal, "path"),
+             GeneratedCase("start 1 cell from an obstacle: escape", _cell_centre(grid, pillar[0] + 1, pillar[1]),
+                           goal, "escape")]
+    return grid, cases
+
+
+def fine_boundary_map(size: int = 150):
+    """The other side of the float boundary: 0.02 m cells, where 5 * 0.02f = 0.0999999978 <= 0.1, so an
+    obstacle exactly 5 cells (0.100 m) away is counted: that start is inside the radius and escapes."""
+    from botlab.maps.grid import OccupancyGrid
+
+    cells = np.full((size, size), -127, np.int8)
+    pillar = (size // 2, size // 2)
+    cells[pillar[1], pillar[0]] = 127
+    grid = OccupancyGrid(cells, 0.0, 0.0, 0.02)
+    goal = _cell_centre(grid, size - 10, size - 10)
+    return grid, [GeneratedCase("start 5 cells from an obstacle (0.02 m cells): escape",
+                                _cell_centre(grid, pillar[0] + 5, pillar[1]), goal, "escape")]
 
 
 def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: float = 0.35):
