@@ -174,11 +174,13 @@ class Planner:
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
         self.pw = self.width + 2
+        self._neighbour_offsets = kern.DY * self.pw + kern.DX
         # the cheapest step as stored (float32 of one cell at cost 1 per meter): the heuristic's scale and the
         # sweep's bucket width; exactly the stored value, so f stays constant along straight free runs (ties)
         self.min_step = float(np.float32(self.mpc))
         self._search_work = None
         self._regions = None
+        self._landmarks = None  # (n, K) float64 costs from each landmark (prepare()), None until the first plan
         self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
             np.asarray(grid_or_distances.cells) > 0).ravel()
 
@@ -315,10 +317,14 @@ class Planner:
             scx, scy = escape
         elif self.region_flat[scy * self.width + scx] not in (0, goal_region):
             return PlanResult(False, start_pose, UNREACHABLE)
+        lm = self.prepare()
         w = self._work
         goal = self.padded_index(gcx, gcy)
-        cost, expanded = kern.astar(self.cost_padded, self.pw, self.padded_index(scx, scy), goal, SQRT2, self.min_step,
-                                    w.g, w.parent, w.pos, w.stamp, w.next_gen(), w.keys, w.items)
+        start = self.padded_index(scx, scy)
+        active, lm_goal = self._active_landmarks(lm, start, goal)
+        cost, expanded = kern.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
+                                              active, lm_goal, w.g, w.parent, w.pos, w.stamp, w.next_gen(),
+                                              w.keys, w.items)
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
         cells = kern.trace_back(w.parent, goal, self.pw)
@@ -331,6 +337,50 @@ class Planner:
         note = (f"start ({sx:.3f}, {sy:.3f}) is within the robot radius of an obstacle: the path first leaves to "
                 f"the nearest safe cell ({ex:.3f}, {ey:.3f}), {math.hypot(ex - sx, ey - sy):.3f} m away")
         return PlanResult(True, poses, "", float(cost), cells, expanded, escape=(ex, ey), note=note)
+
+    def prepare(self) -> np.ndarray:
+        """The landmark table (n padded cells, K): made once per map, on the first plan (call it to set up a
+        map before timing plans, as the original's setMap). K = params.landmarks, fewer on a tiny map."""
+        if self._landmarks is None:
+            self._landmarks = self._place_landmarks(max(0, int(self.params.landmarks)))
+        return self._landmarks
+
+    def _active_landmarks(self, lm: np.ndarray, start: int, goal: int) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, their costs to the goal): the params.active_landmarks landmarks with the best bound at the start
+        (fewer memory streams per expanded cell than all of them; the bound stays a max of consistent ones)."""
+        if len(lm) == 0:
+            return np.empty(0, np.int64), np.empty(0, np.float64)
+        at_goal = lm[:, goal]
+        at_start = lm[:, start]
+        if not np.isfinite(at_start).all():  # a root start inside the radius: no sweep entered it; its neighbours
+            at_start = lm[:, start + self._neighbour_offsets].min(axis=1)
+        ok = np.isfinite(at_goal) & np.isfinite(at_start)
+        bound = np.full(len(lm), -np.inf)
+        bound[ok] = at_goal[ok] - at_start[ok]
+        order = np.argsort(-bound, kind="stable")[:max(1, self.params.active_landmarks)]
+        order = order[np.isfinite(bound[order])]
+        return np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(at_goal[order])
+
+    def _place_landmarks(self, k: int) -> np.ndarray:
+        """Farthest-point landmarks in the largest safe region: the first is the cell farthest from an arbitrary
+        cell of it, each next one the cell farthest from all placed so far, each with one exact sweep."""
+        n = len(self.cost_padded)
+        labels = self.region_flat
+        if k == 0 or labels.max() == 0:
+            return np.empty((0, n), np.float64)
+        largest = int(np.argmax(np.bincount(labels)[1:])) + 1
+        seed = int(np.argmax(labels == largest))
+        table = np.empty((k, n), np.float64)
+        scratch = np.full(n, np.inf)
+        self.sweep((seed % self.width, seed // self.width))
+        nxt = kern.landmark_row(self._work.g, self._work.stamp, self._swept_gen, table, 0, scratch)
+        nearest = np.full(n, np.inf)
+        placed = 0
+        while placed < k and nxt >= 0:
+            self.sweep((nxt % self.pw - 1, nxt // self.pw - 1))
+            nxt = kern.landmark_row(self._work.g, self._work.stamp, self._swept_gen, table, placed, nearest)
+            placed += 1
+        return table[:placed]
 
     def start_safe_by_original(self, cx: int, cy: int) -> bool:
         """The original harness's is_safe_cell on the start: known free, and no occupied cell counted within the

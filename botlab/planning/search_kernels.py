@@ -86,13 +86,30 @@ def _octile(dx, dy, diag_factor):
     return dy + (diag_factor - 1.0) * dx
 
 
+@njit(cache=True, inline="always")
+def _heuristic(cell, gx, gy, pw, diag_factor, h_scale, lm_dist, lm_active, lm_goal):
+    """max(octile lower bound, the active landmarks' bounds d(L, goal) - d(L, cell)): each consistent, so the
+    max is (a landmark that cannot reach the goal has lm_goal -inf and bounds nothing)."""
+    cy = cell // pw
+    h = h_scale * _octile(cell - cy * pw - gx, cy - gy, diag_factor)
+    for j in range(lm_active.shape[0]):
+        v = lm_goal[j] - lm_dist[lm_active[j], cell]
+        if v > h:
+            h = v
+    return h
+
+
 @njit(cache=True)
-def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items):
-    """A* (goal >= 0) or a full Dijkstra sweep (goal < 0, h = 0) on the padded grid; returns (goal cost, pops)."""
+def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items,
+            lm_dist, lm_active, lm_goal):
+    """A* (goal >= 0) or a full Dijkstra sweep (goal < 0, h = 0) on the padded grid; returns (goal cost, pops).
+
+    lm_dist (K, n): landmark distances d(L, cell); lm_active (A,): the rows used, lm_goal (A,) their
+    d(L, goal) (-inf: a landmark that cannot reach the goal); A = 0 for the octile heuristic alone."""
     off = np.empty(8, np.int64)
     for k in range(8):
         off[k] = DY[k] * pw + DX[k]
-    hw = h_scale * (1.0 + TIE_EPS)
+    hw = 1.0 + TIE_EPS
     if goal < 0:
         hw = 0.0
         gx = 0
@@ -105,7 +122,7 @@ def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, st
     stamp[start] = open_mark
     g[start] = 0.0
     parent[start] = -1
-    keys[0] = hw * _octile(start % pw - gx, start // pw - gy, diag_factor)
+    keys[0] = hw * _heuristic(start, gx, gy, pw, diag_factor, h_scale, lm_dist, lm_active, lm_goal)
     items[0] = start
     pos[start] = 0
     size = 1
@@ -122,8 +139,6 @@ def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, st
         pops += 1
         if cur == goal:
             return g[cur], pops
-        cy = cur // pw
-        cx = cur - cy * pw
         gc = g[cur]
         for k in range(8):
             nb = cur + off[k]
@@ -140,7 +155,7 @@ def _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, st
                 stamp[nb] = open_mark
                 g[nb] = ng
                 parent[nb] = cur
-                keys[size] = ng + hw * _octile(cx + DX[k] - gx, cy + DY[k] - gy, diag_factor)
+                keys[size] = ng + hw * _heuristic(nb, gx, gy, pw, diag_factor, h_scale, lm_dist, lm_active, lm_goal)
                 items[size] = nb
                 pos[nb] = size
                 size += 1
@@ -163,13 +178,50 @@ def astar(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stam
     g (float64), parent, pos, stamp (int32), keys (float64), items (int32) are work
     arrays of the padded size; g and parent are valid where stamp >= 2 * gen.
     """
-    return _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items)
+    no_landmarks = np.empty((0, 1), np.float64)
+    none = np.empty(0, np.int64)
+    return _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items,
+                   no_landmarks, none, np.empty(0, np.float64))
+
+
+@njit(cache=True)
+def astar_landmarks(step_cost, pw, start, goal, diag_factor, h_scale, lm_dist, lm_active, lm_goal, g, parent, pos,
+                    stamp, gen, keys, items):
+    """astar() guided by landmarks (ALT): h = max(octile, max_L d(L, goal) - d(L, cell)), still consistent
+    (d(L, .) are exact costs from L under the same step costs), so the cost is the same optimum.
+    lm_dist (K, n) float64 from landmark_row(); lm_active (A,) int64 the rows to use; lm_goal (A,) their
+    values at the goal, -inf where not finite."""
+    return _search(step_cost, pw, start, goal, diag_factor, h_scale, g, parent, pos, stamp, gen, keys, items,
+                   lm_dist, lm_active, lm_goal)
+
+
+@njit(cache=True)
+def landmark_row(g, stamp, gen, lm_dist, j, nearest):
+    """Store a sweep's costs as landmark j's row (+inf where the sweep did not reach), lower `nearest` (each
+    cell's cost from its nearest landmark so far) and return the reached cell farthest from every landmark:
+    the next landmark (farthest-point placement), or -1 when none is reached beyond the landmarks."""
+    closed_mark = 2 * gen + 1
+    best = -1
+    best_d = 0.0
+    for i in range(g.shape[0]):
+        if stamp[i] == closed_mark:
+            d = g[i]
+            lm_dist[j, i] = d
+            if d < nearest[i]:
+                nearest[i] = d
+            if nearest[i] > best_d:
+                best_d = nearest[i]
+                best = i
+        else:
+            lm_dist[j, i] = np.inf
+    return best
 
 
 @njit(cache=True)
 def dijkstra(step_cost, pw, start, diag_factor, g, parent, pos, stamp, gen, keys, items):
     """Costs from `start` to every reachable cell: g where stamp == 2 * gen + 1 (closed), else unreachable."""
-    _, settled = _search(step_cost, pw, start, -1, diag_factor, 0.0, g, parent, pos, stamp, gen, keys, items)
+    _, settled = _search(step_cost, pw, start, -1, diag_factor, 0.0, g, parent, pos, stamp, gen, keys, items,
+                         np.empty((0, 1), np.float64), np.empty(0, np.int64), np.empty(0, np.float64))
     return settled
 
 
