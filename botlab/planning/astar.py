@@ -20,6 +20,7 @@ import numpy as np
 
 from botlab.planning import search_kernels as kern
 from botlab.planning.distances import DistanceGrid
+from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
 
@@ -321,7 +322,7 @@ class Planner:
         w = self._work
         goal = self.padded_index(gcx, gcy)
         start = self.padded_index(scx, scy)
-        active, lm_goal = self._active_landmarks(lm, start, goal)
+        active, lm_goal = active_landmarks(lm, start, goal, self.params.active_landmarks, self._neighbour_offsets)
         cost, expanded = kern.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
                                               active, lm_goal, w.g, w.parent, w.pos, w.stamp, w.next_gen(),
                                               w.keys, w.items)
@@ -342,45 +343,16 @@ class Planner:
         """The landmark table (n padded cells, K): made once per map, on the first plan (call it to set up a
         map before timing plans, as the original's setMap). K = params.landmarks, fewer on a tiny map."""
         if self._landmarks is None:
-            self._landmarks = self._place_landmarks(max(0, int(self.params.landmarks)))
+            labels = self.region_flat
+            n = len(self.cost_padded)
+            if labels.max() == 0 or self.params.landmarks <= 0:
+                self._landmarks = np.empty((0, n), np.float64)
+            else:  # in the largest safe region
+                cell = int(np.argmax(labels == int(np.argmax(np.bincount(labels)[1:])) + 1))
+                seed = self.padded_index(cell % self.width, cell // self.width)
+                self._landmarks = place_landmarks(self.cost_padded, self.pw, SQRT2, seed, int(self.params.landmarks),
+                                                  self._work)
         return self._landmarks
-
-    def _active_landmarks(self, lm: np.ndarray, start: int, goal: int) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, their costs to the goal): the params.active_landmarks landmarks with the best bound at the start
-        (fewer memory streams per expanded cell than all of them; the bound stays a max of consistent ones)."""
-        if len(lm) == 0:
-            return np.empty(0, np.int64), np.empty(0, np.float64)
-        at_goal = lm[:, goal]
-        at_start = lm[:, start]
-        if not np.isfinite(at_start).all():  # a root start inside the radius: no sweep entered it; its neighbours
-            at_start = lm[:, start + self._neighbour_offsets].min(axis=1)
-        ok = np.isfinite(at_goal) & np.isfinite(at_start)
-        bound = np.full(len(lm), -np.inf)
-        bound[ok] = at_goal[ok] - at_start[ok]
-        order = np.argsort(-bound, kind="stable")[:max(1, self.params.active_landmarks)]
-        order = order[np.isfinite(bound[order])]
-        return np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(at_goal[order])
-
-    def _place_landmarks(self, k: int) -> np.ndarray:
-        """Farthest-point landmarks in the largest safe region: the first is the cell farthest from an arbitrary
-        cell of it, each next one the cell farthest from all placed so far, each with one exact sweep."""
-        n = len(self.cost_padded)
-        labels = self.region_flat
-        if k == 0 or labels.max() == 0:
-            return np.empty((0, n), np.float64)
-        largest = int(np.argmax(np.bincount(labels)[1:])) + 1
-        seed = int(np.argmax(labels == largest))
-        table = np.empty((k, n), np.float64)
-        scratch = np.full(n, np.inf)
-        self.sweep((seed % self.width, seed // self.width))
-        nxt = kern.landmark_row(self._work.g, self._work.stamp, self._swept_gen, table, 0, scratch)
-        nearest = np.full(n, np.inf)
-        placed = 0
-        while placed < k and nxt >= 0:
-            self.sweep((nxt % self.pw - 1, nxt // self.pw - 1))
-            nxt = kern.landmark_row(self._work.g, self._work.stamp, self._swept_gen, table, placed, nearest)
-            placed += 1
-        return table[:placed]
 
     def start_safe_by_original(self, cx: int, cy: int) -> bool:
         """The original harness's is_safe_cell on the start: known free, and no occupied cell counted within the
