@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"kernel warm-up (numba compile or cache load): {jit_s * 1000:.0f} ms", file=sys.stderr)
     params = PlannerParams()
     flush = np.ones(1 << 20)  # 8 MB: written before each "cold" plan, so no planner finds its arrays in L1/L2
-    print("A* on the shared cases (should-exist cases), microseconds per plan, mean (median)")
+    print(f"A* on the cases in {args.dir} (should-exist cases), microseconds per plan, mean (median)")
     print(f"{'':<14}{'botlab':>16}{'race, warm caches':>44}{'race, cold caches':>46}")
     print(f"{'map':<8}{'cases':>6}{'plan':>16}{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}"
           f"{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}{'|cost diff|':>12}")
@@ -153,8 +153,70 @@ def run(args: argparse.Namespace) -> int:
     print("race: botlab's A* kernel vs pyastar2d's C++ core on one integer weight grid with pyastar2d's move cost")
     print("(the weight of the cell entered, straight or diagonal); |cost diff|: both paths re-costed in float64.")
     print(f"verdict: {'met: every map plan mean < 2 ms' + (', botlab at least as fast warm and cold, same optimum' if pyastar else '') if all(verdicts) else 'NOT MET on some map'}")
+    generated_ok = _bench_generated(args, pyastar)
     _bench_frontiers(args)
-    return 0 if all(verdicts) else 1
+    return 0 if all(verdicts) and generated_ok else 1
+
+
+def _bench_generated(args, pyastar) -> bool:
+    """Per case, not per map: the worst A* case (edge gap), the float boundary and the escape starts."""
+    from botlab.planning import search_kernels as kern
+    from botlab.planning.astar import Planner, cell_path_cost
+    from botlab.planning.landmarks import active_landmarks, place_landmarks
+    from botlab.planning.params import PlannerParams
+
+    params = PlannerParams()
+    print("\nGenerated cases (bench.edge_gap_map, bench.fine_boundary_map), each case on its own, microseconds per "
+          "plan: mean (median) / max")
+    print(f"{'case':<54}{'expanded':>9}{'plan':>24}{'race botlab':>13}{'pyastar2d':>11}{'|cost diff|':>12}  verdict")
+    ok_all = True
+    for grid, cases in (edge_gap_map(), fine_boundary_map()):
+        planner = Planner(grid, params)
+        planner.prepare()  # setting the map: distances, costs and the landmarks' sweeps
+        w = race_weights(planner)
+        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_flat = np.ascontiguousarray(w.astype(np.float64))
+        h_scale = float(w[np.isfinite(w)].min())
+        work = planner._work
+        labels = planner.region_flat
+        cell = int(np.argmax(labels == int(np.argmax(np.bincount(labels)[1:])) + 1))
+        race_table = place_landmarks(w_padded, planner.pw, 1.0, planner.padded_index(cell % planner.width,
+                                     cell // planner.width), params.landmarks, work)
+        for c in cases:
+            result = planner.plan(c.start, c.goal)
+            result, times = _time(lambda c=c: planner.plan(c.start, c.goal), args.repeats)
+            outcome = "escape" if result.escaped else ("path" if result.ok else "refused")
+            s = grid.world_to_cell(*(result.escape if result.escaped else c.start))
+            g = grid.world_to_cell(*c.goal)
+            sp, gp = planner.padded_index(*s), planner.padded_index(*g)
+
+            def ours(sp=sp, gp=gp):
+                active, at_goal = active_landmarks(race_table, sp, gp, params.active_landmarks,
+                                                   planner._neighbour_offsets)
+                cost, _ = kern.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
+                                               work.g, work.parent, work.pos, work.stamp, work.next_gen(), work.keys,
+                                               work.items)
+                return cost, kern.trace_back(work.parent, gp, planner.pw)
+
+            (race_cost, cells), t_ours = _time(ours, args.repeats)
+            diff, t_theirs = math.nan, []
+            if pyastar is not None:
+                w2d = w.reshape(planner.height, planner.width)
+                path, t_theirs = _time(lambda s=s, g=g: pyastar.astar_path(w2d, (s[1], s[0]), (g[1], g[0]),
+                                                                           allow_diagonal=True), args.repeats)
+                if path is not None:
+                    diff = abs(cell_path_cost(w_flat, planner.width, cells, 1.0)
+                               - cell_path_cost(w_flat, planner.width, np.asarray(path)[:, ::-1], 1.0))
+            good = outcome == c.expect and float(np.mean(times)) < 2000.0 and (pyastar is None or diff <= 1e-6)
+            ok_all &= good
+            theirs = f"{np.mean(t_theirs):>11.0f}" if t_theirs else f"{'-':>11}"
+            print(f"{c.name:<54}{result.expanded:>9}{np.mean(times):>10.0f} ({np.median(times):>5.0f}) /{np.max(times):>6.0f}"
+                  f"{np.mean(t_ours):>13.0f}{theirs}{diff:>12.1e}  {'ok' if good else 'NOT MET'} ({outcome})")
+    print("plan: the full plan (landmark A*, pruning, headings; an escape first leaves to the nearest safe cell);")
+    print("race: botlab's landmark A* kernel vs pyastar2d on one integer weight grid (pyastar2d's move cost); |cost diff|:")
+    print("both paths re-costed in float64 (the escape case races from the escape cell).")
+    print(f"verdict: {'met: every case under 2 ms (mean), the expected outcome, the same optimum as pyastar2d' if ok_all else 'NOT MET on some case'}")
+    return ok_all
 
 
 class GeneratedCase(NamedTuple):
