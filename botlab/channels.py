@@ -34,10 +34,13 @@ class ChannelProfile:
     motor_vel: str = "MBOT_MOTOR_VEL"
     motor_pwm: str = "MBOT_MOTOR_PWM"
     body_vel: str = "MBOT_VEL"
+    lidar_clockwise: bool = False
+    """The generation's lidar convention (COMPAT.md): W20 ray angle = pose.theta - thetas[i], whatever order
+    the thetas come in; F24 pose.theta + thetas[i]."""
 
     def roles(self) -> dict[str, str]:
         """Role -> channel name, for every role of this profile."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("name", "lidar_clockwise")}
 
     def role_of(self, channel: str) -> str | None:
         """The role a channel name plays in this profile ('odometry' for ODOMETRY in W20), or None."""
@@ -54,6 +57,7 @@ W20 = ChannelProfile(
     odometry_reset="RESET_ODOMETRY",
     drive_command="MBOT_MOTOR_COMMAND",
     path_request="BOTGUI_GOAL",
+    lidar_clockwise=True,
 )
 PROFILES = {"F24": F24, "W20": W20}
 

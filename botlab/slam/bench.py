@@ -34,7 +34,7 @@ def _load_log(path: Path):
     from botlab.slam.scan import Scan, ScanError
 
     profile = detect_profile(log_channels(path))
-    clockwise = profile.name == "W20"
+    clockwise = profile.lidar_clockwise
     odo, scans = [], []
     first = last = None
     for ev, msg in iter_messages(path, channels={profile.lidar, profile.odometry}):
@@ -115,7 +115,7 @@ def _replay_speed(path, duration, num_particles):
         if ev.channel == profile.odometry:
             odo.append(msg.utime, msg.x, msg.y, msg.theta)
         else:
-            pending.append(Scan.from_lidar(msg, clockwise=profile.name == "W20"))
+            pending.append(Scan.from_lidar(msg, clockwise=profile.lidar_clockwise))
         while pending and odo.last_time is not None and odo.last_time >= pending[0].utime:
             core.update(pending.pop(0), odo)
     for scan in pending:

@@ -71,7 +71,8 @@ class SlamNodeParams:
     reference_offset_us: int = 0
     """Added to the reference channel's utimes (mapping-only): puts TRUE_POSE (laptop clock) on the robot's."""
     lidar_direction: str = "auto"
-    """auto: from each scan's thetas order, else the profile (W20 clockwise, F24 counter-clockwise); cw; ccw."""
+    """auto: the profile's convention (W20 clockwise, F24 counter-clockwise), whatever order the thetas come in
+    (some W20 drivers write them ascending); thetas ordered against it are reported once; cw; ccw."""
     global_localization: bool = False
     """In localization mode, start with the particles spread over the map's free space."""
     max_ray_time_offset_us: int = 1_000_000
@@ -87,7 +88,8 @@ class SlamNodeParams:
 
 
 def thetas_clockwise(thetas) -> bool | None:
-    """True when the thetas mostly decrease (W20/2017 Sweep), False when they increase, None when unclear."""
+    """True when the thetas mostly decrease (the 2017 Sweep logs), False when they increase, None when unclear.
+    Only a hint: the order does not say the direction (a W20 log with ascending thetas is still clockwise)."""
     t = np.asarray(thetas, dtype=np.float64)
     if t.size < 3:
         return None
@@ -161,6 +163,7 @@ MAX_SCAN_POSES_KEPT = 1_000_000
 
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
+    "scans_thetas_against_profile",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid", "odometry_jumps",
     "odometry_resets_received",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
@@ -244,13 +247,21 @@ class SlamNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _clockwise(self, msg) -> bool:
+        """An explicit lidar_direction, else the profile's convention; thetas ordered against it (a W20 driver
+        writing them ascending, as the F24 drivers do) are counted and reported once, the profile kept."""
         choice = self.node_params.lidar_direction
         if choice != "auto":
             return choice == "cw"
-        seen = thetas_clockwise(msg.thetas)
-        if seen is None:
-            seen = self.lidar_clockwise if self.lidar_clockwise is not None else self.profile.name == "W20"
-        return seen
+        clockwise = self.profile.lidar_clockwise
+        if thetas_clockwise(msg.thetas) == (not clockwise):
+            self.stats["scans_thetas_against_profile"] += 1
+            if self.stats["scans_thetas_against_profile"] == 1:
+                _log.warning("lidar thetas %s, but %s scans are %s by convention: reading them %s "
+                             "(give lidar_direction cw or ccw to override)",
+                             "descend" if clockwise is False else "ascend", self.profile.name,
+                             "clockwise" if clockwise else "counter-clockwise",
+                             "clockwise" if clockwise else "counter-clockwise")
+        return clockwise
 
     def on_lidar(self, msg: Any) -> None:
         self.stats["scans_received"] += 1

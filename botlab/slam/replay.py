@@ -374,6 +374,12 @@ def replay(
         if tmp_log.exists():
             tmp_log.unlink()
 
+    against = node.stats["scans_thetas_against_profile"]
+    if against:
+        way = "clockwise" if profile.lidar_clockwise else "counter-clockwise"
+        notes.append(f"{against} of {node.stats['scans_received']} scans have thetas "
+                     f"{'ascending' if profile.lidar_clockwise else 'descending'}, against the {profile.name} order; "
+                     f"read {way}, as {profile.name} scans are (--lidar-direction overrides)")
     grid = node.core.grid
     if write_map_file:
         from botlab.maps import write_map
