@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.slam.replay import replay, report_rms
 
     params, node_params, mode, grid = slam_settings(args, offline=True)
+    compare, compare_grid = _map_to_compare(args)  # every input checked before the replay writes anything
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
     result = replay(
@@ -88,15 +89,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote: {result.map_path}")
     if result.png_path:
         print(f"wrote: {result.png_path}")
+    if compare_grid is not None:
+        from botlab.evaluation import compare_maps
+
+        print(f"map vs {compare}: {compare_maps(result.grid, compare_grid).describe()}")
+    if args.rms:
+        print(report_rms(result))
+    return 0
+
+
+def _map_to_compare(args):
+    """(path, grid) of --compare-map, else of the .map beside the log when there is one; (None, None) if neither.
+    Read before replaying, so a bad map fails at once (BotlabError) instead of after the whole replay."""
+    from botlab.maps import read_map
+
     compare = args.compare_map
     if compare is None:
         sibling = Path(args.log).with_suffix(".map")
         compare = str(sibling) if sibling.is_file() else None
-    if compare:
-        from botlab.evaluation import compare_maps
-        from botlab.maps import read_map
-
-        print(f"map vs {compare}: {compare_maps(result.grid, read_map(compare)).describe()}")
-    if args.rms:
-        print(report_rms(result))
-    return 0
+    return (compare, read_map(compare)) if compare else (None, None)

@@ -27,7 +27,7 @@ from botlab.evaluation.metrics import (
     sorted_unique,
 )
 from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, log_channel_names, read_tracks
-from botlab.geometry import interpolate_poses
+from botlab.geometry import compose, interpolate_poses, inverse
 
 # `--frame auto` moves the estimate into the reference frame only when they start
 # further apart than this (the classic logs start 5 mm / 0.01 rad apart: same frame).
@@ -63,6 +63,9 @@ class RmsReport:
     estimate_offset_us: float = 0.0
     max_gap_us: float = DEFAULT_MAX_GAP_US
     floor: tuple[float, float, float] | None = None  # (m, rad, offset us) a perfect estimate scores on this clock
+    frame_transform: tuple[float, float, float] | None = None
+    """The rigid transform that moved the estimate into the reference frame (None: compared as logged); its
+    inverse draws the reference in the estimate's frame (the replay picture)."""
     notes: list[str] = field(default_factory=list)
     log: str = ""
 
@@ -232,8 +235,10 @@ def evaluate_tracks(
     move = frame == "first" or (frame == "auto" and (dist > FRAME_AUTO_DISTANCE_M or dth > FRAME_AUTO_HEADING_RAD))
     if frame not in ("auto", "none", "first"):
         raise BotlabError(f"unknown frame choice {frame!r}: use auto, none or first")
+    transform = None
     if move:
         order = np.argsort(et, kind="stable")
+        transform = compose(tuple(truth0), inverse(tuple(ep[order][0])))
         ep_sorted = align_first_pose(truth0, ep[order])
         ep = np.empty_like(ep_sorted)
         ep[order] = ep_sorted
@@ -266,6 +271,7 @@ def evaluate_tracks(
         max_gap_us=max_gap_us,
         floor=floor,
         notes=notes,
+        frame_transform=None if transform is None else tuple(float(v) for v in transform),
     )
 
 

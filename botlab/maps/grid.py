@@ -20,6 +20,25 @@ _FINGERPRINT = occupancy_grid_t._get_packed_fingerprint()
 CELLS_OFFSET = 8 + _MSG_HEADER.size  # the cells of an encoded occupancy_grid_t start here
 
 
+_FAR = float(1 << 62)  # beyond any grid: cells this far (or not finite) read as (-1, -1)
+
+
+def world_to_cell_index(x, y, origin_x: float, origin_y: float, meters_per_cell: float):
+    """The one world-to-cell rule of every grid: int((x - origin_x) / meters_per_cell), truncating (COMPAT.md).
+    A coordinate that is not finite (or too far for an int64 cell) gives (-1, -1): outside, never an error.
+    Scalars give ints, arrays int64 arrays."""
+    fx = (np.asarray(x, dtype=np.float64) - origin_x) / meters_per_cell
+    fy = (np.asarray(y, dtype=np.float64) - origin_y) / meters_per_cell
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(fx) < _FAR) | ~(np.abs(fy) < _FAR)
+    if fx.ndim == 0 and fy.ndim == 0:
+        return (-1, -1) if bad else (int(fx), int(fy))
+    fx, fy, bad = np.broadcast_arrays(fx, fy, bad)
+    cx = np.where(bad, -1, np.trunc(np.where(bad, 0.0, fx))).astype(np.int64)
+    cy = np.where(bad, -1, np.trunc(np.where(bad, 0.0, fy))).astype(np.int64)
+    return cx, cy
+
+
 @dataclass(eq=False)
 class OccupancyGrid:
     cells: np.ndarray  # int8, shape (height, width), indexed [y, x]; row y=0 is the bottom of the world
@@ -37,7 +56,7 @@ class OccupancyGrid:
             cells = cells.astype(np.int8)
         self.cells = cells
         if not (np.isfinite(self.meters_per_cell) and self.meters_per_cell > 0):
-            raise ValueError(f"meters_per_cell must be positive, got {self.meters_per_cell}")
+            raise ValueError(f"meters_per_cell must be a finite positive number, got {self.meters_per_cell}")
         if not (np.isfinite(self.origin_x) and np.isfinite(self.origin_y)):
             raise ValueError("origin must be finite")
 
@@ -62,12 +81,9 @@ class OccupancyGrid:
         return cls(np.zeros((height, width), np.int8), float(ox), float(oy), float(meters_per_cell))
 
     def world_to_cell(self, x, y):
-        """Cell (cx, cy) of world point(s) (x, y): truncating cast, as COMPAT.md; arrays give int64 arrays."""
-        fx = (np.asarray(x, dtype=np.float64) - self.origin_x) / self.meters_per_cell
-        fy = (np.asarray(y, dtype=np.float64) - self.origin_y) / self.meters_per_cell
-        if fx.ndim == 0 and fy.ndim == 0:
-            return int(fx), int(fy)
-        return np.trunc(fx).astype(np.int64), np.trunc(fy).astype(np.int64)
+        """Cell (cx, cy) of world point(s) (x, y): truncating cast, as COMPAT.md; arrays give int64 arrays.
+        A point that is not finite maps to (-1, -1), outside every grid (world_to_cell_index)."""
+        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def cell_to_world(self, cx, cy):
         """World point at the centre of cell(s) (cx, cy)."""

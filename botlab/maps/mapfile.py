@@ -40,7 +40,7 @@ def _parse_header(path: str, line: str) -> tuple[float, float, int, int, float]:
     if not (math.isfinite(ox) and math.isfinite(oy)):
         raise MapFormatError(path, "header origin must be finite", 1)
     if not (math.isfinite(mpc) and mpc > 0):
-        raise MapFormatError(path, f"header meters_per_cell must be positive, got {fields[4]!r}", 1)
+        raise MapFormatError(path, f"header meters_per_cell must be a finite positive number, got {fields[4]!r}", 1)
     return ox, oy, width, height, mpc
 
 

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from botlab.maps.grid import world_to_cell_index
+
 
 def obstacle_distances(grid) -> np.ndarray:
     """float32 (height, width) meters to the nearest occupied cell centre; 0 on unknown and occupied cells.
@@ -66,12 +68,9 @@ class DistanceGrid:
         return int(self.distances.shape[0])
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
-        """Truncating cast, as COMPAT.md and the original; NaN maps outside the grid."""
-        fx = (float(x) - self.origin_x) / self.meters_per_cell
-        fy = (float(y) - self.origin_y) / self.meters_per_cell
-        if not (np.isfinite(fx) and np.isfinite(fy)):
-            return -1, -1
-        return int(fx), int(fy)
+        """Truncating cast, as COMPAT.md and the original; a point that is not finite maps outside the grid
+        (the same rule as OccupancyGrid.world_to_cell)."""
+        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def cell_to_world(self, cx, cy):
         wx = self.origin_x + (np.asarray(cx, dtype=np.float64) + 0.5) * self.meters_per_cell

@@ -165,7 +165,7 @@ _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
     "scans_thetas_against_profile",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid", "odometry_jumps",
-    "odometry_resets_received",
+    "odometry_resets_received", "odometry_resets_invalid",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
     "poses_published", "odometry_poses_published", "maps_published", "particles_published", "status_published",
 )
@@ -231,6 +231,19 @@ class SlamNode(Node):
             self.profile.system_reset: self.on_reset,
             self.reference_channel: self.on_reference,
         }
+
+    def count_undecodable(self, channel: str) -> None:
+        """A message on one of this node's channels that did not decode: counted under its own input's name
+        (a ground-truth or reset message is not odometry)."""
+        counter = {
+            self.profile.lidar: "scans_malformed",
+            self.profile.odometry: "odometry_invalid",
+            self.profile.odometry_reset: "odometry_resets_invalid",
+            self.profile.system_reset: "resets_invalid",
+            self.reference_channel: "reference_dropped",
+        }.get(channel)
+        if counter is not None:
+            self.stats[counter] += 1
 
     @property
     def mode(self) -> SlamMode:
@@ -324,6 +337,7 @@ class SlamNode(Node):
         try:
             pose = (float(msg.x), float(msg.y), float(msg.theta))
         except (AttributeError, TypeError, ValueError):
+            self.stats["odometry_resets_invalid"] += 1
             return
         seen = self._last_raw_odometry[0] if self._last_raw_odometry is not None else 0
         self._pending_odometry_reset = (seen, pose)

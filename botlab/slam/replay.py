@@ -355,7 +355,7 @@ def replay(
                 except ValueError:
                     msg = None
                 if msg is None:
-                    node.stats["scans_malformed" if channel == profile.lidar else "odometry_invalid"] += 1
+                    node.count_undecodable(channel)
                     continue
                 bus.timestamp = timestamp
                 handler(msg)
@@ -409,7 +409,8 @@ def draw_replay_png(result: ReplayResult, path: Path) -> None:
     tracks, _ = read_tracks(result.output_log, {"TRUE_POSE", ref_name, result.profile.odometry})
     styles = []
     if "TRUE_POSE" in tracks:
-        styles.append(TrajectoryStyle("ground truth TRUE_POSE", tracks["TRUE_POSE"].poses, (0, 160, 0)))
+        truth, label = _truth_in_map_frame(result, tracks["TRUE_POSE"].poses)
+        styles.append(TrajectoryStyle(label, truth, (0, 160, 0)))
     if ref_name in tracks:
         styles.append(TrajectoryStyle(f"the log's own SLAM, {ref_name}", tracks[ref_name].poses, (200, 120, 0), 1))
     if result.profile.odometry in tracks:
@@ -419,6 +420,24 @@ def draw_replay_png(result: ReplayResult, path: Path) -> None:
     styles.append(TrajectoryStyle("botlab SLAM (per scan)", ours, (0, 0, 230)))
     title = f"{result.input_log.name}: botlab {result.mode.name.lower()} map"
     save_trajectories_png(result.grid, path, styles, title)
+
+
+def _truth_in_map_frame(result: ReplayResult, truth: np.ndarray) -> tuple[np.ndarray, str]:
+    """TRUE_POSE drawn in botlab's map frame, aligned as `botlab rms` aligns (its frame choice, auto): moved by
+    the inverse of the transform rms applies to botlab's per-scan poses, when it applies one; and the legend."""
+    from botlab.errors import BotlabError
+    from botlab.evaluation import evaluate_log
+    from botlab.geometry import compose, inverse
+
+    try:
+        report = evaluate_log(result.output_log, reference="TRUE_POSE", estimate=result.profile.slam_pose)
+    except BotlabError:
+        return truth, "ground truth TRUE_POSE, as logged (no per-scan pose to align it with)"
+    if report.frame_transform is None:
+        return truth, "ground truth TRUE_POSE, as logged (botlab rms finds it in botlab's frame)"
+    x, y, th = compose(inverse(report.frame_transform), (truth[:, 0], truth[:, 1], truth[:, 2]))
+    return (np.column_stack([x, y, th]),
+            "ground truth TRUE_POSE, moved into botlab's map frame at the first pose, as botlab rms aligns")
 
 
 def report_rms(result: ReplayResult) -> str:
