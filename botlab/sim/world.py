@@ -6,6 +6,8 @@ A world file (maps/<name>.world) is plain text, one statement a line:
     wall x1 y1 x2 y2        a wall from (x1, y1) to (x2, y2), meters
     box x0 y0 x1 y1         the four walls of an axis-aligned rectangle
     start x y theta         the robot's start pose (default 0 0 0)
+    tag id x y z facing size  a static tag36h11 tag on a vertical surface: centre (x, y, z), its face
+                            looking towards heading `facing` (rad), black square `size` m (the camera sees it)
 
 Walls have no thickness: a lidar sees them from both sides and the robot (a disk)
 collides with them when its clearance falls below its radius. Line segments make
@@ -35,6 +37,17 @@ class WorldFormatError(BotlabError):
     """A malformed .world file: the message names the file and line."""
 
 
+class WorldTag(NamedTuple):
+    """A static tag of a world file (the simulated camera turns it into a TagPlacement)."""
+
+    tag_id: int
+    x: float
+    y: float
+    z: float
+    facing: float
+    size: float
+
+
 class GridSpec(NamedTuple):
     """Where a grid lies: what an OccupancyGrid has besides its cells."""
 
@@ -53,6 +66,7 @@ class World:
     start: Pose2D = Pose2D(0.0, 0.0, 0.0)
     name: str = "world"
     source: str = field(default="", compare=False)
+    tags: tuple[WorldTag, ...] = ()
 
     def __post_init__(self) -> None:
         raw = np.asarray(self.segments, dtype=np.float64)
@@ -199,13 +213,14 @@ def _make_grid(cells: np.ndarray, spec: GridSpec):
 
 
 # ---- world files ----------------------------------------------------------------------------
-_ARITY = {"wall": 4, "box": 4, "start": 3}
+_ARITY = {"wall": 4, "box": 4, "start": 3, "tag": 6}
 
 
 def parse_world(text: str, name: str = "world", source: str = "<string>") -> World:
     """A World from world-file text; WorldFormatError names the line of any mistake."""
     segments: list[tuple[float, float, float, float]] = []
     start: tuple[float, float, float] | None = None
+    tags: list[WorldTag] = []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -234,13 +249,19 @@ def parse_world(text: str, name: str = "world", source: str = "<string>") -> Wor
             if x0 == x1 or y0 == y1:
                 raise WorldFormatError(f"{where}: box has zero width or height")
             segments += [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
+        elif keyword == "tag":
+            tag_id, x, y, z, facing, size = values
+            if tag_id != int(tag_id) or not 0 <= tag_id < 587 or size <= 0:
+                raise WorldFormatError(f"{where}: a tag needs an id 0..586 and a positive size, got {raw.strip()!r}")
+            tags.append(WorldTag(int(tag_id), x, y, z, facing, size))
         else:
             if start is not None:
                 raise WorldFormatError(f"{where}: a second 'start' line (only one start pose)")
             start = (values[0], values[1], values[2])
     if not segments:
         raise WorldFormatError(f"{source}: no 'wall' or 'box' lines: a world needs walls")
-    world = World(np.array(segments, dtype=np.float64), Pose2D(*(start or (0.0, 0.0, 0.0))), name, source)
+    world = World(np.array(segments, dtype=np.float64), Pose2D(*(start or (0.0, 0.0, 0.0))), name, source,
+                  tuple(tags))
     if world.distance_to_walls(world.start.x, world.start.y) == 0.0:
         raise WorldFormatError(f"{source}: the start pose lies on a wall")
     return world

@@ -1,0 +1,81 @@
+"""The vision process's loop on LCM: drain the bus, then take a frame (robot camera, or the simulated camera
+on the latest TRUE_POSE), process it, repeat. Rendering or detecting a frame takes longer than TRUE_POSE's
+period, so the bus is drained before every frame: each frame uses the newest pose, never a backlog."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from typing import Callable
+
+import lcm
+
+from botlab.msgs import registry
+from botlab.runtime.process import LcmBus, lcm_url
+from botlab.vision.node import VisionNode
+
+
+class FrameStats:
+    """Per-frame processing latency (wall time from frame to publish) and frame count."""
+
+    def __init__(self) -> None:
+        self.latencies_ms: list[float] = []
+        self.started = time.monotonic()
+
+    def add(self, ms: float) -> None:
+        self.latencies_ms.append(ms)
+
+    def summary(self) -> str:
+        import numpy as np
+
+        n = len(self.latencies_ms)
+        wall = time.monotonic() - self.started
+        if not n:
+            return f"vision: 0 frames in {wall:.1f} s"
+        lat = np.array(self.latencies_ms)
+        return (f"vision: {n} frames in {wall:.1f} s ({n / wall:.2f} Hz), frame-to-publish latency "
+                f"mean {lat.mean():.1f} ms, p95 {np.percentile(lat, 95):.1f} ms, max {lat.max():.1f} ms")
+
+
+def serve(make_node: Callable[[LcmBus], VisionNode], next_frame: Callable[[VisionNode], tuple | None],
+          url: str | None = None, duration_s: float | None = None, idle_wait_ms: int = 5) -> FrameStats:
+    """Run until SIGTERM/SIGINT (or duration_s): `next_frame(node)` returns (utime, image, t_frame_wall) or None."""
+    lc = lcm.LCM(lcm_url(url))
+    node = make_node(LcmBus(lc))
+    dropped = {"n": 0}
+
+    def count_drop() -> None:
+        dropped["n"] += 1
+
+    for channel, handler in node.subscriptions().items():
+        lc.subscribe(channel, registry.decoding(handler, count_drop))
+    stats = FrameStats()
+    stopping = {"flag": False}
+
+    def stop(_signum, _frame):
+        stopping["flag"] = True
+
+    old = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    t_end = None if duration_s is None else time.monotonic() + duration_s
+    try:
+        while not stopping["flag"] and (t_end is None or time.monotonic() < t_end):
+            try:
+                waited = lc.handle_timeout(idle_wait_ms)
+                while waited > 0 and lc.handle_timeout(0) > 0:
+                    pass  # drain: every queued message before the next frame
+            except OSError:
+                continue  # EINTR from a signal: the flag is set by its handler
+            frame = next_frame(node)
+            if frame is None:
+                continue
+            utime, image, t_wall = frame
+            node.on_frame(utime, image)
+            stats.add((time.monotonic() - t_wall) * 1e3)
+    finally:
+        node.shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
+        print(stats.summary() + (f", {dropped['n']} undecodable messages" if dropped["n"] else ""),
+              file=sys.stderr, flush=True)
+    return stats
