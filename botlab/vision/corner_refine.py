@@ -1,74 +1,77 @@
 """Sub-pixel tag corners: each edge of the black square re-fitted to the image gradient, corners = line crossings.
 
-Along each edge, profiles across it are sampled bilinearly (pixel centres at integers,
-OpenCV's convention); the edge's offset on a profile is the centroid of the gradient's
+Across each edge, profiles are sampled bilinearly (pixel centres at integers, OpenCV's
+convention) and the edge's offset on a profile is the centroid of the gradient's
 magnitude, which a symmetric blur does not move. The window stays inside the tag's
 one-cell black border and white quiet zone, so data bits and the background do not
-pull the fit. Two passes, the second centred on the first's lines.
+pull the fit. Two passes, the second centred on the first's lines. All edges of all
+tags are sampled in one remap per pass.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-STEP_PX = 0.25
+STEP_PX = 0.25        # sample spacing across an edge
+SAMPLES = 24          # profiles along each edge
+SPAN = (0.12, 0.88)   # the part of an edge sampled (away from the corners)
+OFFSETS = 13          # samples per profile
 
 
-def _edge_line(gray: np.ndarray, a: np.ndarray, b: np.ndarray, half_window: float):
-    """(point, unit direction) of the least-squares line through the gradient centroids across edge a->b."""
+def refine_quads(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> np.ndarray:
+    """Refined (n, 4, 2) corners of tags' black squares (TL TR BR BL); a tag whose fit fails keeps its corners."""
     import cv2
 
-    d = b - a
-    length = float(np.hypot(*d))
-    u = d / length
-    n = np.array([-u[1], u[0]])
-    ts = np.linspace(0.12, 0.88, int(np.clip(length / 1.5, 6, 60)))
-    offsets = np.arange(-half_window, half_window + 1e-9, STEP_PX)
-    base = a[None, :] + ts[:, None] * d[None, :]
-    pts = base[:, None, :] + offsets[None, :, None] * n[None, None, :]
-    prof = cv2.remap(gray, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32), cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
-    grad = np.abs(np.diff(prof, axis=1))
-    mids = (offsets[:-1] + offsets[1:]) / 2
-    weight = grad.sum(axis=1)
-    ok = weight > 1e-6
-    if ok.sum() < 3:
-        return None
-    shift = (grad[ok] * mids).sum(axis=1) / weight[ok]
-    edge_pts = base[ok] + shift[:, None] * n[None, :]
-    w = weight[ok]
-    centre = (edge_pts * w[:, None]).sum(axis=0) / w.sum()
-    q = (edge_pts - centre) * np.sqrt(w)[:, None]
-    _, _, vt = np.linalg.svd(q, full_matrices=False)
-    return centre, vt[0]
+    src = np.ascontiguousarray(gray, dtype=np.uint8)
+    start = np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2)
+    quad = start.copy()
+    n = len(quad)
+    if n == 0:
+        return quad
+    ts = np.linspace(*SPAN, SAMPLES)
+    for _ in range(passes):
+        a = quad
+        b = np.roll(quad, -1, axis=1)                       # edge i runs from corner i to corner i+1
+        d = b - a                                           # (n, 4, 2)
+        length = np.linalg.norm(d, axis=2, keepdims=True)
+        u = d / np.maximum(length, 1e-9)
+        normal = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+        cell = length.mean(axis=1, keepdims=True) / 8.0     # (n, 1, 1)
+        half = np.clip(0.7 * cell, 0.75, 3.0)
+        s = np.linspace(-1.0, 1.0, OFFSETS)[None, None, None, :] * half[..., None]   # (n, 1, 1, m)
+        base = a[:, :, None, :] + ts[None, None, :, None] * d[:, :, None, :]         # (n, 4, k, 2)
+        pts = base[..., None, :] + s[..., None] * normal[:, :, None, None, :]       # (n, 4, k, m, 2)
+        flat = pts.reshape(-1, OFFSETS, 2).astype(np.float32)
+        prof = cv2.remap(src, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).astype(np.float64).reshape(n, 4, SAMPLES, OFFSETS)
+        grad = np.abs(np.diff(prof, axis=3))
+        mids = (s[..., 1:] + s[..., :-1]) / 2                # (n, 1, 1, m-1)
+        weight = grad.sum(axis=3)                            # (n, 4, k)
+        shift = (grad * mids).sum(axis=3) / np.maximum(weight, 1e-9)
+        edge_pts = base + shift[..., None] * normal[:, :, None, :]
+        w = weight[..., None]
+        centre = (edge_pts * w).sum(axis=2) / np.maximum(w.sum(axis=2), 1e-9)      # (n, 4, 2)
+        q = (edge_pts - centre[:, :, None, :]) * np.sqrt(w)
+        cov = np.einsum("nekx,neky->nexy", q, q)            # (n, 4, 2, 2)
+        _, vecs = np.linalg.eigh(cov)
+        direction = vecs[..., :, 1]                          # the largest eigenvector: the line's direction
+        new = _crossings(np.roll(centre, 1, axis=1), np.roll(direction, 1, axis=1), centre, direction)
+        ok = np.all(np.isfinite(new), axis=(1, 2)) & np.all(weight.sum(axis=2) > 1e-6, axis=1)
+        ok &= np.max(np.abs(new - quad), axis=(1, 2)) <= 2.0 * cell[:, 0, 0] + 2.0
+        quad = np.where(ok[:, None, None], new, quad)
+        if not ok.all():
+            quad[~ok] = start[~ok]  # the fit ran off the tag: keep the decoder's corners
+    return quad
 
 
-def _cross(p1, d1, p2, d2) -> np.ndarray | None:
-    A = np.column_stack([d1, -d2])
-    if abs(np.linalg.det(A)) < 1e-9:
-        return None
-    s = np.linalg.solve(A, p2 - p1)
-    return p1 + s[0] * d1
+def _crossings(p1, d1, p2, d2) -> np.ndarray:
+    """Intersections of the lines p1 + s d1 and p2 + t d2 (NaN where parallel); shapes (..., 2)."""
+    det = d1[..., 0] * (-d2[..., 1]) - (-d2[..., 0]) * d1[..., 1]
+    rhs = p2 - p1
+    s = (rhs[..., 0] * (-d2[..., 1]) - (-d2[..., 0]) * rhs[..., 1]) / np.where(np.abs(det) < 1e-12, np.nan, det)
+    return p1 + s[..., None] * d1
 
 
 def refine_quad(gray: np.ndarray, corners: np.ndarray, passes: int = 2) -> np.ndarray:
-    """Refined (4, 2) corners of a tag's black square; the input corners where a fit is not possible."""
-    src = np.ascontiguousarray(gray, dtype=np.uint8)
-    quad = np.asarray(corners, dtype=np.float64).copy()
-    for _ in range(passes):
-        cell = float(np.mean(np.hypot(*(np.roll(quad, -1, axis=0) - quad).T))) / 8.0
-        half_window = float(np.clip(0.7 * cell, 0.75, 3.0))
-        lines = [_edge_line(src, quad[i], quad[(i + 1) % 4], half_window) for i in range(4)]
-        if any(line is None for line in lines):
-            return np.asarray(corners, dtype=np.float64)
-        new = []
-        for i in range(4):
-            p = _cross(*lines[i - 1], *lines[i])  # corner i joins edge i-1 and edge i
-            if p is None:
-                return np.asarray(corners, dtype=np.float64)
-            new.append(p)
-        new_quad = np.array(new)
-        if np.max(np.abs(new_quad - quad)) > 2.0 * cell + 2.0:
-            return np.asarray(corners, dtype=np.float64)  # the fit ran off the tag: keep the decoder's corners
-        quad = new_quad
-    return quad
+    """refine_quads for one tag: (4, 2) corners."""
+    return refine_quads(gray, np.asarray(corners)[None], passes)[0]

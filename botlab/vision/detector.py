@@ -9,7 +9,9 @@ texture that holds no tag; OpenCV's aruco quad finder is fast and proposes a qua
 2. everything outside a margin around the candidates is painted flat gray, and the
    AprilTag decoder (pupil-apriltags, decimate 1) runs on that image: its corners are
    then the reference library's own, in a fraction of its time;
-3. optionally (`refine_corners`, on by default for pose) each tag's four edges are
+3. small candidates no decoded tag covers, that look like a tag (`candidate_filter.py`),
+   get a second reading on a crop upsampled 3x (tags too small for the decoder at 1x);
+4. optionally (`refine_corners`, on by default for pose) each tag's four edges are
    re-fitted to the image gradient at full resolution (`corner_refine.py`).
 
 Corners are returned in OpenCV's pixel convention (pixel centres at integers), in the
@@ -36,17 +38,23 @@ class DetectorParams:
     """Tag detection settings (`[vision.detector]` in a TOML file)."""
 
     min_perimeter_rate: float = 0.02     # aruco: smallest quad perimeter, as a fraction of the image's larger side
-    polygon_accuracy_rate: float = 0.06  # aruco: polygon approximation tolerance (wider finds more candidates)
+    polygon_accuracy_rate: float = 0.05  # aruco: polygon approximation tolerance (wider finds more candidates)
+    threshold_windows: tuple = (3, 13)   # aruco: adaptive threshold window sizes (smallest, largest; step 10)
     margin_rate: float = 0.5             # flat-gray mask: keep this fraction of a candidate's size around it
     margin_px: int = 6                   # ... plus this many pixels
-    max_hamming: int = 1                 # decoder: bit errors accepted (tag36h11 corrects up to 5; 1 avoids false tags)
-    min_decision_margin: float = 10.0    # decoder: weaker decodes are dropped
+    max_hamming: int = 2                 # decoder: bit errors accepted (the AprilTag library's default for tag36h11)
+    min_decision_margin: float = 0.0     # decoder: weaker decodes are dropped (0: all, as the reference library)
+    second_reading: bool = False         # decode again the small candidates the AprilTag decoder left (finds tags
+                                         # the reference misses too: off, to stay within the reference's findings)
+    second_max_side_px: float = 24.0     # ... only candidates this small (larger tags the first pass reads)
+    second_upsample: int = 3             # ... on a crop scaled up this much
     refine_corners: bool = True          # re-fit the tag edges at full resolution (False: the reference's corners)
     full_image: bool = False             # skip the aruco proposals: the AprilTag decoder on the whole image
 
     def __post_init__(self) -> None:
         if not (self.min_perimeter_rate > 0 and self.polygon_accuracy_rate > 0 and self.margin_rate >= 0
-                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3):
+                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and len(self.threshold_windows) in (1, 2)
+                and all(int(w) >= 3 and int(w) % 2 == 1 for w in self.threshold_windows)):
             raise BotlabError(f"detector parameters out of range: {self}")
 
 
@@ -78,25 +86,30 @@ class TagDetector:
         aruco_params = cv2.aruco.DetectorParameters()
         aruco_params.minMarkerPerimeterRate = p.min_perimeter_rate
         aruco_params.polygonalApproxAccuracyRate = p.polygon_accuracy_rate
+        aruco_params.adaptiveThreshWinSizeMin = int(p.threshold_windows[0])
+        aruco_params.adaptiveThreshWinSizeMax = int(p.threshold_windows[-1])
+        aruco_params.perspectiveRemovePixelPerCell = 2  # its own decoding is not used: the cheapest setting
         dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
         self._proposer = cv2.aruco.ArucoDetector(dictionary, aruco_params)
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         """The tags in `image`, sorted by id then position."""
-        gray = as_gray(image)
-        if not self.params.full_image:
-            gray = self._masked(gray)
+        src = as_gray(image)
+        candidates = [] if self.params.full_image else self.candidates(src)
+        gray = src if self.params.full_image else self._masked(src, candidates)
         found = []
         for r in self._decoder.detect(gray):
             if r.hamming > self.params.max_hamming or r.decision_margin < self.params.min_decision_margin:
                 continue
             corners = np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)]
             found.append(Detection(int(r.tag_id), corners, int(r.hamming), float(r.decision_margin)))
-        if self.params.refine_corners and found:
-            from botlab.vision.corner_refine import refine_quad
+        from botlab.vision.corner_refine import refine_quads
 
-            src = as_gray(image)
-            found = [d._replace(corners=refine_quad(src, d.corners)) for d in found]
+        if self.params.refine_corners and found:
+            refined = refine_quads(src, np.array([d.corners for d in found]))
+            found = [d._replace(corners=c) for d, c in zip(found, refined)]
+        if self.params.second_reading and candidates:
+            found += self._second_reading(src, candidates, found)
         found.sort(key=lambda d: (d.tag_id, float(d.corners[:, 1].mean()), float(d.corners[:, 0].mean())))
         return found
 
@@ -105,20 +118,61 @@ class TagDetector:
         corners, _ids, rejected = self._proposer.detectMarkers(gray)
         return [np.asarray(c, dtype=np.float64).reshape(4, 2) for c in (*corners, *rejected)]
 
-    def _masked(self, gray: np.ndarray) -> np.ndarray:
+    def _second_reading(self, src: np.ndarray, candidates: list[np.ndarray], found: list[Detection]) -> list[Detection]:
+        """Small candidates no tag explains, that look like a tag: decoded again on a crop upsampled 3x."""
+        import cv2
+
+        from botlab.vision.candidate_filter import looks_like_tag
+
+        p = self.params
+        taken = [(d.corners.mean(axis=0), _side(d.corners)) for d in found]
+        left = [q for q in candidates if _side(q) <= p.second_max_side_px
+                and not any(np.hypot(*(q.mean(axis=0) - c)) < 0.75 * s for c, s in taken)]
+        left = [q for q, ok in zip(left, looks_like_tag(src, left)) if ok]
+        extra: list[Detection] = []
+        h, w = src.shape
+        k = p.second_upsample
+        for quad in left:
+            centre = quad.mean(axis=0)
+            if any(np.hypot(*(centre - c)) < 0.75 * s for c, s in taken):
+                continue  # another candidate of a tag already read
+            half = int(np.ceil(_side(quad))) + 4
+            x0, y0 = max(int(centre[0]) - half, 0), max(int(centre[1]) - half, 0)
+            crop = src[y0:min(int(centre[1]) + half, h), x0:min(int(centre[0]) + half, w)]
+            if min(crop.shape) < 8:
+                continue
+            up = cv2.resize(crop, None, fx=k, fy=k, interpolation=cv2.INTER_CUBIC)
+            for r in self._decoder.detect(up):
+                if r.hamming > p.max_hamming or r.decision_margin < p.min_decision_margin:
+                    continue
+                # pixel centres: x_up = k * (x + 0.5) - 0.5
+                corners = (np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)] + 0.5) / k - 0.5
+                corners += [x0, y0]
+                c, s = corners.mean(axis=0), _side(corners)
+                if any(np.hypot(*(c - tc)) < 0.75 * max(s, ts) for tc, ts in taken):
+                    continue
+                taken.append((c, s))
+                extra.append(Detection(int(r.tag_id), corners, int(r.hamming), float(r.decision_margin)))
+        return extra
+
+    def _masked(self, gray: np.ndarray, candidates: list[np.ndarray]) -> np.ndarray:
         """gray with everything away from a candidate painted flat (the decoder finds nothing there, fast)."""
         import cv2
 
         p = self.params
         mask = np.zeros(gray.shape, np.uint8)
-        for quad in self.candidates(gray):
-            lo, hi = quad.min(axis=0), quad.max(axis=0)
-            m = p.margin_rate * float(np.max(hi - lo)) + p.margin_px
-            cv2.rectangle(mask, (int(lo[0] - m), int(lo[1] - m)), (int(np.ceil(hi[0] + m)), int(np.ceil(hi[1] + m))),
-                          255, thickness=-1)
-        out = np.full_like(gray, int(np.median(gray)) if gray.size else 128)
-        np.copyto(out, gray, where=mask.astype(bool))
-        return out
+        if candidates:
+            quads = np.asarray(candidates)
+            lo, hi = quads.min(axis=1), quads.max(axis=1)
+            m = p.margin_rate * (hi - lo).max(axis=1, keepdims=True) + p.margin_px
+            for (x0, y0), (x1, y1) in zip((lo - m).astype(int), np.ceil(hi + m).astype(int)):
+                cv2.rectangle(mask, (int(x0), int(y0)), (int(x1), int(y1)), 255, thickness=-1)
+        out = np.full_like(gray, int(gray[::8, ::8].mean()) if gray.size else 128)
+        return cv2.copyTo(gray, mask, out)
+
+
+def _side(corners: np.ndarray) -> float:
+    return float(np.mean(np.hypot(*(np.roll(corners, -1, axis=0) - corners).T)))
 
 
 def as_gray(image: np.ndarray) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""Benchmarks and experiments (`botlab bench NAME`): they import the algorithm packages, never the reverse."""

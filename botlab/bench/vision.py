@@ -1,0 +1,142 @@
+"""AprilTag detection against the usual detectors, tag pose accuracy by distance, and the report's Table IV.
+
+  botlab bench vision                      all three sections
+  botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
+  botlab bench vision --section pose       simulated camera: pose error by distance (0.3 .. 1.5 m)
+  botlab bench vision --section table4     simulated drive backwards 0.8 m with a tag in sight, 5 runs
+
+The detection section needs ../shared/data/vision/apriltag (skipped when absent) and
+pupil-apriltags as the reference; every detector is timed in the same run, single-threaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "vision" / "apriltag"
+MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner distance is under this
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--section", choices=["detect", "pose", "table4", "all"], default="all")
+    parser.add_argument("--data", default=str(DATA), help="folder of images with reference <name>.txt files")
+    parser.add_argument("--repeats", type=int, default=5, help="timing repeats per image (the median is shown)")
+    parser.add_argument("--runs", type=int, default=5, help="Table IV runs")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.section in ("detect", "all"):
+        detection_table(Path(args.data), max(1, args.repeats))
+    if args.section in ("pose", "all"):
+        from botlab.bench.vision_sim import pose_table
+
+        pose_table()
+    if args.section in ("table4", "all"):
+        from botlab.bench.vision_sim import table_iv
+
+        table_iv(max(1, args.runs))
+    return 0
+
+
+# ---- detection on the shared photographs -----------------------------------------------------
+def read_reference(path: Path) -> list[np.ndarray]:
+    """The reference detections of a `<name>.txt`: `id, (x1 y1), (x2 y2), (x3 y3), (x4 y4)` per line."""
+    import re
+
+    out = []
+    for line in path.read_text().splitlines():
+        nums = [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?", line)]
+        if len(nums) == 9:
+            out.append(np.array(nums[1:]).reshape(4, 2))
+    return out
+
+
+def corner_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean corner distance of two quads under the best rotation / reflection of b's corner order."""
+    best = np.inf
+    for order in (b, b[::-1]):
+        for k in range(4):
+            best = min(best, float(np.linalg.norm(np.roll(order, k, axis=0) - a, axis=1).mean()))
+    return best
+
+
+def score(found: list[np.ndarray], reference: list[np.ndarray]) -> tuple[int, int, list[float]]:
+    """(reference tags found, extra detections, corner errors of the matched ones), one-to-one greedy."""
+    pairs = sorted((corner_distance(f, r), i, j) for i, f in enumerate(found) for j, r in enumerate(reference))
+    used_f, used_r, errors = set(), set(), []
+    for d, i, j in pairs:
+        if d >= MATCH_PX or i in used_f or j in used_r:
+            continue
+        used_f.add(i)
+        used_r.add(j)
+        errors.append(d)
+    return len(used_r), len(found) - len(used_f), errors
+
+
+def _detectors():
+    import cv2
+
+    from botlab.vision.detector import DetectorParams, TagDetector
+
+    ref_corners = TagDetector(DetectorParams(refine_corners=False))
+    refined = TagDetector(DetectorParams())
+    second = TagDetector(DetectorParams(refine_corners=False, second_reading=True))
+    out = [("botlab (reference corners)", lambda g: [d.corners for d in ref_corners.detect(g)]),
+           ("botlab (refined corners)", lambda g: [d.corners for d in refined.detect(g)]),
+           ("botlab + second reading", lambda g: [d.corners for d in second.detect(g)])]
+    try:
+        import pupil_apriltags
+
+        pupil = pupil_apriltags.Detector(families="tag36h11", nthreads=1, quad_decimate=1.0, refine_edges=0)
+        out.append(("pupil-apriltags, decimate 1", lambda g: [np.asarray(r.corners) for r in pupil.detect(g)]))
+    except ImportError:
+        print("pupil-apriltags is not installed: the reference detector is left out (pip install pupil-apriltags)")
+    aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
+                                    cv2.aruco.DetectorParameters())
+    out.append(("cv2.aruco defaults", lambda g: [c.reshape(4, 2).astype(np.float64) for c in aruco.detectMarkers(g)[0]]))
+    return out
+
+
+def detection_table(folder: Path, repeats: int) -> None:
+    import cv2
+
+    cv2.setNumThreads(1)  # every detector on one thread, as pupil-apriltags with nthreads=1
+    images = sorted(p for p in folder.glob("*.jpg") if p.with_suffix(".txt").exists()) if folder.is_dir() else []
+    if not images:
+        print(f"detection: no reference images in {folder} (the shared data is absent): section skipped")
+        return
+    data = [(p.name, cv2.imread(str(p), cv2.IMREAD_GRAYSCALE), read_reference(p.with_suffix(".txt"))) for p in images]
+    print(f"detection on {len(data)} photographs ({', '.join(n for n, _, _ in data)}); "
+          f"median of {repeats} timings per image, one thread, one run")
+    header = f"{'detector':<30} {'found':>12} {'extra':>8} {'corner err px':>14} {'ms / image':>16}"
+    print(header)
+    print("-" * len(header))
+    pupil_ms = botlab_ms = None
+    for name, detect in _detectors():
+        found_s, extra_s, errs, times = [], [], [], []
+        for _, gray, ref in data:
+            result = detect(gray)  # warm-up (caches, first-call allocation)
+            t = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                detect(gray)
+                t.append((time.perf_counter() - t0) * 1e3)
+            f, e, err = score(result, ref)
+            found_s.append(f"{f}/{len(ref)}")
+            extra_s.append(str(e))
+            errs += err
+            times.append(float(np.median(t)))
+        mean_err = f"{np.mean(errs):.3f}" if errs else "-"
+        print(f"{name:<30} {' '.join(found_s):>12} {' '.join(extra_s):>8} {mean_err:>14} "
+              f"{' '.join(f'{v:.1f}' for v in times):>16}")
+        if name.startswith("pupil"):
+            pupil_ms = float(np.mean(times))
+        if name.startswith("botlab (reference"):
+            botlab_ms = float(np.mean(times))
+    if pupil_ms and botlab_ms:
+        print(f"botlab (reference corners) takes {botlab_ms / pupil_ms:.2f}x the time of pupil-apriltags at full "
+              f"resolution ({botlab_ms:.1f} vs {pupil_ms:.1f} ms per image, mean of the images)")
