@@ -89,9 +89,11 @@ def _detectors():
            ("botlab (refined corners)", lambda g: [d.corners for d in refined.detect(g)]),
            ("botlab + second reading", lambda g: [d.corners for d in second.detect(g)])]
     try:
-        import pupil_apriltags
+        import pupil_apriltags  # noqa: F401  (the reference: the AprilTag C library on the whole image)
 
-        pupil = pupil_apriltags.Detector(families="tag36h11", nthreads=1, quad_decimate=1.0, refine_edges=0)
+        from botlab.vision.detector import apriltag_decoder
+
+        pupil = apriltag_decoder(quad_decimate=1.0, refine_edges=0)
         out.append(("pupil-apriltags, decimate 1", lambda g: [np.asarray(r.corners) for r in pupil.detect(g)]))
     except ImportError:
         print("pupil-apriltags is not installed: the reference detector is left out (pip install pupil-apriltags)")

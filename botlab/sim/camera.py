@@ -189,14 +189,14 @@ class SimCamera:
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
         if x1 <= x0 or y1 <= y0:
             return
-        n = quad.texture.shape[0]
-        # texture pixel centres: the texture's outer edge is at -0.5 and n - 0.5
-        src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], dtype=np.float32)
+        th, tw = quad.texture.shape[:2]
+        # texture pixel centres: the texture's outer edges are at -0.5 and (size - 0.5)
+        src = np.array([[-0.5, -0.5], [tw - 0.5, -0.5], [tw - 0.5, th - 0.5], [-0.5, th - 0.5]], dtype=np.float32)
         H = cv2.getPerspectiveTransform(src, (px - [x0, y0]).astype(np.float32))
         size = (int(x1 - x0), int(y1 - y0))
         tex = cv2.warpPerspective(quad.texture.astype(np.float32), H, size, flags=cv2.INTER_LINEAR,
                                   borderMode=cv2.BORDER_REPLICATE)
-        alpha = cv2.warpPerspective(np.ones((n, n), np.float32), H, size, flags=cv2.INTER_LINEAR,
+        alpha = cv2.warpPerspective(np.ones((th, tw), np.float32), H, size, flags=cv2.INTER_LINEAR,
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         roi = canvas[y0:y1, x0:x1]
         roi += alpha * (tex - roi)
@@ -248,7 +248,8 @@ class SimCamera:
         u, v = np.meshgrid(np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64))
         pts = np.stack([u.ravel(), v.ravel()], axis=-1).reshape(-1, 1, 2)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-        ideal = cv2.undistortPointsIter(pts, camera.K, camera.dist, None, camera.K, crit).reshape(camera.height, camera.width, 2)
+        ideal = cv2.undistortPoints(pts, camera.K, camera.dist, None, None, camera.K, crit)
+        ideal = ideal.reshape(camera.height, camera.width, 2)
         return ideal[..., 0].astype(np.float32), ideal[..., 1].astype(np.float32)
 
 

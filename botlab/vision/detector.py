@@ -73,6 +73,30 @@ def _apriltag_module():
     return pupil_apriltags
 
 
+_DECODERS: dict = {}
+
+
+def apriltag_decoder(**settings):
+    """A pupil-apriltags Detector for these settings, made once per thread and never destroyed.
+
+    Destroying one can crash the process (it frees the tag family before the detector:
+    pupil-labs/apriltags issues #34 and #46), so every decoder lives as long as the process.
+    """
+    import threading
+
+    key = (threading.get_ident(), tuple(sorted(settings.items())))
+    decoder = _DECODERS.get(key)
+    if decoder is None:
+        base = _apriltag_module().Detector
+
+        class _KeptDetector(base):
+            def __del__(self):  # never free: see above
+                pass
+
+        decoder = _DECODERS[key] = _KeptDetector(families="tag36h11", nthreads=1, **settings)
+    return decoder
+
+
 class TagDetector:
     """Finds tag36h11 tags in grayscale (or BGR) images; one instance per thread (the decoder is stateful)."""
 
@@ -81,8 +105,7 @@ class TagDetector:
 
         self.params = params or DetectorParams()
         p = self.params
-        self._decoder = _apriltag_module().Detector(families="tag36h11", nthreads=1, quad_decimate=1.0,
-                                                     quad_sigma=0.0, refine_edges=0, decode_sharpening=0.25)
+        self._decoder = apriltag_decoder(quad_decimate=1.0, quad_sigma=0.0, refine_edges=0, decode_sharpening=0.25)
         aruco_params = cv2.aruco.DetectorParameters()
         aruco_params.minMarkerPerimeterRate = p.min_perimeter_rate
         aruco_params.polygonalApproxAccuracyRate = p.polygon_accuracy_rate
