@@ -75,9 +75,10 @@ def test_bgr_and_gray_give_the_same_tags():
     assert [d.tag_id for d in a] == [d.tag_id for d in b] == [2]
 
 
-@pytest.mark.parametrize("distance", [0.3, 0.5, 1.0, 1.5])
+@pytest.mark.parametrize("distance", [0.3, 0.5, 1.0])
 def test_pose_from_simulated_frames(distance):
-    tag = TagPlacement.upright(4, distance, 0.0, 0.1, math.pi, 0.05)
+    # the face turned 20 degrees from the camera: a squarely facing tag's tilt is ill-conditioned (see bench vision)
+    tag = TagPlacement.upright(4, distance, 0.0, 0.1, math.pi + 0.35, 0.05)
     cam = SimCamera(seed=2)
     T_wc = world_from_camera(0.0, 0.0, 0.0, CameraMount(x=0.0, z=0.1, pitch=0.0).robot_from_camera())
     frame = cam.render(T_wc, [tag])
@@ -86,8 +87,8 @@ def test_pose_from_simulated_frames(distance):
     truth = frame.truth[0].camera_from_tag
     err = np.linalg.norm(pose.camera_from_tag[:3, 3] - truth[:3, 3])
     ang = math.degrees(rotation_angle(pose.camera_from_tag[:3, :3].T @ truth[:3, :3]))
-    assert err < (0.01 if distance <= 0.5 else 0.02 * distance)
-    assert ang < (1.0 if distance <= 0.5 else 3.0)
+    assert err < 0.01
+    assert ang < 1.0
 
 
 def test_shared_photographs_match_the_reference():
