@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
-    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
+    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
+                        help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
     parser.add_argument("--reference-offset-ms", type=float,
                         help="shift of the --pose-channel utimes onto the lidar clock (default: estimated from the log)")
     parser.add_argument("--global", dest="global_localization", action="store_true",

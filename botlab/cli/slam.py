@@ -24,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
-    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
+    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
+                        help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
     parser.add_argument("--global", dest="global_localization", action="store_true",
                         help="localization: start with particles over the whole map's free space")
     parser.add_argument("--save-map", metavar="FILE.map", help="write the final map here on exit")
