@@ -244,7 +244,7 @@ def test_line_min_distance_matches_dense_sampling():
 def test_shared_astar_cases_all_pass():
     from conftest import shared_path
 
-    from botlab.planning import harness
+    from botlab.experiments import plan_cases as harness
 
     directory = shared_path("data", "astar")
     outcomes = []

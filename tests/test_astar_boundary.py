@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from botlab.planning.astar import START_BLOCKED, Planner
-from botlab.planning.bench import edge_gap_map, fine_boundary_map
-from botlab.planning.harness import Case, is_safe_cell, judge
+from botlab.bench.plan import edge_gap_map, fine_boundary_map
+from botlab.experiments.plan_cases import Case, is_safe_cell, judge
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
 

@@ -12,7 +12,7 @@ import pytest
 from test_astar import random_grid, reference_cost
 
 from botlab.planning.astar import Planner
-from botlab.planning.bench import edge_gap_map
+from botlab.bench.plan import edge_gap_map
 from botlab.planning.params import PlannerParams
 
 

@@ -21,7 +21,7 @@ from botlab.sim.params import SimParams
 from botlab.sim.physics import SlipParams
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams, OdometryParams
-from firmware_bridge.sim_harness import BridgeSim, heading_error
+from bridge_sim import BridgeSim, heading_error
 
 TARGET = 2 * math.pi
 

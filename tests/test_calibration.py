@@ -22,7 +22,7 @@ from firmware_bridge.calibration import (Calibration, FitError, FitQuality, fit_
 from firmware_bridge.calibration_routine import (CalibrateParams, CalibrationRoutine, check_consistency,
                                                  run_routine, stats_table, summarize, to_calibration)
 from firmware_bridge.fake_board import FakeBoard
-from firmware_bridge.sim_harness import OPEN_FLOOR
+from bridge_sim import OPEN_FLOOR
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from botlab.control.kinematic import integrate_unicycle
+from botlab.sim.kinematic import integrate_unicycle
 from botlab.control.params import PurePursuitParams, RTRParams
 from botlab.control.path import Path
 from botlab.control.pure_pursuit import (PurePursuitController, arc_curvature, lookahead_distance,

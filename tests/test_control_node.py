@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from botlab.channels import F24, W20
-from botlab.control.kinematic import UnicycleSimNode
+from botlab.sim.kinematic import UnicycleSimNode
 from botlab.control.node import ControllerNode
 from botlab.control.params import ControllerParams
 from botlab.control.path import to_message

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from botlab.control.routes import maze_tour, square
-from botlab.control.simrun import run_path
+from botlab.experiments.routes import maze_tour, square
+from botlab.experiments.simrun import run_path
 
 
 @pytest.mark.parametrize("controller", ["rtr", "pp"])
@@ -60,8 +60,8 @@ def test_maze_cell_route_pure_pursuit_is_faster_than_rtr_without_collision():
 def test_maze_astar_path_pure_pursuit_is_faster_than_rtr_without_collision():
     _sim_available()
     pytest.importorskip("botlab.planning")
-    from botlab.control.astar_route import plan_route
-    from botlab.control.routes import MAZE_TOUR_XY, with_headings
+    from botlab.experiments.astar_route import plan_route
+    from botlab.experiments.routes import MAZE_TOUR_XY, with_headings
     from botlab.sim import load_world
 
     ref = with_headings(plan_route(load_world("maze"), MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])[:, :2])
@@ -131,7 +131,7 @@ def test_replanning_every_half_second_completes_smoothly(controller):
     import numpy as np
 
     from botlab.control.params import ControllerParams
-    from botlab.control.routes import with_headings
+    from botlab.experiments.routes import with_headings
 
     goal = (2.0, 1.0)
 

@@ -7,7 +7,7 @@ import pytest
 
 from botlab.cli import main
 from botlab.maps.grid import OccupancyGrid
-from botlab.planning import harness
+from botlab.experiments import plan_cases as harness
 
 
 def write_map(path, grid: OccupancyGrid) -> None:

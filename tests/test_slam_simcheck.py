@@ -1,4 +1,4 @@
-"""Full SLAM against the simulator's ground truth (botlab.slam.simcheck): the maze, bridge odometry.
+"""Full SLAM against the simulator's ground truth (botlab.experiments.simcheck): the maze, bridge odometry.
 
 The previous model (cell-centre likelihood, top-10 % estimate, resampling every update) drifted
 to 6.7 cm RMS (8.4 cm max) in these 50 s; the sub-cell likelihood and the defaults of SlamParams
@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("botlab.sim.node")
 pytest.importorskip("firmware_bridge.node")
 
-from botlab.slam.simcheck import route_for, run_check, slam_params_from  # noqa: E402
+from botlab.experiments.simcheck import route_for, run_check, slam_params_from  # noqa: E402
 
 
 @pytest.mark.slow

@@ -1,8 +1,8 @@
 """Benchmarks that print their numbers: `botlab bench slam|plan|control|logs|sim`.
 
-Each benchmark lives beside the code it measures (botlab.<area>.bench) with the
-usual add_arguments/run pair, and is imported only when it runs (its kernels pull
-in numba). Speed targets are judged from these printed ratios, never from timed tests.
+Each benchmark is a module of botlab.bench (botlab.bench.<name>) with the usual
+add_arguments/run pair, and is imported only when it runs (its kernels pull in
+numba); benchmarks never live inside the algorithm packages. Speed targets are judged from these printed ratios, never from timed tests.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import importlib
 import importlib.util
 
 _ALL_BENCHES = {
-    "slam": ("botlab.slam.bench", "SLAM update time vs particle count, mapping, replay speed, start-up"),
-    "plan": ("botlab.planning.bench", "A* time per map against pyastar2d on the same cost grid; frontiers"),
-    "control": ("botlab.control.bench", "cost of one controller update"),
-    "logs": ("botlab.logs.bench", "log reading/decoding and .map I/O speed"),
-    "sim": ("botlab.sim.bench", "simulator speed vs real time, raycast and clearance rates"),
+    "slam": ("botlab.bench.slam", "SLAM update time vs particle count, mapping, replay speed, start-up"),
+    "plan": ("botlab.bench.plan", "A* time per map against pyastar2d on the same cost grid; frontiers"),
+    "control": ("botlab.bench.control", "cost of one controller update"),
+    "logs": ("botlab.bench.logs", "log reading/decoding and .map I/O speed"),
+    "sim": ("botlab.bench.sim", "simulator speed vs real time, raycast and clearance rates"),
     "vision": ("botlab.bench.vision", "AprilTag detection: recall, corner error and time against the usual detectors"),
     "gui": ("botlab.bench.gui", "web GUI: frames per second, latency, socket bytes"),
     "export": ("botlab.bench.export", "log export speed (MCAP, TUM)"),

@@ -113,8 +113,8 @@ def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:
     from pathlib import Path
 
     from botlab.channels import get_profile
-    from botlab.control.plots import plot_runs
-    from botlab.control.simrun import run_path
+    from botlab.experiments.control_plots import plot_runs
+    from botlab.experiments.simrun import run_path
 
     backend = _backend(args.backend)
     if world is None and backend != "kinematic":
@@ -165,11 +165,11 @@ def _print_table(results, label, ref) -> None:
 def _maze_route(route: str, world):
     import numpy as np
 
-    from botlab.control.routes import MAZE_TOUR_XY, maze_tour, with_headings
+    from botlab.experiments.routes import MAZE_TOUR_XY, maze_tour, with_headings
 
     if route != "astar":
         return maze_tour(turns_only=route == "turns")
-    from botlab.control.astar_route import plan_route
+    from botlab.experiments.astar_route import plan_route
 
     poses = plan_route(world, MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])
     return with_headings(np.asarray(poses)[:, :2])
@@ -179,8 +179,8 @@ def _replanner(world, goal):
     """A* from the robot's pose to the goal, as the explorer would replan."""
     import numpy as np
 
-    from botlab.control.astar_route import plan_route
-    from botlab.control.routes import with_headings
+    from botlab.experiments.astar_route import plan_route
+    from botlab.experiments.routes import with_headings
 
     from botlab.errors import BotlabError
 
@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "square":
         if args.size <= 0 or args.loops < 1:
             raise BotlabError("--size must be positive and --loops at least 1")
-        from botlab.control.routes import square
+        from botlab.experiments.routes import square
 
         ref = square(args.size, args.loops, tuple(args.start))
         if not args.sim:

@@ -78,7 +78,7 @@ def _run_one(args) -> int:
 
 def _run_tests(args) -> int:
     from botlab.errors import BotlabError
-    from botlab.planning import harness
+    from botlab.experiments import plan_cases as harness
 
     directory = Path(args.dir) if args.dir else DEFAULT_CASES
     if args.repeats < 1:

@@ -34,7 +34,7 @@ class SlamParams:
     """Particles in the filter (the original ran 200-1000; this one does 1000 in well under 2 ms)."""
     estimate_top_fraction: float = 0.5
     """The pose estimate is the weighted mean of this fraction of the best particles. The report (II.D)
-    used the best 10 %; measured in the simulator (python -m botlab.slam.simcheck, 60 s, bridge
+    used the best 10 %; measured in the simulator (python -m botlab.experiments.simcheck, 60 s, bridge
     odometry, seed 0) the top 10 % sit 1-1.5 cm off the truth: maze / arena RMS 2.3 / 1.5 cm (top 10 %),
     1.8 / 0.8 (top 50 %), 1.5 / 0.8 (all). All particles track biased odometry worse in heading
     (tests/test_slam_core.py drifting-odometry circles: 0.061 rad worst vs 0.06 allowed): 0.5."""

@@ -8,7 +8,7 @@ grown by 2R and writing back the part grown by R is exact.
 
 Sub-cell model (SlamParams.subcell_likelihood, the default): a cell-centre distance is
 quantised to the 5 cm cells, so the score is flat over a cell and the filter random-walks
-by a few cm (measured in the simulator: python -m botlab.slam.simcheck). So each occupied
+by a few cm (measured in the simulator: python -m botlab.experiments.simcheck). So each occupied
 cell also keeps the moments of the ray end points that hit it, and from those of its 3 x 3
 neighbourhood a wall piece (botlab.slam.pieces_kernels): a short segment along the wall's
 true place and direction, or its mean hit point where the hits do not line up (corners).

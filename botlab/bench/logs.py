@@ -1,6 +1,6 @@
 """Log and map I/O speed: events/s reading a log (ours vs lcm.EventLog), decoding, .map read/write.
 
-Run `python -m botlab.logs.bench [LOG]`; without LOG it uses the shared sweep log when
+Run `python -m botlab.bench.logs [LOG]`; without LOG it uses the shared sweep log when
 present, else writes a synthetic 3 MB log of its own. Prints best-of-N wall times.
 """
 

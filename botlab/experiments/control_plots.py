@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path as FsPath
 from typing import Sequence
 
-from botlab.control.simrun import RunResult
+from botlab.experiments.simrun import RunResult
 
 _NAMES = {"pp": "pure pursuit", "rtr": "RTR"}
 

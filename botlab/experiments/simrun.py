@@ -2,7 +2,7 @@
 
 The controller gets the ground-truth pose (TRUE_POSE) as its global pose, so what
 is measured is the controller, not the localization. Robots ("backends"):
-- "kinematic": botlab.control.kinematic's ideal unicycle (no walls);
+- "kinematic": botlab.sim.kinematic's ideal unicycle (no walls);
 - "direct": botlab.sim's SimulatorNode with direct_drive=True (commands are ideal wheel speeds);
 - "bridge": SimulatorNode's virtual board driven by firmware_bridge's BridgeNode (wheel PID, filter).
 """
@@ -113,7 +113,7 @@ class RunResult:
 def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelProfile, seed: int):
     """Add the simulated robot (and bridge) to the runtime."""
     if backend == "kinematic":
-        from botlab.control.kinematic import UnicycleSimNode
+        from botlab.sim.kinematic import UnicycleSimNode
 
         rt.add(UnicycleSimNode(rt.bus, start=start, profile=profile))
         return

@@ -1,6 +1,6 @@
 """Simulator speed: how much faster than real time it runs, ray casting rate, JIT start-up.
 
-Run as `python -m botlab.sim.bench` (or `botlab bench sim` where the bench command lists it).
+Run as `python -m botlab.bench.sim` (or `botlab bench sim` where the bench command lists it).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Measure full SLAM against the simulator's ground truth: `python -m botlab.slam.simcheck`.
+"""Measure full SLAM against the simulator's ground truth: `python -m botlab.experiments.simcheck`.
 
 One process (InProcessRuntime): SimulatorNode (virtual board, lidar) + firmware_bridge's
 BridgeNode (the real odometry) or the simulator's perfect odometry (`--odometry perfect`)
@@ -26,7 +26,7 @@ ROUTES = ("maze", "arena")
 
 def arena_loop() -> np.ndarray:
     """A loop in the arena's open middle (every waypoint >= 0.4 m from the walls), (n, 3) poses."""
-    from botlab.control.routes import with_headings
+    from botlab.experiments.routes import with_headings
 
     xy = ((0.0, 0.0), (2.2, 0.0), (2.2, 2.0), (-0.5, 2.0), (-0.5, -0.6), (0.0, -1.6), (-1.0, -1.8), (-1.2, -0.7),
           (0.0, 0.0))
@@ -35,7 +35,7 @@ def arena_loop() -> np.ndarray:
 
 def route_for(world: str, laps: int) -> np.ndarray:
     """The route driven in `world`: the maze tour there and back (maze), a loop (arena), `laps` times."""
-    from botlab.control.routes import maze_tour, with_headings
+    from botlab.experiments.routes import maze_tour, with_headings
 
     if world == "maze":
         xy = np.asarray(maze_tour())[:, :2]
@@ -242,7 +242,7 @@ def slam_params_from(overrides: dict):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m botlab.slam.simcheck", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m botlab.experiments.simcheck", description=__doc__.splitlines()[0])
     ap.add_argument("--world", choices=ROUTES, action="append", help="world(s) to drive (default: maze and arena)")
     ap.add_argument("--seeds", default="0,1,2", help="comma-separated simulator/SLAM seeds (default 0,1,2)")
     ap.add_argument("--duration", type=float, default=180.0, help="simulated seconds at most (default 180)")

@@ -56,7 +56,7 @@ def _time(fn, repeats):
 
 def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
-    from botlab.planning import harness
+    from botlab.experiments import plan_cases as harness
     from botlab.planning import search_kernels as kern
     from botlab.planning.astar import Planner, cell_path_cost, warm_up
     from botlab.planning.mapio import load_map
