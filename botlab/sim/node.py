@@ -32,15 +32,17 @@ class SimulatorNode(Node):
     """The simulated robot in `world` (starting at `start`, default the world's start pose).
 
     `.board` is the VirtualBoard (a BridgeNode's port), `.physics` the true state,
-    `.lidar` the scanner; everything random is drawn from `seed`.
+    `.lidar` the scanner; everything random is drawn from `seed`. With `lidar_sink`, scans go to it
+    (an emulated RPLidar) instead of LIDAR.
     """
 
     name = "sim"
 
     def __init__(self, bus: Bus, world: World, params: SimParams | None = None, seed: int = 0,
                  profile: ChannelProfile = F24, direct_drive: bool = False, start_utime: int = 0,
-                 start: Pose2D | None = None):
+                 start: Pose2D | None = None, lidar_sink=None):
         super().__init__(bus)
+        self.lidar_sink = lidar_sink  # takes each scan instead of LIDAR (an emulated RPLidar on a pty)
         self.world = world
         self.params = params or SimParams()
         if not (self.params.true_pose_hz > 0 and self.params.odometry_hz > 0):
@@ -87,7 +89,10 @@ class SimulatorNode(Node):
         self.board.step_to(utime)
         now = self.board.utime
         for scan in self._scans:
-            self.bus.publish(self.profile.lidar, scan)
+            if self.lidar_sink is not None:
+                self.lidar_sink(scan)
+            else:
+                self.bus.publish(self.profile.lidar, scan)
         self._scans.clear()
         if now >= self._next_pose:
             self._next_pose = _next_due(self._next_pose, self._pose_period, now)
