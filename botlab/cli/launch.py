@@ -9,6 +9,8 @@ examples:
   botlab launch robot --port /dev/mbot_lcm --record logs/run.log
   botlab launch robot --nodes bridge,slam
   botlab launch sim --world maze --speed 2 --duration 60
+  botlab launch robot --lidar system            (keep the MBot image's own lidar driver)
+  botlab launch sim --lidar emulated            (LIDAR through botlab's driver and an emulated RPLidar)
 """
 
 from __future__ import annotations
@@ -34,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--lidar", default=None, choices=["driver", "system", "sim", "emulated"],
+                        help="robot: driver (botlab's RPLidar driver, default) or system (the robot's own); "
+                             "sim: sim (LIDAR straight from the simulator, default) or emulated (an RPLidar on a "
+                             "pty read by botlab's driver)")
+    parser.add_argument("--lidar-port", default="/dev/rplidar", help="RPLidar serial port (robot, --lidar driver)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
         record = Path(args.record)
     cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
                       port=args.port, profile=args.profile, config=args.config, record=record,
-                      world=args.world, speed=args.speed, seed=args.seed)
+                      world=args.world, speed=args.speed, seed=args.seed, lidar=args.lidar,
+                      lidar_port=args.lidar_port)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
         supervisor = Supervisor(specs)

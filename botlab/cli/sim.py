@@ -9,6 +9,7 @@ examples:
   botlab sim --world maze
   botlab sim --world arena --speed 4 --seed 3 --lcm-url 'udpm://239.255.76.67:7667?ttl=0'
   botlab sim --world empty --direct-drive     (no board: MBOT_VEL_CMD in, perfect MBOT_ODOMETRY out)
+  botlab sim --lidar emulated --lidar-link /tmp/rplidar   (an RPLidar on a pty for `botlab lidar`)
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     parser.add_argument("--slip-rate", type=float, default=None, help="wheel-slip events per second (default 0: off)")
     parser.add_argument("--no-lidar", action="store_true", help="do not simulate the lidar")
+    parser.add_argument("--lidar", choices=["lcm", "emulated"], default="lcm",
+                        help="lcm: publish LIDAR (default); emulated: an RPLidar on a pty speaking the serial "
+                             "protocol, for `botlab lidar --port <pty>` (printed as 'lidar pty: <path>')")
+    parser.add_argument("--lidar-link", default=None, help="also make this symlink to the emulated lidar's pty")
     parser.add_argument("--direct-drive", action="store_true",
                         help="no board or pty: MBOT_VEL_CMD drives ideal wheels, perfect MBOT_ODOMETRY is published")
     parser.add_argument("--log", default=None,
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
     from botlab.sim.params import SimParams
-    from botlab.sim.pty_board import PtyBoard, run_simulator
+    from botlab.sim.pty_board import PtyBoard, PtyGroup, run_simulator
     from botlab.sim.world import load_world
 
     if args.speed < 0:
@@ -90,8 +95,14 @@ def run(args: argparse.Namespace) -> int:
     # Simulated time starts at the wall clock, so that at --speed 1 every node's clock (the
     # message times it hears) agrees with the computer's, as on a robot.
     start_utime = wall_utime() // 1000 * 1000
+    emulator = lidar_pty = None
+    if args.lidar == "emulated" and params.lidar_enabled:
+        from botlab.sim.rplidar_pty import PtyRPLidar, RPLidarEmulator
+
+        emulator = RPLidarEmulator()
+        lidar_pty = PtyRPLidar(emulator, link=args.lidar_link)
     node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive,
-                         start_utime=start_utime)
+                         start_utime=start_utime, lidar_sink=emulator.feed if emulator else None)
     for channel, handler in node.subscriptions().items():
         def dispatch(_ch, data, handler=handler):
             try:
@@ -107,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"pty: {pty.path}", flush=True)
     else:
         print("direct drive: no pty", flush=True)
+    if lidar_pty is not None:
+        print(f"lidar pty: {lidar_pty.pty.path}", flush=True)
     print(f"botlab sim: world {world.name} ({world.source}), start {tuple(round(v, 3) for v in world.start)}, "
           f"speed {args.speed:g}x, seed {args.seed}, LCM {url}", file=sys.stderr, flush=True)
 
@@ -129,7 +142,13 @@ def run(args: argparse.Namespace) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        final = run_simulator(node.on_time, node.tick_us, node.board.utime, args.speed, pty=pty,
+        def step(utime: int) -> None:
+            node.on_time(utime)
+            if emulator is not None:
+                emulator.step_to(utime)
+
+        final = run_simulator(step, node.tick_us, node.board.utime, args.speed, pty=PtyGroup(pty, lidar_pty)
+                              if lidar_pty is not None else pty,
                               poll=lambda: _drain(lc),
                               until=lambda t: stop["flag"] or (end_us is not None and t >= end_us),
                               status_every_s=args.status, status=status)
@@ -140,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"botlab sim: wrote {args.log}", file=sys.stderr)
         if pty is not None:
             pty.close()
+        if lidar_pty is not None:
+            lidar_pty.close()
         for s, handler in old.items():
             signal.signal(s, handler)
     print(status(final), file=sys.stderr, flush=True)

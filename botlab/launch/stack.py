@@ -17,7 +17,10 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4, "record": 5}
+# Where LIDAR comes from: botlab's RPLidar driver (robot default), the system's own driver, the
+# simulator straight on LCM (sim default), or the simulator's emulated RPLidar through botlab's driver.
+LIDAR_SOURCES = {"robot": ("driver", "system"), "sim": ("sim", "emulated")}
 
 
 @dataclass
@@ -32,6 +35,8 @@ class StackConfig:
     speed: float = 1.0  # simulator only
     seed: int = 0  # simulator only
     extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
+    lidar: str | None = None  # a LIDAR_SOURCES entry; None: the target's default
+    lidar_port: str = "/dev/rplidar"  # the RPLidar's serial device (robot, lidar = driver)
 
 
 def _botlab(*args: str) -> list[str]:
@@ -70,19 +75,39 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
     return specs
 
 
+def lidar_source(cfg: StackConfig, target: str) -> str:
+    choices = LIDAR_SOURCES[target]
+    source = cfg.lidar or choices[0]
+    if source not in choices:
+        from botlab.errors import BotlabError
+
+        raise BotlabError(f"--lidar {source} does not apply to launch {target}; choose {' or '.join(choices)}")
+    return source
+
+
+def lidar_spec(cfg: StackConfig, port: str) -> ProcessSpec:
+    """botlab's RPLidar driver on `port`."""
+    argv = _botlab("lidar", "--port", port, "--profile", cfg.profile, "--lcm-url", cfg.lcm_url,
+                   *(["--config", cfg.config] if cfg.config else []))
+    return ProcessSpec("lidar", argv + cfg.extra.get("lidar", []), RANK["lidar"])
+
+
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
-    """The nodes on a real MBot; the lidar arrives on LIDAR from the robot's own driver."""
-    return node_specs(cfg, cfg.port)
+    """The nodes on a real MBot, with botlab's RPLidar driver unless the system's own driver is kept."""
+    specs = node_specs(cfg, cfg.port)
+    if lidar_source(cfg, "robot") == "driver":
+        specs.append(lidar_spec(cfg, cfg.lidar_port))
+    return specs
 
 
 def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
     """The simulator (a virtual board behind a pty, lidar, ground truth) plus the same nodes."""
-    sim = ProcessSpec(
-        "sim",
-        _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
-                "--link", str(pty_link), "--lcm-url", cfg.lcm_url),
-        RANK["sim"],
-    )
+    argv = _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
+                   "--link", str(pty_link), "--lcm-url", cfg.lcm_url)
     nodes = [replace(spec, wait_for=str(pty_link)) if spec.name == "bridge" else spec
              for spec in node_specs(cfg, str(pty_link))]
-    return [sim, *nodes]
+    if lidar_source(cfg, "sim") == "emulated":
+        lidar_link = pty_link.with_name(pty_link.name + "_rplidar")
+        argv += ["--lidar", "emulated", "--lidar-link", str(lidar_link)]
+        nodes.append(replace(lidar_spec(cfg, str(lidar_link)), wait_for=str(lidar_link)))
+    return [ProcessSpec("sim", argv, RANK["sim"]), *nodes]

@@ -102,6 +102,23 @@ class PtyBoard:
             os.unlink(self.link)
 
 
+class PtyGroup:
+    """Several ptys pumped as one (the board's and an emulated lidar's) for `run_simulator`."""
+
+    def __init__(self, *ptys):
+        self.ptys = [p for p in ptys if p is not None]
+
+    @property
+    def master(self) -> int:
+        return self.ptys[0].master
+
+    def pump_in(self) -> int:
+        return sum(p.pump_in() for p in self.ptys)
+
+    def pump_out(self) -> int:
+        return sum(p.pump_out() for p in self.ptys)
+
+
 def run_simulator(step: Callable[[int], None], tick_us: int, start_utime: int, speed: float,
                   pty: PtyBoard | None = None, poll: Callable[[], None] | None = None,
                   until: Callable[[int], bool] | None = None, status_every_s: float = 0.0,
@@ -144,5 +161,8 @@ def run_simulator(step: Callable[[int], None], tick_us: int, start_utime: int, s
         if speed > 0:
             wait = (utime + tick_us - start_utime) / (speed * 1e6) - (time.monotonic() - wall0)
             if wait > 0:
-                fds = [pty.master] if pty is not None else []
-                select.select(fds, [], [], min(wait, 0.05))
+                fds = [pty.master] if pty is not None and pty.master >= 0 else []
+                try:
+                    select.select(fds, [], [], min(wait, 0.05))
+                except (OSError, ValueError):  # the pty was unplugged meanwhile (an emulated fault)
+                    time.sleep(min(wait, 0.05))

@@ -19,6 +19,7 @@ Faults, for the driver's tests:
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -240,13 +241,15 @@ class RPLidarEmulator:
 
 
 class PtyRPLidar:
-    """The emulator on a pty (at `link` when given), which can be unplugged and plugged back in."""
+    """The emulator on a pty (at `link` when given), which can be unplugged and plugged back in
+    (from another thread too: pumping and plugging are serialised)."""
 
     def __init__(self, emulator: RPLidarEmulator, link: str | None = None):
         self.emulator = emulator
         self.link = link
         self.pty: PtyBoard | None = PtyBoard(emulator, link=link)
         self.unplugs = 0
+        self._lock = threading.Lock()
 
     @property
     def path(self) -> str:
@@ -254,26 +257,32 @@ class PtyRPLidar:
 
     @property
     def master(self) -> int:
-        return self.pty.master if self.pty else -1
+        pty = self.pty
+        return pty.master if pty else -1
 
     def pump_in(self) -> int:
-        return self.pty.pump_in() if self.pty else 0
+        with self._lock:
+            return self.pty.pump_in() if self.pty else 0
 
     def pump_out(self) -> int:
-        return self.pty.pump_out() if self.pty else 0
+        with self._lock:
+            return self.pty.pump_out() if self.pty else 0
 
     def unplug(self) -> None:
-        if self.pty is not None:
-            self.pty.close()
-            self.pty = None
-            self.unplugs += 1
-        self.emulator.power_cycle()
+        with self._lock:
+            if self.pty is not None:
+                self.pty.close()
+                self.pty = None
+                self.unplugs += 1
+            self.emulator.power_cycle()
 
     def replug(self) -> None:
-        if self.pty is None:
-            self.pty = PtyBoard(self.emulator, link=self.link)
+        with self._lock:
+            if self.pty is None:
+                self.pty = PtyBoard(self.emulator, link=self.link)
 
     def close(self) -> None:
-        if self.pty is not None:
-            self.pty.close()
-            self.pty = None
+        with self._lock:
+            if self.pty is not None:
+                self.pty.close()
+                self.pty = None
