@@ -66,15 +66,18 @@ class RPLidarDevice:
         except Exception as exc:  # noqa: BLE001
             raise PortLost(f"read failed: {exc}") from None
 
-    def flush_input(self, settle_s: float = 0.02) -> int:
-        """Let in-flight bytes arrive, then discard everything waiting; returns the count."""
+    def flush_input(self, settle_s: float = 0.02, limit_s: float = 0.2) -> int:
+        """Let in-flight bytes arrive, then discard what is waiting (for at most limit_s: a device that
+        never stops talking is not left to hold the driver here); returns the count."""
         time.sleep(settle_s)
         dropped = 0
-        while True:
+        deadline = time.monotonic() + limit_s
+        while time.monotonic() < deadline:
             data = self._read_nowait()
             if not data:
-                return dropped
+                break
             dropped += len(data)
+        return dropped
 
     def _read_nowait(self) -> bytes:
         try:
