@@ -25,19 +25,101 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     info.add_argument("--json", action="store_true", help="print the inventory as JSON")
     info.add_argument("--no-decode", action="store_true",
                       help="do not decode every body to count undecodable events (faster on huge logs)")
-    export = sub.add_parser("export", help="one channel of a log as CSV",
-                            description="One CSV row per event of CHANNEL: eventnum, logger timestamp (us), "
-                                        "then the message's fields (nested as a.b, fixed arrays as a[i], "
-                                        "variable-length arrays as a JSON list).")
+    export = sub.add_parser("export", help="a log as CSV (one channel), MCAP (every channel), TUM or KITTI (poses)",
+                            formatter_class=argparse.RawDescriptionHelpFormatter,
+                            description="csv: one row per event of CHANNEL: eventnum, logger timestamp (us), then "
+                                        "the message's fields (nested as a.b, fixed arrays as a[i], variable-length "
+                                        "arrays as a JSON list).\n"
+                                        "mcap: every channel with its type as a JSON Schema, plus scans, maps, poses "
+                                        "and paths in Foxglove's well-known schemas (/foxglove/<channel>, /tf), for "
+                                        "Foxglove, Lichtblick and the mcap library.\n"
+                                        "tum / kitti: the pose channel CHANNEL (default SLAM_POSE) sorted by time, "
+                                        "on the clock --clock names, for evo.",
+                            epilog="examples:\n  botlab log export LOG -c ODOMETRY -o odometry.csv\n"
+                                   "  botlab log export logs/demo.log --format mcap -o demo.mcap\n"
+                                   "  botlab log export logs/demo.log --format tum -c TRUE_POSE -o truth.tum\n"
+                                   "  botlab log export LOG --format kitti -o slam.kitti   (+ slam.times.txt)")
     export.add_argument("log", help="an lcm-logger .log file")
-    export.add_argument("--channel", "-c", required=True, help="channel to export, e.g. ODOMETRY")
-    export.add_argument("-o", "--output", default="-", help="CSV file to write (default: standard output)")
+    export.add_argument("--format", "-f", choices=["csv", "mcap", "tum", "kitti"], default="csv",
+                        help="csv (default), mcap, tum or kitti")
+    export.add_argument("--channel", "-c", default=None,
+                        help="channel to export (csv: required; tum/kitti: default the profile's SLAM_POSE)")
+    export.add_argument("--clock", choices=["utime", "event"], default="utime",
+                        help="tum/kitti: message utimes (default) or the logger's receive timestamps")
+    export.add_argument("-o", "--output", default=None,
+                        help="file to write (csv: default standard output; mcap/tum/kitti: default "
+                             "<log name>[_<channel>].<format> here)")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.log_command == "info":
         return _info(args)
+    if args.format == "mcap":
+        return _export_mcap(args)
+    if args.format in ("tum", "kitti"):
+        return _export_trajectory(args)
+    if args.channel is None:
+        from botlab.errors import BotlabError
+
+        raise BotlabError("--format csv needs --channel CHANNEL")
+    if args.output is None:
+        args.output = "-"
     return _export(args)
+
+
+def _default_output(args: argparse.Namespace, with_channel: bool) -> str:
+    stem = os.path.splitext(os.path.basename(args.log))[0]
+    return f"{stem}_{args.channel}.{args.format}" if with_channel else f"{stem}.{args.format}"
+
+
+def _export_mcap(args: argparse.Namespace) -> int:
+    import time
+
+    from botlab.logs import LogFormatError
+    from botlab.logs.mcap_export import check_writable, export_mcap
+
+    _check_file(args.log)
+    out = args.output or _default_output(args, with_channel=False)
+    check_writable(out)
+    t0 = time.perf_counter()
+    try:
+        result = export_mcap(args.log, out)
+    except LogFormatError as exc:
+        print(f"botlab log: error: {exc}; the events before it were written to {out}", file=sys.stderr)
+        return exc.exit_code
+    seconds = time.perf_counter() - t0
+    size = os.path.getsize(args.log)
+    print(f"botlab log export: {sum(result.messages.values())} message(s) on {len(result.messages)} channel(s) "
+          f"and {sum(result.foxglove.values())} in Foxglove schemas to {out} ({result.profile.name} profile, "
+          f"{seconds:.2f} s for {size / 1e6:.1f} MB)", file=sys.stderr)
+    for channel, count in sorted(result.messages.items()):
+        print(f"  {channel:24s} {count:7d}  {result.schemas[channel]}", file=sys.stderr)
+    for topic, count in sorted(result.foxglove.items()):
+        print(f"  {topic:24s} {count:7d}  (Foxglove)", file=sys.stderr)
+    if result.skipped:
+        print("  left out (unknown type or LCM-internal): " +
+              ", ".join(f"{c} x{n}" for c, n in sorted(result.skipped.items())), file=sys.stderr)
+    return 0
+
+
+def _export_trajectory(args: argparse.Namespace) -> int:
+    from botlab.channels import detect_profile
+    from botlab.logs.mcap_export import check_writable
+    from botlab.logs.reader import log_channels
+    from botlab.logs.trajectory_export import write_kitti, write_tum
+
+    _check_file(args.log)
+    if args.channel is None:
+        args.channel = detect_profile(log_channels(args.log)).slam_pose
+    out = args.output or _default_output(args, with_channel=True)
+    check_writable(out)
+    write = write_tum if args.format == "tum" else write_kitti
+    result = write(args.log, args.channel, out, args.clock)
+    extra = f" (times in {result.times_path})" if result.times_path else ""
+    dup = f", {result.dropped_duplicates} pose(s) at an already-seen time dropped" if result.dropped_duplicates else ""
+    print(f"botlab log export: {result.poses} pose(s) of {args.channel} to {out}{extra} as {args.format.upper()}, "
+          f"sorted by time, clock: {args.clock}{dup}", file=sys.stderr)
+    return 0
 
 
 def _when(us: int | None) -> str:
