@@ -16,7 +16,8 @@ def load_grid(path: str | os.PathLike, meters_per_cell: float | None = None,
               origin: tuple[float, float] | None = None) -> OccupancyGrid:
     """Read any supported map file. An image with a ROS .yaml of the same name uses it for the
     geometry; a bare image takes meters_per_cell (default 0.05) and origin (default: centred)."""
-    from botlab.maps.images import read_image_map, read_ros_map
+    from botlab.maps.images import read_image_map
+    from botlab.maps.ros_map import read_ros_map
     from botlab.maps.mapfile import read_map
 
     path = Path(path)
@@ -36,7 +37,8 @@ def load_grid(path: str | os.PathLike, meters_per_cell: float | None = None,
 
 def save_grid(grid: OccupancyGrid, path: str | os.PathLike) -> list[Path]:
     """Write the grid in the format its extension names; returns the files written (.pgm writes its .yaml)."""
-    from botlab.maps.images import save_png, write_ros_map
+    from botlab.maps.images import save_png
+    from botlab.maps.ros_map import write_ros_map
     from botlab.maps.mapfile import write_map
 
     path = Path(path)
