@@ -20,9 +20,12 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $@
 
-# Regenerate botlab/msgs/<package>/ from lcmtypes/*.lcm with the lcm wheel's lcm-gen.
+# Regenerate botlab/msgs/<package>/ from lcmtypes/*.lcm with the lcm wheel's lcm-gen, and (with a JDK)
+# the Java types for lcm-spy in build/botlab_lcmtypes.jar (`botlab spy` builds its own when missing).
 lcmtypes: $(VENV)/.installed
 	$(BIN)/python -m botlab.msgs.generate
+	if command -v javac >/dev/null; then $(BIN)/python -m botlab.msgs.java --out build/botlab_lcmtypes.jar; \
+	else echo "no JDK: Java types for lcm-spy not built"; fi
 
 clean:
 	rm -rf $(VENV) build *.egg-info
