@@ -1,132 +1,180 @@
-"""botlab's messages as Foxglove's well-known schemas, so Foxglove / Lichtblick draw them without set-up.
+"""botlab's messages in Foxglove's well-known schemas (foxglove-schemas-protobuf), so Foxglove and
+Lichtblick draw them without set-up.
 
-- a scan (lidar_t) -> foxglove.LaserScan in frame `base_link` (counter-clockwise, evenly spaced: rays
-  are binned onto the scan's median angular step, empty bins range 0; W20's clockwise thetas are turned around);
-- an occupancy grid -> foxglove.Grid in frame `map` (one int8 field, the log-odds), row 0 at the origin;
-- a pose (pose2D_t and its aliases) -> foxglove.PoseInFrame in `map`; the SLAM pose (or the true pose
-  when there is no SLAM) also -> foxglove.FrameTransform map -> base_link on /tf, which places the scans;
+- a scan (lidar_t) -> foxglove.LaserScan in frame `base_link`, counter-clockwise and evenly spaced:
+  rays are binned onto the scan's median angular step (empty bins range 0, this stack's 'no
+  return'); W20's clockwise thetas are turned around;
+- an occupancy grid -> foxglove.Grid in frame `map`, one int8 field `log_odds`, row 0 at the origin;
+- a pose (pose2D_t and its aliases) -> foxglove.PoseInFrame in `map`, and the robot's pose (SLAM, else
+  the true pose, else odometry) also -> foxglove.FrameTransform map -> base_link, which places the scans;
 - a path -> foxglove.PosesInFrame in `map`.
-
-The schemas are JSON Schema (`jsonschema` encoding) with the field names of Foxglove's schemas.
 """
 
 from __future__ import annotations
 
-import base64
 import math
-from typing import Any
+import struct
 
 import numpy as np
 
 MAP_FRAME = "map"
 ROBOT_FRAME = "base_link"
 
-_TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_VEC2 = {"type": "object", "properties": {k: {"type": "number"} for k in "xy"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
-_FIELD = {"type": "object", "properties": {"name": {"type": "string"}, "offset": {"type": "integer"},
-                                           "type": {"type": "integer"}}}
-_NUMBERS = {"type": "array", "items": {"type": "number"}}
+
+def _pb():
+    from foxglove_schemas_protobuf import (FrameTransform_pb2, Grid_pb2, LaserScan_pb2, PackedElementField_pb2,
+                                           PoseInFrame_pb2, PosesInFrame_pb2)
+
+    return FrameTransform_pb2, Grid_pb2, LaserScan_pb2, PackedElementField_pb2, PoseInFrame_pb2, PosesInFrame_pb2
 
 
-def _schema(title: str, props: dict[str, Any]) -> dict[str, Any]:
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": title, "type": "object",
-            "properties": props}
+def schema_classes() -> dict[str, type]:
+    """Well-known schema name -> its protobuf class."""
+    ft, grid, scan, _, pose, poses = _pb()
+    return {"foxglove.LaserScan": scan.LaserScan, "foxglove.Grid": grid.Grid, "foxglove.PoseInFrame": pose.PoseInFrame,
+            "foxglove.PosesInFrame": poses.PosesInFrame, "foxglove.FrameTransform": ft.FrameTransform}
 
 
-SCHEMAS = {
-    "foxglove.LaserScan": _schema("foxglove.LaserScan", {
-        "timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE, "start_angle": {"type": "number"},
-        "end_angle": {"type": "number"}, "ranges": _NUMBERS, "intensities": _NUMBERS}),
-    "foxglove.Grid": _schema("foxglove.Grid", {
-        "timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE, "column_count": {"type": "integer"},
-        "cell_size": _VEC2, "row_stride": {"type": "integer"}, "cell_stride": {"type": "integer"},
-        "fields": {"type": "array", "items": _FIELD},
-        "data": {"type": "string", "contentEncoding": "base64"}}),
-    "foxglove.PoseInFrame": _schema("foxglove.PoseInFrame", {
-        "timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE}),
-    "foxglove.PosesInFrame": _schema("foxglove.PosesInFrame", {
-        "timestamp": _TIME, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}}),
-    "foxglove.FrameTransform": _schema("foxglove.FrameTransform", {
-        "timestamp": _TIME, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-        "translation": _VEC3, "rotation": _QUAT}),
-}
-INT8 = 2  # foxglove.NumericType
+def file_descriptor_set(cls: type) -> bytes:
+    """A serialized FileDescriptorSet of the class's file and everything it imports."""
+    from google.protobuf import descriptor_pb2
+
+    files: list = []
+    seen: set[str] = set()
+
+    def add(fd) -> None:
+        if fd.name in seen:
+            return
+        seen.add(fd.name)
+        for dep in fd.dependencies:
+            add(dep)
+        proto = descriptor_pb2.FileDescriptorProto()
+        fd.CopyToProto(proto)
+        files.append(proto)
+
+    add(cls.DESCRIPTOR.file)
+    return descriptor_pb2.FileDescriptorSet(file=files).SerializeToString()
 
 
-def stamp(utime: int) -> dict[str, int]:
-    utime = max(0, int(utime))
-    return {"sec": utime // 1_000_000, "nsec": (utime % 1_000_000) * 1000}
-
-
-def planar_pose(x: float, y: float, theta: float) -> dict[str, Any]:
-    return {"position": {"x": float(x), "y": float(y), "z": 0.0},
-            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}}
-
-
-_IDENTITY = planar_pose(0.0, 0.0, 0.0)
-
-
-def kind_of(msg: Any) -> str | None:
-    """Which well-known schema a message fits: scan, grid, pose, path, or None."""
-    if hasattr(msg, "ranges") and hasattr(msg, "thetas"):
+def kind_of(cls: type) -> str | None:
+    """Which well-known schema a message type fits: scan, grid, pose, path, or None."""
+    names = set(cls.__slots__)
+    if {"ranges", "thetas"} <= names:
         return "scan"
-    if hasattr(msg, "cells") and hasattr(msg, "meters_per_cell"):
+    if {"cells", "meters_per_cell", "width", "origin_x"} <= names:
         return "grid"
-    if hasattr(msg, "path") and hasattr(msg, "path_length"):
+    if {"path", "path_length"} <= names:
         return "path"
-    if all(hasattr(msg, f) for f in ("x", "y", "theta", "utime")):
+    if {"x", "y", "theta", "utime"} <= names:
         return "pose"
     return None
 
 
-def laser_scan(msg: Any, clockwise: bool) -> dict[str, Any]:
-    thetas = np.asarray(msg.thetas, dtype=np.float64)
-    ranges = np.asarray(msg.ranges, dtype=np.float64)
-    intens = np.asarray(msg.intensities, dtype=np.float64) if len(msg.intensities) == len(ranges) \
-        else np.zeros(len(ranges))
-    out = {"timestamp": stamp(msg.utime), "frame_id": ROBOT_FRAME, "pose": _IDENTITY,
-           "start_angle": 0.0, "end_angle": 0.0, "ranges": [], "intensities": []}
-    if len(thetas) == 0:
-        return out
-    angles = np.mod(-thetas if clockwise else thetas, 2 * math.pi)
-    steps = np.abs(np.diff(np.sort(angles)))
-    steps = steps[steps > 1e-6]
-    step = float(np.median(steps)) if steps.size else 2 * math.pi
-    bins = max(1, int(round(2 * math.pi / step)))
-    step = 2 * math.pi / bins
-    idx = np.round(angles / step).astype(np.int64) % bins
-    binned = np.zeros(bins)  # empty bins: range 0, this stack's 'no return'
-    binned_i = np.zeros(bins)
-    valid = np.isfinite(ranges) & (ranges > 0)
-    binned[idx[valid]] = ranges[valid]
-    binned_i[idx[valid]] = intens[valid]
-    out.update(start_angle=0.0, end_angle=step * (bins - 1), ranges=binned.tolist(), intensities=binned_i.tolist())
-    return out
+def _stamp(target, utime: int) -> None:
+    utime = max(0, int(utime))
+    target.seconds, target.nanos = utime // 1_000_000, (utime % 1_000_000) * 1000
 
 
-def grid(msg: Any) -> dict[str, Any]:
-    cells = np.asarray(msg.cells, dtype=np.int8)
-    return {"timestamp": stamp(msg.utime), "frame_id": MAP_FRAME,
-            "pose": planar_pose(msg.origin_x, msg.origin_y, 0.0), "column_count": int(msg.width),
-            "cell_size": {"x": float(msg.meters_per_cell), "y": float(msg.meters_per_cell)},
-            "row_stride": int(msg.width), "cell_stride": 1,
-            "fields": [{"name": "log_odds", "offset": 0, "type": INT8}],
-            "data": base64.b64encode(cells.tobytes()).decode("ascii")}
+def _pose(target, x: float, y: float, theta: float) -> None:
+    target.position.x, target.position.y = float(x), float(y)
+    target.orientation.z, target.orientation.w = math.sin(theta / 2), math.cos(theta / 2)
 
 
-def pose_in_frame(msg: Any) -> dict[str, Any]:
-    return {"timestamp": stamp(msg.utime), "frame_id": MAP_FRAME, "pose": planar_pose(msg.x, msg.y, msg.theta)}
+_LIDAR_FIELDS = ("utime", "num_ranges", "ranges", "thetas", "times", "intensities")
+_GRID_FIELDS = ("utime", "origin_x", "origin_y", "meters_per_cell", "width", "height", "num_cells", "cells")
 
 
-def frame_transform(msg: Any) -> dict[str, Any]:
-    pose = planar_pose(msg.x, msg.y, msg.theta)
-    return {"timestamp": stamp(msg.utime), "parent_frame_id": MAP_FRAME, "child_frame_id": ROBOT_FRAME,
-            "translation": pose["position"], "rotation": pose["orientation"]}
+def raw_scan(cls: type, data: bytes) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """(utime, ranges, thetas, intensities) of a lidar_t read straight from its bytes (no Python lists)."""
+    if tuple(cls.__slots__) != _LIDAR_FIELDS:
+        msg = cls.decode(data)
+        return msg.utime, np.asarray(msg.ranges), np.asarray(msg.thetas), np.asarray(msg.intensities)
+    utime, n = struct.unpack_from(">qi", data, 8)
+    if n < 0 or len(data) != 20 + 20 * n:
+        raise ValueError("lidar_t body does not match num_ranges")
+    ranges = np.frombuffer(data, ">f4", n, 20)
+    thetas = np.frombuffer(data, ">f4", n, 20 + 4 * n)
+    intens = np.frombuffer(data, ">f4", n, 20 + 16 * n)
+    return utime, ranges.astype(np.float64), thetas.astype(np.float64), intens.astype(np.float64)
 
 
-def poses_in_frame(msg: Any) -> dict[str, Any]:
-    return {"timestamp": stamp(msg.utime), "frame_id": MAP_FRAME,
-            "poses": [planar_pose(p.x, p.y, p.theta) for p in msg.path[:msg.path_length]]}
+def laser_scan(cls: type, data: bytes, clockwise: bool) -> bytes:
+    utime, ranges, thetas, intens = raw_scan(cls, data)
+    scan = _pb()[2].LaserScan()
+    _stamp(scan.timestamp, utime)
+    scan.frame_id = ROBOT_FRAME
+    scan.pose.orientation.w = 1.0
+    if thetas.size:
+        if intens.size != ranges.size:
+            intens = np.zeros(ranges.size)
+        angles = np.mod(-thetas if clockwise else thetas, 2 * math.pi)
+        steps = np.diff(np.sort(angles))
+        steps = steps[steps > 1e-6]
+        bins = max(1, int(round(2 * math.pi / float(np.median(steps))))) if steps.size else 1
+        step = 2 * math.pi / bins
+        idx = np.round(angles / step).astype(np.int64) % bins
+        binned, binned_i = np.zeros(bins), np.zeros(bins)
+        valid = np.isfinite(ranges) & (ranges > 0)
+        binned[idx[valid]] = ranges[valid]
+        binned_i[idx[valid]] = intens[valid]
+        scan.start_angle, scan.end_angle = 0.0, step * (bins - 1)
+        scan.ranges.extend(binned.tolist())
+        scan.intensities.extend(binned_i.tolist())
+    return scan.SerializeToString()
+
+
+def grid(cls: type, data: bytes) -> bytes:
+    """foxglove.Grid of an occupancy grid; the cells are sliced from the bytes (they come last)."""
+    if tuple(cls.__slots__) == _GRID_FIELDS:
+        utime, ox, oy, mpc, width, height, n = struct.unpack_from(">qfffiii", data, 8)
+        if n < 0 or len(data) != 40 + n:
+            raise ValueError("occupancy grid body does not match num_cells")
+        cells = data[40:]
+    else:
+        msg = cls.decode(data)
+        utime, ox, oy, mpc, width = msg.utime, msg.origin_x, msg.origin_y, msg.meters_per_cell, msg.width
+        cells = np.asarray(msg.cells, dtype=np.int8).tobytes()
+    _, grid_pb2, _, field_pb2, _, _ = _pb()
+    g = grid_pb2.Grid()
+    _stamp(g.timestamp, utime)
+    g.frame_id = MAP_FRAME
+    _pose(g.pose, ox, oy, 0.0)
+    g.column_count = int(width)
+    g.cell_size.x = g.cell_size.y = float(mpc)
+    g.row_stride, g.cell_stride = int(width), 1
+    g.fields.add(name="log_odds", offset=0, type=field_pb2.PackedElementField.INT8)
+    g.data = bytes(cells)
+    return g.SerializeToString()
+
+
+def poses_in_frame(cls: type, data: bytes) -> bytes:
+    msg = cls.decode(data)
+    p = _pb()[5].PosesInFrame()
+    _stamp(p.timestamp, msg.utime)
+    p.frame_id = MAP_FRAME
+    for pose in msg.path[:msg.path_length]:
+        _pose(p.poses.add(), pose.x, pose.y, pose.theta)
+    return p.SerializeToString()
+
+
+def poses_and_transforms(utimes, xs, ys, thetas, with_transforms: bool) -> tuple[list[bytes], list[bytes]]:
+    """PoseInFrame (and FrameTransform map -> base_link) bytes for a channel of poses."""
+    ft_pb2, _, _, _, pose_pb2, _ = _pb()
+    pose_msg, tf = pose_pb2.PoseInFrame(frame_id=MAP_FRAME), ft_pb2.FrameTransform(
+        parent_frame_id=MAP_FRAME, child_frame_id=ROBOT_FRAME)
+    half = np.asarray(thetas, dtype=np.float64) / 2
+    qz, qw = np.sin(half).tolist(), np.cos(half).tolist()
+    utimes = np.maximum(np.asarray(utimes, dtype=np.int64), 0)
+    secs, nanos = (utimes // 1_000_000).tolist(), ((utimes % 1_000_000) * 1000).tolist()
+    xs, ys = np.asarray(xs, dtype=np.float64).tolist(), np.asarray(ys, dtype=np.float64).tolist()
+    poses, transforms = [], []
+    ps, pp, ts = pose_msg.timestamp, pose_msg.pose, tf.timestamp
+    for i in range(len(xs)):
+        ps.seconds, ps.nanos = secs[i], nanos[i]
+        pp.position.x, pp.position.y, pp.orientation.z, pp.orientation.w = xs[i], ys[i], qz[i], qw[i]
+        poses.append(pose_msg.SerializeToString())
+        if with_transforms:
+            ts.seconds, ts.nanos = secs[i], nanos[i]
+            tf.translation.x, tf.translation.y, tf.rotation.z, tf.rotation.w = xs[i], ys[i], qz[i], qw[i]
+            transforms.append(tf.SerializeToString())
+    return poses, transforms

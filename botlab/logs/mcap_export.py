@@ -1,23 +1,30 @@
 """An LCM log as MCAP, for Foxglove, Lichtblick and the `mcap` library.
 
-Every decodable channel is written under its own name with its LCM type as a JSON Schema
-(`botlab.logs.lcm_json`), one JSON message per event, at the event's logger timestamp (log and
-publish time). Scans, maps, poses and paths are also written in Foxglove's well-known schemas
-(`botlab.logs.foxglove`) on `/foxglove/<channel>`, and the SLAM pose (else the true pose, else
-odometry) as the map -> base_link transform on `/tf`, so the 3D panel draws them as they are.
-Events of unknown types and LCM's own channels are counted and left out.
+Every decodable channel is written under its own name with its LCM type as a protobuf schema
+(`botlab.logs.lcm_protobuf`: same type and field names), one message per event at the event's
+logger timestamp (log and publish time). Scans, maps, poses and paths are also written in
+Foxglove's well-known schemas (`botlab.logs.foxglove`) on `/foxglove/<channel>`, and the SLAM pose
+(else the true pose, else odometry) as the map -> base_link transform on `/tf`, so the 3D panel
+draws them as they are. Events of unknown types, undecodable bodies and LCM's own channels are
+counted and left out. A log broken part-way is exported up to the break (then LogFormatError).
 """
 
 from __future__ import annotations
 
 import os
-from collections import Counter
+import struct
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from botlab.channels import W20, ChannelProfile, detect_profile
 from botlab.errors import BotlabError
-from botlab.logs import foxglove, lcm_json
-from botlab.logs.reader import log_channels, read_events
+from botlab.logs import foxglove
+from botlab.logs import lcm_protobuf as lp
+from botlab.logs.errors import LogFormatError
+from botlab.logs.mcap_writer import Channel, Schema, write_mcap
+from botlab.logs.reader import read_events
 from botlab.msgs import registry
 
 FOXGLOVE_PREFIX = "/foxglove/"
@@ -33,88 +40,124 @@ class McapExport:
     foxglove: Counter = field(default_factory=Counter)      # topic -> messages in a well-known schema
     skipped: Counter = field(default_factory=Counter)       # channel -> events left out
     tf_channel: str | None = None
+    bytes_written: int = 0
 
 
-def _transform_channel(channels: set[str], profile: ChannelProfile) -> str | None:
+def _transform_channel(channels, profile: ChannelProfile) -> str | None:
     for name in (profile.slam_pose, profile.true_pose, profile.odometry):
         if name in channels:
             return name
     return None
 
 
-def export_mcap(log_path: str, out_path: str, profile: ChannelProfile | None = None) -> McapExport:
-    """Write `log_path` as MCAP to `out_path`; LogFormatError (after writing what was read) on a broken log."""
-    from mcap.writer import Writer
+class _Out:
+    """Schemas, channels and messages gathered before the one write."""
 
-    channels = log_channels(log_path)
+    def __init__(self):
+        self.schemas: dict[str, Schema] = {}
+        self.channels: dict[tuple[str, str], Channel] = {}
+        self.ids: list[np.ndarray] = []
+        self.times: list[np.ndarray] = []
+        self.data: list[bytes] = []
+
+    def channel(self, topic: str, schema_name: str, descriptor) -> int:
+        key = (topic, schema_name)
+        if key not in self.channels:
+            if schema_name not in self.schemas:
+                self.schemas[schema_name] = Schema(len(self.schemas) + 1, schema_name, "protobuf", descriptor())
+            self.channels[key] = Channel(len(self.channels) + 1, self.schemas[schema_name].id, topic, "protobuf")
+        return self.channels[key].id
+
+    def add(self, cid: int, times_ns: np.ndarray, data: list[bytes]) -> None:
+        self.ids.append(np.full(len(data), cid, dtype=np.uint16))
+        self.times.append(np.asarray(times_ns, dtype=np.uint64))
+        self.data.extend(data)
+
+
+def export_mcap(log_path: str, out_path: str, profile: ChannelProfile | None = None) -> McapExport:
+    events, error = [], None
+    try:
+        for event in read_events(log_path):
+            events.append(event)
+    except LogFormatError as exc:
+        error = exc
+    channels = {e.channel for e in events}
     profile = profile or detect_profile(channels)
     result = McapExport(out_path, profile, tf_channel=_transform_channel(channels, profile))
-    clockwise = profile is W20
+    groups: dict[tuple[str, bytes], list[int]] = defaultdict(list)
+    for i, e in enumerate(events):
+        groups[(e.channel, bytes(e.data[:8]))].append(i)
+    out = _Out()
+    for (channel, _fp), idx in groups.items():
+        cls = None if channel in registry.LCM_INTERNAL_CHANNELS else registry.type_for(events[idx[0]].data)
+        if cls is None:
+            result.skipped[channel] += len(idx)
+            continue
+        _add_channel(out, result, channel, cls, [events[i] for i in idx], profile is W20)
     try:
         stream = open(out_path, "wb")
     except OSError as exc:
         raise BotlabError(f"cannot write {out_path}: {exc.strerror or exc}") from None
     with stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="botlab")
-        schema_ids: dict[str, int] = {}
-        channel_ids: dict[tuple[str, str], int] = {}
-
-        def channel_id(topic: str, schema_name: str, schema: dict) -> int:
-            key = (topic, schema_name)
-            if key not in channel_ids:
-                if schema_name not in schema_ids:
-                    schema_ids[schema_name] = writer.register_schema(schema_name, "jsonschema", lcm_json.dumps(schema))
-                channel_ids[key] = writer.register_channel(topic, "json", schema_ids[schema_name])
-            return channel_ids[key]
-
-        seq = 0
+        ids = np.concatenate(out.ids) if out.ids else np.zeros(0, np.uint16)
+        times = np.concatenate(out.times) if out.times else np.zeros(0, np.uint64)
         try:
-            for event in read_events(log_path):
-                if event.channel in registry.LCM_INTERNAL_CHANNELS:
-                    result.skipped[event.channel] += 1
-                    continue
-                try:
-                    msg = registry.decode(event.data)
-                except ValueError:
-                    msg = None
-                if msg is None:
-                    result.skipped[event.channel] += 1
-                    continue
-                cls = type(msg)
-                name = registry.type_name(cls)
-                t_ns = event.timestamp * 1000
-                cid = channel_ids.get((event.channel, name))
-                if cid is None:
-                    cid = channel_id(event.channel, name, lcm_json.json_schema(cls, name))
-                    result.schemas[event.channel] = name
-                seq += 1
-                writer.add_message(cid, t_ns, lcm_json.dumps(lcm_json.to_plain(msg)), t_ns, seq)
-                result.messages[event.channel] += 1
-                for topic, schema_name, body in _well_known(event.channel, msg, clockwise, result.tf_channel):
-                    seq += 1
-                    fid = channel_ids.get((topic, schema_name)) or channel_id(topic, schema_name,
-                                                                                foxglove.SCHEMAS[schema_name])
-                    writer.add_message(fid, t_ns, lcm_json.dumps(body), t_ns, seq)
-                    result.foxglove[topic] += 1
-        finally:
-            writer.finish()
+            result.bytes_written = write_mcap(stream, list(out.schemas.values()), list(out.channels.values()),
+                                              ids, times, out.data)
+        except OSError as exc:
+            raise BotlabError(f"cannot write {out_path}: {exc.strerror or exc}") from None
+    if error is not None:
+        raise error
     return result
 
 
-def _well_known(channel: str, msg, clockwise: bool, tf_channel: str | None):
-    kind = foxglove.kind_of(msg)
+def _add_channel(out: _Out, result: McapExport, channel: str, cls: type, events: list, clockwise: bool) -> None:
+    name = lp.proto_name(cls)
+    encoded, rows = lp.encode_many(cls, [e.data for e in events])
+    keep = [i for i, d in enumerate(encoded) if d is not None]
+    result.skipped[channel] += len(encoded) - len(keep)
+    if not keep:
+        return
+    times = np.fromiter((events[i].timestamp for i in keep), dtype=np.uint64, count=len(keep)) * np.uint64(1000)
+    cid = out.channel(channel, name, lambda: lp.file_descriptor_set(cls))
+    out.add(cid, times, [encoded[i] for i in keep])
+    result.messages[channel] += len(keep)
+    result.schemas[channel] = name
+    kind = foxglove.kind_of(cls)
+    if kind is None:
+        return
     topic = FOXGLOVE_PREFIX + channel
-    if kind == "scan":
-        yield topic, "foxglove.LaserScan", foxglove.laser_scan(msg, clockwise)
-    elif kind == "grid":
-        yield topic, "foxglove.Grid", foxglove.grid(msg)
-    elif kind == "path":
-        yield topic, "foxglove.PosesInFrame", foxglove.poses_in_frame(msg)
-    elif kind == "pose":
-        yield topic, "foxglove.PoseInFrame", foxglove.pose_in_frame(msg)
-        if channel == tf_channel:
-            yield TF_TOPIC, "foxglove.FrameTransform", foxglove.frame_transform(msg)
+    classes = foxglove.schema_classes()
+
+    def put(topic_name: str, schema_name: str, data: list[bytes], at: np.ndarray) -> None:
+        fid = out.channel(topic_name, schema_name, lambda: foxglove.file_descriptor_set(classes[schema_name]))
+        out.add(fid, at, data)
+        result.foxglove[topic_name] += len(data)
+
+    if kind == "pose":
+        if rows is not None:
+            good = rows[[i for i in keep]] if len(keep) != len(rows) else rows
+            utime, x, y, th = good["utime"], good["x"], good["y"], good["theta"]
+        else:
+            msgs = [cls.decode(events[i].data) for i in keep]
+            utime, x, y, th = ([getattr(m, f) for m in msgs] for f in ("utime", "x", "y", "theta"))
+        poses, tfs = foxglove.poses_and_transforms(utime, x, y, th, channel == result.tf_channel)
+        put(topic, "foxglove.PoseInFrame", poses, times)
+        if tfs:
+            put(TF_TOPIC, "foxglove.FrameTransform", tfs, times)
+        return
+    convert = {"scan": lambda c, d: foxglove.laser_scan(c, d, clockwise), "grid": foxglove.grid,
+               "path": foxglove.poses_in_frame}[kind]
+    schema = {"scan": "foxglove.LaserScan", "grid": "foxglove.Grid", "path": "foxglove.PosesInFrame"}[kind]
+    data, at = [], []
+    for i, t in zip(keep, times):
+        try:
+            data.append(convert(cls, events[i].data))
+        except (ValueError, struct.error, IndexError):  # decoded above, but not as the schema needs
+            result.skipped[topic] += 1
+            continue
+        at.append(t)
+    put(topic, schema, data, np.asarray(at, dtype=np.uint64))
 
 
 def check_writable(out_path: str) -> None:
