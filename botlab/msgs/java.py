@@ -43,7 +43,11 @@ def java_tools() -> tuple[str, str] | None:
 
 
 def sources() -> list[Path]:
-    return sorted(LCMTYPES.glob("*/*.lcm"))
+    found = sorted(LCMTYPES.glob("*/*.lcm"))
+    if not found:
+        raise BotlabError(f"no LCM type definitions in {LCMTYPES}: the Java types are built from a source "
+                          "checkout of botlab (lcmtypes/)")
+    return found
 
 
 def types_hash() -> str:
