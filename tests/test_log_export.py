@@ -255,3 +255,59 @@ def test_a_truncated_log_is_exported_up_to_the_break(tmp_path: Path, capsys) -> 
     assert 0 < len([m for m in messages if not m[0].startswith("/")]) < 250
     done = _run(capsys, "log", "export", str(tmp_path / "cut.log"), "--format", "tum", "-o", str(tmp_path / "cut.tum"))
     assert done.returncode in (0, 2) and "Traceback" not in done.stderr
+
+
+def test_every_botlab_type_converts_to_protobuf_and_back() -> None:
+    """All 35 types, defaults and filled-in values, against the LCM classes' own decoding."""
+    from botlab.msgs import java
+
+    rng = np.random.default_rng(4)
+    for path in java.sources():
+        cls = registry.type_named(f"{path.parent.name}.{path.stem}")
+        reader = lp.message_classes(cls)[lp.proto_name(cls)]
+        msg = cls()
+        _fill_random(msg, rng)
+        for sample in (cls(), msg):
+            data = sample.encode()
+            encoded, _ = lp.encode_many(cls, [data, data])
+            assert encoded[0] == encoded[1] is not None, cls
+            _same(cls.decode(data), reader.FromString(encoded[0]))
+        assert lp.encode_many(cls, [data[:-1]])[0] == [None]  # cut short: left out, not guessed
+
+
+def _fill_random(msg, rng) -> None:
+    """Give every field of an LCM message a value (variable arrays get 3 elements)."""
+    for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
+        length_fields = {d for d in (dims or []) if isinstance(d, str)}
+        for lf in length_fields:
+            setattr(msg, lf, 3)
+    for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
+        if any(name in (d2 or []) for d2 in msg.__dimensions__ if d2):
+            continue
+        count = None
+        if dims:
+            count = int(np.prod([d if isinstance(d, int) else getattr(msg, d) for d in dims]))
+
+        def one():
+            if typename in ("int8_t", "byte"):
+                return int(rng.integers(-100, 100)) if typename == "int8_t" else int(rng.integers(0, 255))
+            if typename in ("int16_t", "int32_t", "int64_t"):
+                return int(rng.integers(-30000, 30000))
+            if typename in ("float", "double"):
+                return float(np.float32(rng.normal()))
+            if typename == "boolean":
+                return bool(rng.integers(0, 2))
+            if typename == "string":
+                return "botlab ✓"
+            sub = lp._resolve(typename)()
+            _fill_random(sub, rng)
+            return sub
+
+        if count is None:
+            setattr(msg, name, one())
+        elif len(dims) == 1:
+            value = [one() for _ in range(count)]
+            setattr(msg, name, bytes(value) if typename == "byte" else value)
+        else:
+            setattr(msg, name, [[one() for _ in range(dims[1] if isinstance(dims[1], int) else getattr(msg, dims[1]))]
+                                for _ in range(dims[0] if isinstance(dims[0], int) else getattr(msg, dims[0]))])
