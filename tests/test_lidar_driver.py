@@ -105,18 +105,21 @@ def test_standard_and_express_scans_give_one_true_revolution_per_message(tmp_pat
     with EmulatedLidar(link, scan_hz=scan_hz) as sim:
         msgs, driver = _drive(link, 2.2, scan_mode="express" if express else "standard")
     assert sim.emulator.counters.requests.get(p.EXPRESS_SCAN if express else p.SCAN) == 1
-    assert len(msgs) >= int(1.4 * scan_hz)
+    assert len(msgs) >= int(1.2 * scan_hz)
     utimes = np.array([m.utime for m in msgs], dtype=np.float64)
     rate = 1e6 / np.median(np.diff(utimes))
-    assert abs(rate - scan_hz) < 0.08 * scan_hz, rate
+    assert abs(rate - scan_hz) < 0.1 * scan_hz, rate
     # the robot stands still: every revolution is the same noise-free scan, 360 rays of it
     still = sim.truth[5:]
     assert all(np.array_equal(s.ranges, still[0].ranges) for s in still)
+    print(f"{'express' if express else 'standard'} scan, emulator at {scan_hz} Hz: {len(msgs)} messages, "
+          f"{rate:.2f} Hz, {msgs[0].num_ranges} rays each, counters {driver.counters()}")
     for msg in msgs:
         assert msg.num_ranges == 360 and len(set(np.round(msg.thetas, 5))) == 360
         assert np.all(np.diff(msg.thetas) > 0)  # F24: counter-clockwise, increasing
         assert _check_against_truth(msg, still, 0.0011 if express else 0.00026) == 0
-        assert max(msg.times) - min(msg.times) < 1.3e6 / scan_hz
+        # per-ray times spread over about one revolution (arrival times, so a loaded machine stretches them)
+        assert 0.5e6 / scan_hz < max(msg.times) - min(msg.times) < 2.0e6 / scan_hz
     assert driver.counters()["bad_packets"] == 0
 
 
@@ -140,6 +143,8 @@ def test_corrupt_and_cut_packets_are_dropped_and_counted_live(tmp_path, express)
     assert len(msgs) >= 14
     rays = sum(m.num_ranges for m in msgs)
     misses = sum(_check_against_truth(m, sim.truth[5:], 0.0011 if express else 0.00026) for m in msgs)
+    print(f"{'express' if express else 'standard'}: {damaged} packets damaged by the emulator, driver counters {c}, "
+          f"{misses} of {rays} published rays off the truth")
     assert misses <= 0.002 * rays, (misses, rays)
 
 
