@@ -47,16 +47,24 @@ def save_png(grid: OccupancyGrid, path: str | os.PathLike) -> None:
     _imwrite(os.fspath(path), grid_to_gray(grid))
 
 
-def _read_gray(path: str) -> np.ndarray:
+def read_image(path: str, missing: str = "no such image file") -> np.ndarray:
+    """An 8-bit image as stored (grey, BGR or BGRA); MapFormatError when it is absent or not 8-bit."""
     import cv2
 
     if not os.path.exists(path):
-        raise MapFormatError(path, "no such image file")
+        raise MapFormatError(path, missing)
     image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
     if image is None:
         raise MapFormatError(path, "not an image OpenCV can read")
     if image.dtype != np.uint8:
         raise MapFormatError(path, f"expected an 8-bit image, got {image.dtype}")
+    return image
+
+
+def _read_gray(path: str) -> np.ndarray:
+    import cv2
+
+    image = read_image(path)
     if image.ndim == 3:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
     return image

@@ -25,7 +25,7 @@ import numpy as np
 
 from botlab.maps.errors import MapFormatError
 from botlab.maps.grid import OccupancyGrid
-from botlab.maps.images import grid_to_gray
+from botlab.maps.images import grid_to_gray, read_image
 
 # occ of log-odds 0 is 128/255 = 0.50196, of +1 is 0.50588, of -1 is 0.49804.
 ROS_OCCUPIED_THRESH = 0.504
@@ -126,15 +126,7 @@ def _real(value: Any, name: str) -> float:
 
 def _read_pixels(path: str) -> tuple[np.ndarray, np.ndarray | None]:
     """(colour: mean of the colour channels, float (h, w); alpha or None), as map_server reads an image."""
-    import cv2
-
-    if not os.path.exists(path):
-        raise MapFormatError(path, "no such image file (named by the map YAML)")
-    image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise MapFormatError(path, "not an image OpenCV can read")
-    if image.dtype != np.uint8:
-        raise MapFormatError(path, f"expected an 8-bit image, got {image.dtype}")
+    image = read_image(path, "no such image file (named by the map YAML)")
     if image.ndim == 2:
         return image.astype(np.float64), None
     colour = image[:, :, :3].astype(np.float64).mean(axis=2)
