@@ -1,1 +1,1 @@
-"""Benchmarks of the parts the open issues add (`botlab bench NAME`); each module has add_arguments/run."""
+"""Benchmarks and experiments (`botlab bench NAME`): they import the algorithm packages, never the reverse."""
