@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 make install
-sudo cp scripts/99-mbot-lcm.rules /etc/udev/rules.d/
+sudo cp scripts/99-mbot-lcm.rules scripts/99-rplidar.rules /etc/udev/rules.d/
 sudo udevadm control --reload && sudo udevadm trigger
 unit=botlab.service
 [ "${1:-}" = "--bridge-only" ] && unit=botlab-bridge.service

@@ -180,6 +180,22 @@ def test_a_lidar_that_stops_for_good_is_an_error_and_its_motor_is_stopped(tmp_pa
         assert _eventually(lambda: sim.emulator.motor_pwm == 0) and sim.emulator.counters.motor_stops == 1
 
 
+def test_botlab_lidar_on_a_lidar_that_stops_mid_scan_exits_2_with_the_motor_stopped(tmp_path) -> None:
+    link = str(tmp_path / "rplidar")
+    config = tmp_path / "fast.toml"
+    config.write_text("[lidar]\n" + "".join(f"{k} = {v}\n" for k, v in FAST.items()))
+    with EmulatedLidar(link, scan_hz=10.0) as sim:
+        cmd = [sys.executable, "-m", "botlab", "lidar", "--port", link, "--lcm-url", "memq://", "--config", str(config)]
+        proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(REPO)},
+                                cwd=REPO)
+        assert _eventually(lambda: sim.emulator.counters.revolutions_sent >= 3, timeout=30)
+        sim.emulator.stall("dead")
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 2, err
+        assert "stopped mid-scan and did not recover" in err and "Traceback" not in err
+        assert _eventually(lambda: sim.emulator.motor_pwm == 0) and sim.emulator.counters.motor_stops == 1
+
+
 def test_a_port_that_is_not_a_lidar_is_a_clear_error_exit_2_and_the_motor_stop_is_sent(tmp_path) -> None:
     master, slave = os.openpty()
     import tty
