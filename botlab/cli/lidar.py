@@ -87,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-        print("botlab lidar: stopped, motor stopped; " + " ".join(f"{k}={v}" for k, v in driver.counters().items()),
-              file=sys.stderr, flush=True)
+        if driver.opened:
+            print("botlab lidar: stopped, motor stopped; " + " ".join(f"{k}={v}" for k, v in driver.counters().items()),
+                  file=sys.stderr, flush=True)
     return 0

@@ -101,6 +101,7 @@ class LidarDriver:
         self.assembler = ScanAssembler(profile, self.params.min_rays, self.params.keep_every)
         self.stats = DriverStats()
         self.device: RPLidarDevice | None = None
+        self.opened = False  # a port was opened (so there is a motor to stop on the way out)
 
     def log(self, text: str) -> None:
         self.stats.events.append(text)
@@ -114,6 +115,7 @@ class LidarDriver:
         except PortLost as exc:
             raise BotlabError(f"{exc}; plug the lidar in (or start `botlab sim --lidar emulated`)") from None
         self.device = RPLidarDevice(port, self.params.motor, self.params.motor_pwm)
+        self.opened = True
         try:
             self._start()
         except NotAnRPLidar as exc:
