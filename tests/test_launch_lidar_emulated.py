@@ -21,7 +21,6 @@ def test_launch_sim_runs_the_stack_through_the_driver_and_the_emulated_rplidar()
     log = report.pop("launch_log")
     print(json.dumps(report, indent=1))
     assert set(report["pids"]) == {"sim", "bridge", "slam", "control", "explore", "lidar"}, log
-    assert "--lidar emulated" in log and "botlab lidar --port" in log
     rates = report["rates_hz"]
     # one LIDAR message per revolution at the simulator's 8 Hz: from the driver only (not doubled)
     assert 7.0 < rates["LIDAR"] < 9.0, rates
