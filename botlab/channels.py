@@ -7,7 +7,7 @@ MBOT_MOTOR_COMMAND). Code never spells a channel name: it asks a profile.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Iterable
+from collections.abc import Iterable
 
 
 @dataclass(frozen=True)

@@ -93,7 +93,10 @@ def fit_line(speed: np.ndarray, duty: np.ndarray) -> LineFit:
     return LineFit(float(slope), float(intercept), r2, float(np.max(np.abs(duty - pred))), len(speed))
 
 
-def fit_direction(duty: np.ndarray, speed: np.ndarray, sign: int, quality: FitQuality = FitQuality(),
+_DEFAULT_QUALITY = FitQuality()
+
+
+def fit_direction(duty: np.ndarray, speed: np.ndarray, sign: int, quality: FitQuality = _DEFAULT_QUALITY,
                   label: str = "") -> LineFit:
     """Fit one wheel in one direction from (duty, mean speed) steps of a ramp; FitError says why not.
 

@@ -8,7 +8,8 @@ one mbot_lcm_msgs type; `pack(topic, msg)` and `unpack(topic, payload)` convert.
 from __future__ import annotations
 
 import struct
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
+from collections.abc import Callable
 
 from botlab.msgs.mbot_lcm_msgs import (
     mbot_analog_t,

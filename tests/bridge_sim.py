@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from botlab.channels import F24, ChannelProfile
 from botlab.msgs import registry
@@ -52,8 +53,8 @@ class BridgeSim:
         self.rt.bus.publish(channel, msg)
 
     def run(self, seconds: float, command: Callable[[float], tuple[str, Any] | None] | None = None,
-            rate_hz: float = 20.0, until: Callable[["BridgeSim"], bool] | None = None,
-            on_step: Callable[["BridgeSim"], None] | None = None, step_us: int = 10_000) -> float:
+            rate_hz: float = 20.0, until: Callable[[BridgeSim], bool] | None = None,
+            on_step: Callable[[BridgeSim], None] | None = None, step_us: int = 10_000) -> float:
         """Advance `seconds` of simulated time, publishing command(t) at rate_hz; stop early when until()."""
         end = self.t + int(seconds * 1e6)
         period = int(1e6 / rate_hz)

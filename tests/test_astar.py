@@ -248,7 +248,7 @@ def test_shared_astar_cases_all_pass():
 
     directory = shared_path("data", "astar")
     outcomes = []
-    for name, map_path, poses_path in harness.find_maps(directory):
+    for _name, map_path, poses_path in harness.find_maps(directory):
         outcomes += harness.run_map(map_path, poses_path, PlannerParams(), repeats=1)
     failing = [f"{o.map_name} line {o.case.line}: {o.message}" for o in outcomes if not o.passed]
     assert len(outcomes) == 27 and not failing, failing

@@ -76,8 +76,8 @@ def test_watchdog_stops_motors_within_half_a_second_of_the_last_command(capsys):
             last_cmd = t
 
     _run(node, board, 0, 3_000_000, hook=hook)
-    moving = [(t, l, r) for t, l, r in board.pwm_log if l != 0 or r != 0]
-    zero_after = [t for t, l, r in board.pwm_log if t > last_cmd and l == 0 and r == 0]
+    moving = [(t, left, r) for t, left, r in board.pwm_log if left != 0 or r != 0]
+    zero_after = [t for t, left, r in board.pwm_log if t > last_cmd and left == 0 and r == 0]
     assert moving, "the command never drove the motors"
     assert max(t for t, _, _ in moving) < last_cmd + 500_000
     assert min(zero_after) <= last_cmd + 500_000
@@ -100,7 +100,7 @@ def test_watchdog_with_a_silent_board_still_writes_zero():
     _run(node, port, 100_000, 1_200_000)
     pwm = port.pwm()
     assert (10_000, pytest.approx(0.4), pytest.approx(-0.3)) == pwm[1]
-    stops = [t for t, l, r in pwm if t > 100_000 and l == 0 and r == 0]
+    stops = [t for t, left, r in pwm if t > 100_000 and left == 0 and r == 0]
     assert stops and stops[0] <= 100_000 + 500_000
 
 

@@ -58,7 +58,7 @@ class EmulatedLidar:
         run_simulator(self._step, self.node.tick_us, self.node.board.utime, 1.0, pty=self.pty,
                       until=lambda _t: self._stop)
 
-    def __enter__(self) -> "EmulatedLidar":
+    def __enter__(self) -> EmulatedLidar:
         self.thread.start()
         return self
 

@@ -99,7 +99,7 @@ def _read_mcap(path: Path):
 def _same(lcm_value, proto_value, tol=0.0) -> None:
     """An LCM decoded value against its protobuf reading, recursively."""
     if hasattr(lcm_value, "__slots__"):
-        for name, dims in zip(lcm_value.__slots__, lcm_value.__dimensions__):
+        for name, _dims in zip(lcm_value.__slots__, lcm_value.__dimensions__):
             _same(getattr(lcm_value, name), getattr(proto_value, name), tol)
     elif isinstance(lcm_value, (list, tuple)):
         assert len(lcm_value) == len(proto_value)
@@ -277,7 +277,7 @@ def test_every_botlab_type_converts_to_protobuf_and_back() -> None:
 
 def _fill_random(msg, rng) -> None:
     """Give every field of an LCM message a value (variable arrays get 3 elements)."""
-    for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
+    for dims in msg.__dimensions__:
         length_fields = {d for d in (dims or []) if isinstance(d, str)}
         for lf in length_fields:
             setattr(msg, lf, 3)

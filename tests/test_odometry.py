@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from conftest import shared_path
 
-from firmware_bridge.log_odometry import (F22_GEOMETRY, F22_ODOMETRY, compare, fit_constants,
+from firmware_bridge.log_odometry import (F22_GEOMETRY, F22_ODOMETRY, LogOdometry, compare, fit_constants,
                                           read_log_odometry, recompute)
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.odometry_kernels import integrate_odometry
@@ -153,7 +153,7 @@ def test_recomputed_odometry_reproduces_each_logs_own_odometry(capsys):
 
 # ------------------------------------------------------------------ the F22 firmware's rule (issue 13)
 
-def _seam_log(yaw_before: float, yaw_after: float) -> "LogOdometry":
+def _seam_log(yaw_before: float, yaw_after: float) -> LogOdometry:
     """Two encoder steps driving 50 ticks a wheel, the IMU yaw crossing the +-pi seam in the second."""
     from firmware_bridge.log_odometry import LogOdometry
 

@@ -88,7 +88,7 @@ def _robot_log(path, rng, offset_us=170_000, frame=None):
             p = pose2D_t()
             p.utime, (p.x, p.y, p.theta) = t, truth(t)[0]
             events.append((t + 50, "TRUE_POSE", p))
-        for k, t in enumerate(range(T0 + 100_000, T0 + 19_000_000, 200_000)):
+        for _k, t in enumerate(range(T0 + 100_000, T0 + 19_000_000, 200_000)):
             scan = lidar_t()
             scan.utime = t - offset_us
             scan.num_ranges = 3

@@ -316,7 +316,7 @@ def _bench_frontiers(args) -> None:
         grid = synthetic_exploration_grid(known_fraction=frac)
         times = {"default": ([], [], []), "exact": ([], [], [])}
         results = {}
-        for key, fp in (("default", default), ("exact", exact)):
+        for fp in (default, exact):
             finder.find(grid, robot, PlannerParams(), fp)  # warm
         for _ in range(max(1, args.frontier_repeats)):
             for key, fp in (("default", default), ("exact", exact)):  # interleaved: both see the same machine load

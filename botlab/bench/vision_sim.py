@@ -143,7 +143,7 @@ def table_iv(runs: int = 5) -> None:
     all_rows = []
     for k in range(runs):
         all_rows.append(backing_up_run(seed=k))
-    print(f"run 1 (as the report's table):")
+    print("run 1 (as the report's table):")
     header = f"{'t s':>6} {'odometry (x, y) m':>20} {'tag distance m':>15} {'true distance m':>16} {'tag + odom x':>13}"
     print(header)
     print("-" * len(header))

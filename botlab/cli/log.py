@@ -125,7 +125,7 @@ def _export_trajectory(args: argparse.Namespace) -> int:
 def _when(us: int | None) -> str:
     if us is None:
         return "-"
-    return dt.datetime.fromtimestamp(us / 1e6, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+    return dt.datetime.fromtimestamp(us / 1e6, dt.UTC).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
 
 
 def _check_file(path: str) -> None:

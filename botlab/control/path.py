@@ -17,7 +17,7 @@ class Path:
     cum: np.ndarray
 
     @classmethod
-    def from_arrays(cls, xs, ys, thetas=None) -> "Path":
+    def from_arrays(cls, xs, ys, thetas=None) -> Path:
         """Build from coordinates; repeated vertices are merged (the last heading wins). NaN raises ValueError."""
         xs = np.asarray(xs, dtype=np.float64).ravel()
         ys = np.asarray(ys, dtype=np.float64).ravel()
@@ -34,7 +34,7 @@ class Path:
         return cls(xs, ys, thetas, cum)
 
     @classmethod
-    def from_message(cls, msg) -> "Path":
+    def from_message(cls, msg) -> Path:
         """From a path2D_t / robot_path_t (only the first path_length poses count)."""
         poses = list(msg.path)[: max(0, int(msg.path_length))]
         return cls.from_arrays([p.x for p in poses], [p.y for p in poses], [p.theta for p in poses])

@@ -8,7 +8,8 @@ not the reader's.
 from __future__ import annotations
 
 import os
-from typing import Iterable, NamedTuple
+from typing import NamedTuple
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -33,7 +34,7 @@ class PoseTrack(NamedTuple):
         return int(self.utimes.size)
 
     @staticmethod
-    def from_lists(channel: str, event_times, utimes, poses) -> "PoseTrack":
+    def from_lists(channel: str, event_times, utimes, poses) -> PoseTrack:
         return PoseTrack(
             channel,
             np.asarray(event_times, dtype=np.int64).reshape(-1),
@@ -41,7 +42,7 @@ class PoseTrack(NamedTuple):
             np.asarray(poses, dtype=np.float64).reshape(-1, 3),
         )
 
-    def select(self, mask: np.ndarray) -> "PoseTrack":
+    def select(self, mask: np.ndarray) -> PoseTrack:
         return PoseTrack(self.channel, self.event_times[mask], self.utimes[mask], self.poses[mask])
 
 
@@ -58,7 +59,7 @@ class ScanTimes(NamedTuple):
         return int(self.utimes.size)
 
     @staticmethod
-    def from_lists(event_times, utimes, first_ray=None, last_ray=None) -> "ScanTimes":
+    def from_lists(event_times, utimes, first_ray=None, last_ray=None) -> ScanTimes:
         utimes = np.asarray(utimes, dtype=np.int64).reshape(-1)
         return ScanTimes(
             np.asarray(event_times, dtype=np.int64).reshape(-1),

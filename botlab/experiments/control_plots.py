@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path as FsPath
-from typing import Sequence
+from collections.abc import Sequence
 
 from botlab.experiments.simrun import RunResult
 

@@ -17,7 +17,8 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from botlab.channels import ChannelProfile
 from botlab.errors import BotlabError

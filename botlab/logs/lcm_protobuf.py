@@ -73,7 +73,7 @@ class _Field:
     number: int
     typename: str
     dims: list | None
-    sub: "_Plan | None" = None
+    sub: _Plan | None = None
 
     @property
     def fixed_count(self) -> int | None:

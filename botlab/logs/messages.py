@@ -5,7 +5,8 @@ from __future__ import annotations
 import logging
 import os
 from collections import Counter
-from typing import Any, Iterable, Iterator
+from typing import Any
+from collections.abc import Iterable, Iterator
 
 from botlab.logs.reader import LogEvent, read_events
 from botlab.msgs import registry
@@ -29,7 +30,7 @@ class MessageIterator:
         self.internal: Counter[str] = Counter()
         self._it = self._generate()
 
-    def __iter__(self) -> "MessageIterator":
+    def __iter__(self) -> MessageIterator:
         return self
 
     def __next__(self) -> tuple[LogEvent, Any]:

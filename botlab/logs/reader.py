@@ -12,7 +12,8 @@ from __future__ import annotations
 import mmap
 import os
 import struct
-from typing import Iterator, NamedTuple
+from typing import NamedTuple
+from collections.abc import Iterator
 
 from botlab.logs.errors import LogFormatError
 

@@ -37,7 +37,7 @@ class LogWriter:
         if not self._file.closed:
             self._file.close()
 
-    def __enter__(self) -> "LogWriter":
+    def __enter__(self) -> LogWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -70,7 +70,7 @@ class OccupancyGrid:
 
     @classmethod
     def empty(cls, width_m: float, height_m: float, meters_per_cell: float = 0.05,
-              origin_x: float | None = None, origin_y: float | None = None) -> "OccupancyGrid":
+              origin_x: float | None = None, origin_y: float | None = None) -> OccupancyGrid:
         """An all-unknown grid covering width_m x height_m; centred on (0, 0) unless an origin is given."""
         width = int(round(width_m / meters_per_cell))
         height = int(round(height_m / meters_per_cell))
@@ -99,7 +99,7 @@ class OccupancyGrid:
         inside = (cx >= 0) & (cx < self.width) & (cy >= 0) & (cy < self.height)
         return bool(inside) if inside.ndim == 0 else inside
 
-    def copy(self) -> "OccupancyGrid":
+    def copy(self) -> OccupancyGrid:
         return OccupancyGrid(self.cells.copy(), self.origin_x, self.origin_y, self.meters_per_cell)
 
     def counts(self) -> dict[str, int]:
@@ -126,7 +126,7 @@ class OccupancyGrid:
         return _FINGERPRINT + header + np.ascontiguousarray(self.cells).tobytes()
 
     @classmethod
-    def from_message(cls, msg) -> "OccupancyGrid":
+    def from_message(cls, msg) -> OccupancyGrid:
         """From an occupancy_grid_t (either generation, or the F22 slam variant) or its encoded bytes."""
         if isinstance(msg, (bytes, bytearray, memoryview)):
             return cls.from_bytes(msg)
@@ -137,7 +137,7 @@ class OccupancyGrid:
         return cls(cells, float(msg.origin_x), float(msg.origin_y), float(msg.meters_per_cell))
 
     @classmethod
-    def from_bytes(cls, data) -> "OccupancyGrid":
+    def from_bytes(cls, data) -> OccupancyGrid:
         """From an encoded occupancy_grid_t, slicing the cells out of the bytes without per-cell work."""
         data = memoryview(data)
         if bytes(data[:8]) != _FINGERPRINT:

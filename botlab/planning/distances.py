@@ -56,7 +56,7 @@ class DistanceGrid:
     (the planner's bounded transform: its cost and checks never look beyond the limit)."""
 
     @classmethod
-    def from_grid(cls, grid) -> "DistanceGrid":
+    def from_grid(cls, grid) -> DistanceGrid:
         return cls(obstacle_distances(grid), float(grid.origin_x), float(grid.origin_y), float(grid.meters_per_cell))
 
     @property

@@ -7,7 +7,8 @@ the caller steps: usually the simulator node, which stamps sensor messages with 
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any
+from collections.abc import Iterable
 
 import lcm
 

@@ -9,7 +9,8 @@ the robot behave alike.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
+from collections.abc import Callable
 
 
 class Bus(Protocol):

@@ -17,7 +17,7 @@ botlab.sim.pty_board puts it behind a pseudo-terminal.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import serial

@@ -15,8 +15,9 @@ blurred, and given Gaussian noise.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import NamedTuple, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -46,7 +47,7 @@ class TagPlacement:
         object.__setattr__(self, "pose", T)
 
     @classmethod
-    def upright(cls, tag_id: int, x: float, y: float, z: float, facing: float, size: float) -> "TagPlacement":
+    def upright(cls, tag_id: int, x: float, y: float, z: float, facing: float, size: float) -> TagPlacement:
         """A tag on a vertical surface, centre at (x, y, z), its face looking towards world heading `facing`."""
         # tag z (out of the face) along the heading, tag y up, tag x = y cross z
         normal = np.array([math.cos(facing), math.sin(facing), 0.0])
@@ -120,7 +121,6 @@ class SimCamera:
         """
         T_wc = np.asarray(world_from_camera, dtype=np.float64)
         T_cw = invert(T_wc)
-        p = self.params
         quads: list[_Quad] = []
         if walls is not None:
             quads += self._wall_quads(np.asarray(walls, dtype=np.float64).reshape(-1, 4))

@@ -20,7 +20,7 @@ import select
 import sys
 import time
 import tty
-from typing import Callable
+from collections.abc import Callable
 
 from botlab.sim.board import VirtualBoard
 

@@ -46,7 +46,7 @@ class Scan:
         clockwise: bool = False,
         min_range: float = 0.1,
         max_range: float = np.inf,
-    ) -> "Scan":
+    ) -> Scan:
         """Scan from raw arrays (times None: every ray at utime)."""
         r = np.asarray(ranges, dtype=np.float64).ravel()
         a = np.asarray(angles, dtype=np.float64).ravel()
@@ -76,7 +76,7 @@ class Scan:
         return cls(int(utime), r[keep].copy(), a, t[keep].copy(), int(r.size), dropped)
 
     @classmethod
-    def from_lidar(cls, msg, clockwise: bool, min_range: float = 0.1, max_range: float = np.inf) -> "Scan":
+    def from_lidar(cls, msg, clockwise: bool, min_range: float = 0.1, max_range: float = np.inf) -> Scan:
         """Scan from a lidar_t message; clockwise=True for W20/2017 logs."""
         n = int(msg.num_ranges)
         if n < 0 or len(msg.ranges) != n or len(msg.thetas) != n or (len(msg.times) not in (0, n)):

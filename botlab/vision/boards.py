@@ -52,7 +52,7 @@ class BoardSpec:
             object.__setattr__(self, "marker", float(marker))
 
     @classmethod
-    def parse(cls, pattern: str, board: str, square: float, marker: float | None = None) -> "BoardSpec":
+    def parse(cls, pattern: str, board: str, square: float, marker: float | None = None) -> BoardSpec:
         try:
             cols, rows = (int(v) for v in board.lower().split("x"))
         except ValueError:

@@ -79,7 +79,7 @@ class CameraModel:
     def size(self) -> tuple[int, int]:
         return self.width, self.height
 
-    def scaled(self, width: int, height: int) -> "CameraModel":
+    def scaled(self, width: int, height: int) -> CameraModel:
         """The same camera at another resolution (K scaled, distortion unchanged)."""
         sx, sy = width / self.width, height / self.height
         K = self.K.copy()

@@ -42,7 +42,7 @@ class CameraMount:
         return make_transform(R, (self.x, self.y, self.z))
 
     @classmethod
-    def from_transform(cls, T: np.ndarray) -> "CameraMount":
+    def from_transform(cls, T: np.ndarray) -> CameraMount:
         """The mount of a robot-from-camera transform (what extrinsics calibration finds)."""
         R_body = np.asarray(T[:3, :3]) @ CAMERA_AXES_IN_BODY.T
         roll, pitch, yaw = matrix_rpy(R_body)
