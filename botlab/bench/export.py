@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
     from botlab.logs.mcap_export import export_mcap
     from botlab.logs.reader import read_events
-    from botlab.logs.trajectory_export import write_tum
+    from botlab.evaluation.trajectory_export import write_tum
 
     if args.repeats < 1:
         raise BotlabError("--repeats must be >= 1")

@@ -13,7 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-SHARED_LOG = Path(__file__).resolve().parents[2].parent / "shared/data/botlab_logs/sweep_drive_square_10mx10m_5cm.log"
+from botlab.experiments.shared_data import DRIVE_SQUARE_LOG
+
+SHARED_LOG = DRIVE_SQUARE_LOG
 SHARED_MAP = SHARED_LOG.with_suffix(".map")
 
 

@@ -27,7 +27,7 @@ WEIGHT_SCALE = 10.0  # integer weights: sums are exact in pyastar2d's float32
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from botlab.cli.plan import DEFAULT_CASES
+    from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
 
     parser.add_argument("dir", nargs="?", default=str(DEFAULT_CASES), help="folder of <map>.map and <map>_poses.txt")
     parser.add_argument("--repeats", type=int, default=30, help="plans per case and planner (default 30)")

@@ -14,7 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-DEFAULT_LOG = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "botlab_logs" / "sweep_drive_square_10mx10m_5cm.log"
+from botlab.experiments.shared_data import DRIVE_SQUARE_LOG
+
+DEFAULT_LOG = DRIVE_SQUARE_LOG
 PARTICLES = (100, 500, 1000, 5000, 20000, 100000)
 
 

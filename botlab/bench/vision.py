@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "vision" / "apriltag"
+from botlab.experiments.shared_data import APRILTAG_PICTURES
+
+DATA = APRILTAG_PICTURES
 MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner distance is under this
 
 

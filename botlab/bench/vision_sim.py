@@ -78,7 +78,7 @@ def backing_up_run(seed: int, speed: float = 0.1, distance: float = 0.8, samples
     from botlab.sim.params import SimParams
     from botlab.sim.world import World, WorldTag
     from botlab.vision.node import VisionParams
-    from botlab.vision.sim_feed import SimVisionNode
+    from botlab.sim.vision_feed import SimVisionNode
     from botlab.vision.transforms import planar
 
     mount = CameraMount()

@@ -106,7 +106,7 @@ def _export_trajectory(args: argparse.Namespace) -> int:
     from botlab.channels import detect_profile
     from botlab.logs.mcap_export import check_writable
     from botlab.logs.reader import log_channels
-    from botlab.logs.trajectory_export import write_kitti, write_tum
+    from botlab.evaluation.trajectory_export import write_kitti, write_tum
 
     _check_file(args.log)
     if args.channel is None:

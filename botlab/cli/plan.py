@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-DEFAULT_CASES = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "astar"
+from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -103,11 +103,11 @@ def run(args: argparse.Namespace) -> int:
     if args.vision_command == "detect":
         return _detect(args)
     if args.vision_command == "calibrate":
-        from botlab.vision.calibrate_cli import run_calibrate
+        from botlab.cli.vision_calibrate import run_calibrate
 
         return run_calibrate(args)
     if args.vision_command == "extrinsics":
-        from botlab.vision.calibrate_cli import run_extrinsics
+        from botlab.cli.vision_calibrate import run_extrinsics
 
         return run_extrinsics(args)
     return _node(args)
@@ -176,7 +176,7 @@ def _node(args) -> int:
     mount = mount_for(args.camera_info)
     if args.sim:
         from botlab.sim.world import load_world
-        from botlab.vision.sim_feed import SimVisionNode
+        from botlab.sim.vision_feed import SimVisionNode
 
         world = load_world(args.world)
 
