@@ -15,10 +15,8 @@ from typing import NamedTuple
 from firmware_bridge.topics import PAYLOAD_SIZES
 
 SYNC = 0xFF
-VERSION = 0xFE
 HEADER_LEN = 7  # FF FE len_lo len_hi cs topic_lo topic_hi
 FOOTER_LEN = 1  # payload checksum
-OVERHEAD = HEADER_LEN + FOOTER_LEN
 #: Largest payload the decoder accepts: every real topic is under 255 bytes (COMPAT.md);
 #: a larger length is treated as a corrupt header, so a corrupt length can delay the
 #: frames behind it by at most this many bytes, never by 64 KiB.

@@ -159,10 +159,6 @@ def unpack(topic: int, payload: bytes) -> Any:
     return layout.from_tuple(layout.struct.unpack(payload))
 
 
-def message_type(topic: int) -> type:
-    return _layout(topic).msg_type
-
-
 # Convenience builders used by the bridge and the simulator.
 def timesync(utime: int) -> bytes:
     return _TIMESTAMP.struct.pack(int(utime))

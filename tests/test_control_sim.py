@@ -16,19 +16,8 @@ def test_square_four_loops_in_a_kinematic_sim_completes_with_small_error(control
     assert r.cross_track_rms < 0.03 and r.cross_track_max < 0.08  # pure pursuit rounds the corners a little
 
 
-def _sim_available():
-    try:
-        import botlab.sim.node  # noqa: F401
-    except ImportError:
-        pytest.skip("botlab.sim's SimulatorNode is not available")
-
-
 def _backend():
-    """The full chain (simulator board + firmware bridge) when the bridge is there, else direct drive."""
-    try:
-        import firmware_bridge.node  # noqa: F401
-    except ImportError:
-        return "direct"
+    """The full chain: simulator board + firmware bridge."""
     return "bridge"
 
 
@@ -50,7 +39,6 @@ def _check_maze(rtr, pp, min_speedup):
 
 def test_maze_cell_route_pure_pursuit_is_faster_than_rtr_without_collision():
     """A waypoint per corridor cell: pure pursuit runs near the speed cap, so the ratio is bounded (~1.5)."""
-    _sim_available()
     rtr, pp = _maze_pair(maze_tour())
     _check_maze(rtr, pp, 1.4)
     minimum = 15.2 / 0.3  # path length / speed cap
@@ -58,8 +46,6 @@ def test_maze_cell_route_pure_pursuit_is_faster_than_rtr_without_collision():
 
 
 def test_maze_astar_path_pure_pursuit_is_faster_than_rtr_without_collision():
-    _sim_available()
-    pytest.importorskip("botlab.planning")
     from botlab.experiments.astar_route import plan_route
     from botlab.experiments.routes import MAZE_TOUR_XY, with_headings
     from botlab.sim import load_world
@@ -73,7 +59,6 @@ def test_final_heading_lands_inside_the_tolerance_through_the_drive_lag(controll
     """Through the bridge (its 1 Hz low-pass lags the drive) the robot turns on after a zero command; the final
     rotation steers on the error left after that turn (ControllerNode.coast) and ends inside the heading
     tolerance. Stopping as the heading entered the tolerance ended 3.5-3.8 degrees off (0.061-0.066 rad)."""
-    _sim_available()
     from botlab.control.params import PurePursuitParams
 
     r = run_path(square(1.0, 1), controller, backend=_backend(), world=_empty(), label="square")
@@ -95,7 +80,6 @@ def test_final_turn_steers_on_the_error_left_after_the_coast():
 
 def test_square_with_odometry_only_in_the_simulator_stays_close():
     """The original checkpoint: dead reckoning on the bridge's (or simulator's) odometry, judged on TRUE_POSE."""
-    _sim_available()
     r = run_path(square(1.0, 1), "rtr", backend=_backend(), world=None if _backend() == "kinematic" else _empty(),
                  pose_source="odometry", label="square")
     assert r.completion_time is not None

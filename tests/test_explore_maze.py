@@ -18,10 +18,6 @@ import pytest
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
 
-pytest.importorskip("botlab.sim.node")
-pytest.importorskip("botlab.slam.node")
-pytest.importorskip("botlab.control.node")
-
 EXPECTED_STATUSES = [
     ("INITIALIZING", "IN_PROGRESS"), ("INITIALIZING", "COMPLETE"),
     ("EXPLORING_MAP", "IN_PROGRESS"), ("EXPLORING_MAP", "COMPLETE"),
@@ -118,7 +114,7 @@ def test_explores_the_maze_and_returns_home(world_name):
 def test_full_chain_with_bridge_and_full_slam_explores_the_maze():
     """Beyond the perfect sensor: the simulated board + firmware bridge (motor models, wheel PID, odometry),
     noisy lidar, full SLAM (particle filter) for the pose the explorer and controller use."""
-    bridge = pytest.importorskip("firmware_bridge.node")
+    from firmware_bridge import node as bridge
     from botlab.control.node import ControllerNode
     from botlab.control.params import ControllerParams
     from botlab.planning.explorer import COMPLETED, FAILED, STATE_NAMES, STATUS_NAMES, ExplorerNode

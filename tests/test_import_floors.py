@@ -136,3 +136,15 @@ def test_relative_imports_resolve_against_the_package():
     tree = ast.parse("from . import params\nfrom .kernels import f\nfrom .. import errors\n")
     assert [t for _, t in imported_modules(tree, "botlab.control")] == [
         "botlab.control.params", "botlab.control.kernels", "botlab.errors"]
+
+
+def test_tests_never_skip_on_botlab_s_own_import_errors():
+    """An import bug in botlab must fail its tests, not show as a green skip."""
+    skips = []
+    for path in sorted((REPO / "tests").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "importorskip"
+                    and node.args and isinstance(node.args[0], ast.Constant)
+                    and unit_of(str(node.args[0].value)) is not None):
+                skips.append(f"{path.name}:{node.lineno} {node.args[0].value}")
+    assert skips == []

@@ -121,7 +121,8 @@ def test_bad_parameters_are_user_errors(tmp_path, text):
 
 
 def test_bridge_node_drives_the_virtual_board_in_process():
-    bridge_node = pytest.importorskip("firmware_bridge.node")
+    from firmware_bridge import node as bridge_node
+
     rt = InProcessRuntime("memq://")
     sim = rt.add(SimulatorNode(rt.bus, load_world("arena"), SimParams(lidar_enabled=False), seed=0))
     rt.add(bridge_node.BridgeNode(rt.bus, sim.board))

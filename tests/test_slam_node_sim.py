@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from botlab.channels import F24
 from botlab.geometry import angle_diff, interpolate_poses
 from botlab.msgs.mbot_lcm_msgs import twist2D_t
 from botlab.runtime import Node
 from botlab.runtime.inprocess import InProcessRuntime
+from botlab.sim import node as sim_node
+from botlab.sim import world as sim_world
 from botlab.slam.node import SlamNode
 from botlab.slam.params import SlamParams
 
-sim_node = pytest.importorskip("botlab.sim.node")
-sim_world = pytest.importorskip("botlab.sim.world")
 
 
 class Driver(Node):

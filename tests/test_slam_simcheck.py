@@ -10,10 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("botlab.sim.node")
-pytest.importorskip("firmware_bridge.node")
-
-from botlab.experiments.simcheck import route_for, run_check, slam_params_from  # noqa: E402
+from botlab.experiments.simcheck import route_for, run_check, slam_params_from
 
 
 @pytest.mark.slow

@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        choices=("both", "pp", "rtr"), help="controller(s) to run with --sim (default both)")
         p.add_argument("--backend", default="auto", choices=("auto", "bridge", "direct", "kinematic"),
                        help="simulated robot: bridge (simulator + firmware bridge), direct (simulator, "
-                            "ideal wheels), kinematic (a unicycle, no walls); auto = the first available")
+                            "ideal wheels), kinematic (a unicycle, no walls); auto = bridge")
         p.add_argument("--pose", dest="pose_source", choices=("true", "odometry"), default="true",
                        help="pose given to the controller: true (TRUE_POSE, default) or odometry "
                             "(dead reckoning; errors are still measured on TRUE_POSE)")
@@ -96,17 +96,8 @@ def _length(ref) -> float:
 
 
 def _backend(requested: str) -> str:
-    if requested != "auto":
-        return requested
-    try:
-        from botlab.sim.node import SimulatorNode  # noqa: F401
-    except ImportError:
-        return "kinematic"
-    try:
-        from firmware_bridge.node import BridgeNode  # noqa: F401
-    except ImportError:
-        return "direct"
-    return "bridge"
+    """auto is the full simulator behind the bridge (all three backends are always installed)."""
+    return "bridge" if requested == "auto" else requested
 
 
 def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:

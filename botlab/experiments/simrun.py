@@ -117,12 +117,8 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
 
         rt.add(UnicycleSimNode(rt.bus, start=start, profile=profile))
         return
-    try:
-        from botlab.sim.node import SimulatorNode
-        from botlab.sim.params import SimParams
-    except ImportError as exc:
-        raise BotlabError(f"backend {backend!r} needs botlab.sim's SimulatorNode, which is not available ({exc}); "
-                          "use --backend kinematic") from None
+    from botlab.sim.node import SimulatorNode
+    from botlab.sim.params import SimParams
     from botlab.geometry import Pose2D
 
     if world is None:
@@ -134,11 +130,8 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
     node = SimulatorNode(rt.bus, world, sim_params, seed, profile=profile, direct_drive=backend == "direct")
     rt.add(node)
     if backend == "bridge":
-        try:
-            from firmware_bridge.node import BridgeNode
-        except ImportError as exc:
-            raise BotlabError(f"backend 'bridge' needs firmware_bridge's BridgeNode ({exc}); "
-                              "use --backend direct") from None
+        from firmware_bridge.node import BridgeNode
+
         rt.add(BridgeNode(rt.bus, node.board, None, profile))
 
 

@@ -117,21 +117,6 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     return dg, cost, box, safe
 
 
-def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
-    """float64 cost of one meter of travel in each cell; +inf where forbidden (within the robot radius)."""
-    d = np.asarray(distances, dtype=np.float64)
-    r = params.robot_radius
-    dmax = params.max_distance_with_cost
-    out = np.ones(d.shape, np.float64)
-    span = dmax - r
-    if span > 0 and params.obstacle_cost_weight > 0:
-        near = d < dmax
-        frac = np.clip((dmax - d[near]) / span, 0.0, 1.0)
-        out[near] += params.obstacle_cost_weight * frac ** params.distance_cost_exponent
-    out[d <= r + SAFETY_EPS] = np.inf
-    return out
-
-
 class SearchWork:
     """Work arrays for the search kernels, reused from search to search (generation stamps, no reset)."""
 

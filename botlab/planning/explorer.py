@@ -473,11 +473,3 @@ class ExplorerNode(Node):
     def _touch(self, utime) -> None:
         self.now = max(self.now, int(utime))
 
-    def status_sequence(self) -> list[tuple[str, str]]:
-        """The published (state, status) names with consecutive repeats removed."""
-        out: list[tuple[str, str]] = []
-        for _, state, status in self.status_log:
-            item = (STATE_NAMES[state], STATUS_NAMES[status])
-            if not out or out[-1] != item:
-                out.append(item)
-        return out

@@ -8,7 +8,6 @@ the caller steps: usually the simulator node, which stamps sensor messages with 
 from __future__ import annotations
 
 from typing import Any
-from collections.abc import Iterable
 
 import lcm
 
@@ -44,10 +43,6 @@ class InProcessRuntime:
         self.nodes.append(node)
         self._next_tick[id(node)] = self.utime
         return node
-
-    def add_all(self, nodes: Iterable[Node]) -> None:
-        for node in nodes:
-            self.add(node)
 
     def _count_drop(self) -> None:
         self.dropped += 1

@@ -25,6 +25,7 @@ import numpy as np
 
 from botlab.errors import BotlabError
 from botlab.geometry import Pose2D
+from botlab.maps import OccupancyGrid
 from botlab.sim import raycast_kernels as kern
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
@@ -185,29 +186,7 @@ class World:
             raise BotlabError("a grid spec needs origin_x, origin_y, meters_per_cell, width and height") from None
 
 
-@dataclass
-class _FallbackGrid:
-    """Stands in for botlab.maps.OccupancyGrid when that module is not importable."""
-
-    cells: np.ndarray
-    origin_x: float
-    origin_y: float
-    meters_per_cell: float
-
-    @property
-    def width(self) -> int:
-        return int(self.cells.shape[1])
-
-    @property
-    def height(self) -> int:
-        return int(self.cells.shape[0])
-
-
 def _make_grid(cells: np.ndarray, spec: GridSpec):
-    try:
-        from botlab.maps import OccupancyGrid
-    except ImportError:
-        OccupancyGrid = _FallbackGrid
     return OccupancyGrid(cells=cells, origin_x=spec.origin_x, origin_y=spec.origin_y,
                          meters_per_cell=spec.meters_per_cell)
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 
 @numba.njit(cache=True)
@@ -113,6 +112,3 @@ def add_hits(fx, fy, w, h, n, sx, sy, sxx, syy, sxy, mean_x, mean_y, tan_x, tan_
                 refitted += 1
     return refitted
 
-
-def empty_stamp(n: int) -> np.ndarray:
-    return np.zeros(n, dtype=np.int64)

@@ -27,13 +27,11 @@ from botlab.errors import BotlabError
 from botlab.logs import LogFormatError, LogWriter, read_events
 from botlab.maps import OccupancyGrid
 from botlab.msgs import registry
-from botlab.msgs.mbot_lcm_msgs import lidar_t
 from botlab.slam.node import SlamNode, SlamNodeParams, parse_mode
 from botlab.slam.params import SlamMode, SlamParams
 
 REFERENCE_SUFFIX = "_REFERENCE"
 OUTPUT_SUFFIX = "_botlab"
-_LIDAR_FP = lidar_t._get_packed_fingerprint()
 _UTIME = struct.Struct(">q")
 # Two channels' clocks are taken as different machines' when the fastest deliveries
 # (1st percentile of logger - utime) differ by more than this.
