@@ -4,6 +4,8 @@
   botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
   botlab bench vision --section pose       simulated camera: pose error by distance (0.3 .. 1.5 m)
   botlab bench vision --section table4     simulated drive backwards 0.8 m with a tag in sight, 5 runs
+  botlab bench vision --section launch --netns --seconds 60
+                                           the vision node in `botlab launch sim --camera sim`: rate, latency, CPU
 
 The detection section needs ../shared/data/vision/apriltag (skipped when absent) and
 pupil-apriltags as the reference; every detector is timed in the same run, single-threaded.
@@ -22,13 +24,24 @@ MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner dista
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--section", choices=["detect", "pose", "table4", "all"], default="all")
+    parser.add_argument("--section", choices=["detect", "pose", "table4", "launch", "all"], default="all",
+                        help="all = detect, pose and table4 (launch runs processes: ask for it)")
     parser.add_argument("--data", default=str(DATA), help="folder of images with reference <name>.txt files")
     parser.add_argument("--repeats", type=int, default=5, help="timing repeats per image (the median is shown)")
     parser.add_argument("--runs", type=int, default=5, help="Table IV runs")
+    parser.add_argument("--seconds", type=float, default=60.0, help="launch: how long to run the stack")
+    parser.add_argument("--world", default="maze", help="launch: simulator world (with tags)")
+    parser.add_argument("--netns", action="store_true", help="launch: inside a private network namespace")
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.section == "launch":
+        from botlab.bench import vision_launch
+
+        if args.netns:
+            return vision_launch.run_in_netns(args.seconds, args.world)
+        vision_launch.launch_report(args.seconds, args.world)
+        return 0
     if args.section in ("detect", "all"):
         detection_table(Path(args.data), max(1, args.repeats))
     if args.section in ("pose", "all"):

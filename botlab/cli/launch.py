@@ -9,6 +9,8 @@ examples:
   botlab launch robot --port /dev/mbot_lcm --record logs/run.log
   botlab launch robot --nodes bridge,slam
   botlab launch sim --world maze --speed 2 --duration 60
+  botlab launch sim --camera sim            (plus the vision node on the simulated camera)
+  botlab launch robot --camera 0 --camera-info camera.yaml
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--camera", default=None,
+                        help="start the vision node on this camera: an index, device or GStreamer pipeline "
+                             "(robot), or 'sim' for the simulated camera")
+    parser.add_argument("--camera-info", default=None, help="camera_info YAML for the vision node")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
         record = Path(args.record)
     cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
                       port=args.port, profile=args.profile, config=args.config, record=record,
-                      world=args.world, speed=args.speed, seed=args.seed)
+                      world=args.world, speed=args.speed, seed=args.seed, camera=args.camera,
+                      camera_info=args.camera_info)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
         supervisor = Supervisor(specs)

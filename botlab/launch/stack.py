@@ -17,7 +17,7 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+RANK = {"explore": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
 
 
 @dataclass
@@ -32,6 +32,8 @@ class StackConfig:
     speed: float = 1.0  # simulator only
     seed: int = 0  # simulator only
     extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
+    camera: str | None = None  # a camera for the vision node: a device/pipeline (robot), "sim" (simulator)
+    camera_info: str | None = None  # its camera_info YAML (default: the report's K)
 
 
 def _botlab(*args: str) -> list[str]:
@@ -59,6 +61,8 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
 
         raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from {', '.join(NODES)}")
     specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES if n in cfg.nodes]
+    if cfg.camera:
+        specs.append(ProcessSpec("vision", vision_argv(cfg, common) + cfg.extra.get("vision", []), RANK["vision"]))
     if cfg.record is not None:
         logger = lcm_logger()
         if logger is None:
@@ -68,6 +72,13 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         cfg.record.parent.mkdir(parents=True, exist_ok=True)
         specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
     return specs
+
+
+def vision_argv(cfg: StackConfig, common: list[str]) -> list[str]:
+    """The vision node: the simulator's camera for camera "sim", else a real one."""
+    source = ["--sim", "--world", cfg.world, "--seed", str(cfg.seed)] if cfg.camera == "sim" else ["--camera", cfg.camera]
+    info = ["--camera-info", cfg.camera_info] if cfg.camera_info else []
+    return _botlab("vision", "node", *source, *info, "--profile", cfg.profile, *common)
 
 
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:

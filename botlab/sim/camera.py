@@ -26,6 +26,7 @@ from botlab.vision.tag36h11 import BLACK_CELLS, TOTAL_CELLS, check_id, tag_image
 from botlab.vision.transforms import invert, make_transform, rot_z
 
 NEAR_M = 0.01  # nearer than this, geometry is clipped away
+OCCLUSION_TOLERANCE_M = 0.005  # a wall this close behind a tag corner is the surface it is on, not in front
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,9 @@ class SimCamera:
         self.params = params or CameraRenderParams()
         self.rng = np.random.default_rng(seed)
         self._maps = self._distortion_maps(self.camera)
-        self._rays = self._pixel_rays(self.camera)
+        self._u = np.arange(self.camera.width, dtype=np.float32)
+        self._v = np.arange(self.camera.height, dtype=np.float32)
+        self._noise = None  # a bank of noise images, drawn once from the seed (noise for every frame is costly)
 
     # ---- public -------------------------------------------------------------------------
     def render(self, world_from_camera: np.ndarray, tags: Sequence[TagPlacement] = (),
@@ -120,32 +123,47 @@ class SimCamera:
         """
         T_wc = np.asarray(world_from_camera, dtype=np.float64)
         T_cw = invert(T_wc)
-        p = self.params
-        quads: list[_Quad] = []
-        if walls is not None:
-            quads += self._wall_quads(np.asarray(walls, dtype=np.float64).reshape(-1, 4))
-        for tag in tags:
-            quads.append(self._tag_quad(tag))
-        for texture, corners in boards:
-            quads.append(_Quad(np.asarray(corners, dtype=np.float64), np.asarray(texture, dtype=np.uint8), 0))
-        ideal = self._background(T_wc)
+        segments = None if walls is None else np.ascontiguousarray(np.asarray(walls, dtype=np.float64).reshape(-1, 4))
+        image = self._background(T_wc)
+        if segments is not None and len(segments):
+            # walls first, farthest first; then tags and boards (on walls, on cubes) over them
+            cam_xy = T_wc[:2, 3]
+            near = [_segment_distance(cam_xy, seg) for seg in segments]
+            for i in np.argsort(near)[::-1]:
+                self._draw(image, self._wall_quad(segments[i]), T_cw)
+        hidden = [self._occluded(tag, T_wc, segments) for tag in tags]
+        quads = [self._tag_quad(tag) for tag, h in zip(tags, hidden) if not h]
+        quads += [_Quad(np.asarray(c, dtype=np.float64), np.asarray(t, dtype=np.uint8), 0) for t, c in boards]
         depth = [float(np.mean((T_cw[:3, :3] @ q.corners_world.T).T[:, 2] + T_cw[2, 3])) for q in quads]
         for i in np.argsort(depth)[::-1]:
-            self._draw(ideal, quads[i], T_cw)
-        image = self._finish(ideal)
-        truth = [self._truth(tag, T_cw) for tag in tags]
+            self._draw(image, quads[i], T_cw)
+        image = self._finish(image)
+        truth = [self._truth(tag, T_cw, h) for tag, h in zip(tags, hidden)]
         return Frame(image, truth)
 
+    def _occluded(self, tag: TagPlacement, T_wc: np.ndarray, segments: np.ndarray | None) -> bool:
+        """Whether a wall stands between the camera and any corner of the tag (walls are floor-to-top)."""
+        if segments is None or not len(segments):
+            return False
+        from botlab.sim import raycast_kernels
+
+        pts = tag.corners_world()
+        cam = T_wc[:3, 3]
+        d = pts[:, :2] - cam[None, :2]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        out = np.empty(len(pts))
+        raycast_kernels.raycast(np.full(len(pts), cam[0]), np.full(len(pts), cam[1]),
+                                np.ascontiguousarray(np.arctan2(d[:, 1], d[:, 0])), float(dist.max() + 1.0),
+                                segments, out)
+        return bool(np.any((out < dist - OCCLUSION_TOLERANCE_M) & (pts[:, 2] < self.params.wall_height)))
+
     # ---- scene --------------------------------------------------------------------------
-    def _wall_quads(self, segments: np.ndarray) -> list[_Quad]:
+    def _wall_quad(self, segment: np.ndarray) -> _Quad:
         p = self.params
-        out = []
-        for x1, y1, x2, y2 in segments:
-            angle = math.atan2(y2 - y1, x2 - x1)
-            shade = int(p.wall_gray + 30 * math.cos(2 * angle))
-            c = np.array([[x1, y1, p.wall_height], [x2, y2, p.wall_height], [x2, y2, 0.0], [x1, y1, 0.0]])
-            out.append(_Quad(c, None, shade))
-        return out
+        x1, y1, x2, y2 = segment
+        shade = int(p.wall_gray + 30 * math.cos(2 * math.atan2(y2 - y1, x2 - x1)))
+        return _Quad(np.array([[x1, y1, p.wall_height], [x2, y2, p.wall_height], [x2, y2, 0.0], [x1, y1, 0.0]]),
+                     None, shade)
 
     def _tag_quad(self, tag: TagPlacement) -> _Quad:
         p = self.params
@@ -156,11 +174,12 @@ class SimCamera:
         return _Quad((tag.pose @ local.T).T[:, :3], texture, 0)
 
     def _background(self, T_wc: np.ndarray) -> np.ndarray:
-        """Floor below the horizon, a lighter backdrop above it."""
+        """Floor below the horizon, a lighter backdrop above it: the horizon is the line (a, b, c).(u, v, 1) = 0."""
         p = self.params
         up = T_wc[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up in camera axes
-        below = (self._rays @ up) < 0
-        return np.where(below, np.float32(p.floor_gray), np.float32(p.sky_gray)).astype(np.float32)
+        a, b, c = (np.linalg.inv(self.camera.K).T @ up).astype(np.float32)
+        side = a * self._u[None, :] + (b * self._v + c)[:, None]
+        return np.where(side < 0, np.float32(p.floor_gray), np.float32(p.sky_gray))
 
     def _draw(self, canvas: np.ndarray, quad: _Quad, T_cw: np.ndarray) -> None:
         import cv2
@@ -211,17 +230,29 @@ class SimCamera:
         if p.blur_sigma > 0:
             img = cv2.GaussianBlur(img, (0, 0), p.blur_sigma)
         if p.noise_std > 0:
-            img = img + self.rng.standard_normal(img.shape, dtype=np.float32) * np.float32(p.noise_std)
-        return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+            img = cv2.add(img, self._noise_frame(img.shape))
+        return cv2.convertScaleAbs(img)  # rounds and saturates to 0..255
 
-    def _truth(self, tag: TagPlacement, T_cw: np.ndarray) -> TagTruth:
+    NOISE_BANK = 4
+
+    def _noise_frame(self, shape) -> np.ndarray:
+        """Gaussian noise for one frame: a bank image picked and shifted at random (seeded)."""
+        h, w = shape
+        if self._noise is None:
+            std = np.float32(self.params.noise_std)
+            self._noise = [self.rng.standard_normal((h, w), dtype=np.float32) * std for _ in range(self.NOISE_BANK)]
+        k = int(self.rng.integers(self.NOISE_BANK))
+        dy, dx = int(self.rng.integers(h)), int(self.rng.integers(w))
+        return np.roll(self._noise[k], (dy, dx), axis=(0, 1))
+
+    def _truth(self, tag: TagPlacement, T_cw: np.ndarray, hidden: bool = False) -> TagTruth:
         T_ct = T_cw @ tag.pose
         corners_cam = (T_cw[:3, :3] @ tag.corners_world().T).T + T_cw[:3, 3]
         in_front = bool(np.all(corners_cam[:, 2] > NEAR_M))
         corners = self.camera.project(corners_cam) if in_front else np.full((4, 2), np.nan)
         facing = float(T_ct[:3, 2] @ T_ct[:3, 3]) < 0
         inside = in_front and bool(np.all((corners >= 0) & (corners <= [self.camera.width - 1, self.camera.height - 1])))
-        return TagTruth(tag.tag_id, tag.size, T_ct, corners, inside and facing)
+        return TagTruth(tag.tag_id, tag.size, T_ct, corners, inside and facing and not hidden)
 
     # ---- camera geometry ----------------------------------------------------------------
     def _pinhole(self, pts_cam: np.ndarray) -> np.ndarray:
@@ -229,14 +260,6 @@ class SimCamera:
         z = pts_cam[:, 2]
         return np.column_stack([K[0, 0] * pts_cam[:, 0] / z + K[0, 1] * pts_cam[:, 1] / z + K[0, 2],
                                 K[1, 1] * pts_cam[:, 1] / z + K[1, 2]])
-
-    @staticmethod
-    def _pixel_rays(camera: CameraModel) -> np.ndarray:
-        """(h, w, 3) float32 ideal-image ray directions, for the horizon."""
-        u, v = np.meshgrid(np.arange(camera.width, dtype=np.float32), np.arange(camera.height, dtype=np.float32))
-        Kinv = np.linalg.inv(camera.K).astype(np.float32)
-        return np.stack([Kinv[0, 0] * u + Kinv[0, 1] * v + Kinv[0, 2], Kinv[1, 1] * v + Kinv[1, 2],
-                         np.ones_like(u)], axis=-1)
 
     @staticmethod
     def _distortion_maps(camera: CameraModel):
@@ -251,6 +274,14 @@ class SimCamera:
         ideal = cv2.undistortPoints(pts, camera.K, camera.dist, None, None, camera.K, crit)
         ideal = ideal.reshape(camera.height, camera.width, 2)
         return ideal[..., 0].astype(np.float32), ideal[..., 1].astype(np.float32)
+
+
+def _segment_distance(p: np.ndarray, seg: np.ndarray) -> float:
+    """Distance from a 2-D point to a segment (x1 y1 x2 y2): the walls' drawing order."""
+    a, b = seg[:2], seg[2:]
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * ab)))
 
 
 def _clip_near(poly: np.ndarray) -> np.ndarray:
