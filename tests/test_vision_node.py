@@ -1,0 +1,96 @@
+"""The vision node in one process: frame utime on the messages, camera and world poses, SLAM pose matching."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from botlab.msgs.mbot_lcm_msgs import mbot_apriltag_array_t, pose2D_t
+from botlab.runtime.node import RecordingBus
+from botlab.sim.world import parse_world
+from botlab.vision.messages import apriltag_array_msg, poses_from_array
+from botlab.vision.node import VisionNode, VisionParams
+from botlab.vision.sim_feed import SimVisionNode
+from botlab.vision.transforms import make_transform, rpy_matrix
+
+WORLD = parse_world("box -2 -2 2 2\ntag 3 1.0 0.1 0.1 3.14159 0.06\ntag 9 1.0 -0.3 0.1 2.8 0.06\nstart 0 0 0\n")
+
+
+def _pose(utime, x, y, theta):
+    msg = pose2D_t()
+    msg.utime, msg.x, msg.y, msg.theta = utime, x, y, theta
+    return msg
+
+
+def test_sim_node_publishes_camera_and_world_poses_stamped_with_the_frame_time():
+    bus = RecordingBus()
+    node = SimVisionNode(bus, WORLD)
+    node.on_slam_pose(_pose(1_000_000, 0.1, 0.0, 0.05))
+    node.subscriptions()["TRUE_POSE"](_pose(1_000_000, 0.1, 0.0, 0.05))
+    camera = bus.last("MBOT_APRILTAG_ARRAY")
+    world = bus.last("MBOT_APRILTAG_ARRAY_WORLD")
+    assert camera.utime == world.utime == 1_000_000
+    assert sorted(d.tag_id for d in camera.detections) == [3, 9] and camera.array_size == 2
+    truth = {t.tag_id: t.camera_from_tag for t in node.feed.last_truth}
+    for tag_id, T in poses_from_array(camera):
+        assert np.linalg.norm(T[:3, 3] - truth[tag_id][:3, 3]) < 0.01
+    placed = {t.tag_id: (t.x, t.y, t.z) for t in WORLD.tags}
+    for tag_id, T in poses_from_array(world):
+        assert np.linalg.norm(T[:3, 3] - placed[tag_id]) < 0.01
+
+
+def test_frames_follow_the_camera_rate_in_simulated_time():
+    bus = RecordingBus()
+    node = SimVisionNode(bus, WORLD, params=VisionParams(fps=5.0))
+    for k in range(50):  # TRUE_POSE at 50 Hz for one second
+        node.subscriptions()["TRUE_POSE"](_pose(k * 20_000, 0.0, 0.0, 0.0))
+    utimes = [m.utime for ch, m in bus.messages if ch == "MBOT_APRILTAG_ARRAY"]
+    assert utimes == [0, 200_000, 400_000, 600_000, 800_000]
+
+
+def test_no_world_poses_without_a_fresh_slam_pose():
+    bus = RecordingBus()
+    node = SimVisionNode(bus, WORLD, params=VisionParams(max_pose_age_s=0.2))
+    node.on_slam_pose(_pose(100_000, 0.0, 0.0, 0.0))
+    node.subscriptions()["TRUE_POSE"](_pose(1_000_000, 0.0, 0.0, 0.0))
+    assert bus.last("MBOT_APRILTAG_ARRAY") is not None
+    assert bus.last("MBOT_APRILTAG_ARRAY_WORLD") is None
+
+
+def test_slam_pose_is_interpolated_to_the_frame_time():
+    node = VisionNode(RecordingBus())
+    node.on_slam_pose(_pose(1_000_000, 0.0, 0.0, 3.0))
+    node.on_slam_pose(_pose(1_100_000, 0.1, 0.2, -3.0))  # across the +-pi wrap
+    x, y, theta = node.robot_pose_at(1_050_000)
+    assert (x, y) == pytest.approx((0.05, 0.1))
+    assert math.cos(theta) == pytest.approx(math.cos(math.pi), abs=1e-3)
+
+
+def test_bad_frames_and_poses_are_counted_not_fatal():
+    bus = RecordingBus()
+    node = VisionNode(bus)
+    node.on_frame(1, np.zeros((10, 10), np.uint8))        # wrong size for the camera model
+    node.on_frame(2, "not an image")
+    node.on_slam_pose(_pose(3, float("nan"), 0.0, 0.0))
+    assert node.dropped_frames == 2 and node.dropped_poses == 1 and bus.messages == []
+
+
+def test_message_conversion_round_trip():
+    T = make_transform(rpy_matrix(0.1, -0.2, 0.3), (0.5, -0.1, 1.2))
+    msg = mbot_apriltag_array_t.decode(apriltag_array_msg(42, [(7, T)]).encode())
+    (tag_id, back), = poses_from_array(msg)
+    assert tag_id == 7 and msg.utime == 42 and np.allclose(back, T, atol=1e-6)
+    w, x, y, z = msg.detections[0].pose.angles_quat
+    assert w * w + x * x + y * y + z * z == pytest.approx(1.0, abs=1e-6)
+
+
+def test_vision_params_check_tag_sizes():
+    from botlab.errors import BotlabError
+
+    assert VisionParams(tag_sizes={"7": 0.1}).size_of(7) == 0.1
+    with pytest.raises(BotlabError, match="positive"):
+        VisionParams(tag_size=0.0)
+    with pytest.raises(BotlabError, match="positive"):
+        VisionParams(tag_sizes={"3": -0.05})
