@@ -36,7 +36,6 @@ class ChannelProfile:
     body_vel: str = "MBOT_VEL"
     apriltags: str = "MBOT_APRILTAG_ARRAY"              # tag poses in the camera frame (mbot_apriltag_array_t)
     apriltags_world: str = "MBOT_APRILTAG_ARRAY_WORLD"  # the same tags in the world (SLAM) frame
-    camera_jpeg: str = "MBOT_CAMERA_JPEG"              # optional JPEG frames for viewers
 
     def roles(self) -> dict[str, str]:
         """Role -> channel name, for every role of this profile."""

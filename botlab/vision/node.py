@@ -34,9 +34,6 @@ class VisionParams:
     tag_sizes: dict = field(default_factory=dict)  # per-id sizes, e.g. {"7" = 0.1}
     fps: float = 10.0                      # frames a second the camera delivers (the simulated camera renders this)
     max_pose_age_s: float = 0.3            # a SLAM_POSE further than this from the frame: no world poses
-    jpeg_hz: float = 0.0                   # JPEG frames on MBOT_CAMERA_JPEG this often (0: off)
-    jpeg_quality: int = 60
-    jpeg_width: int = 320                  # JPEG frames are scaled to this width
     detector: DetectorParams = field(default_factory=DetectorParams)
 
     def __post_init__(self) -> None:
@@ -48,10 +45,8 @@ class VisionParams:
             except (TypeError, ValueError):
                 raise BotlabError(f"vision tag_sizes: key {key!r} is not a tag id") from None
         object.__setattr__(self, "tag_sizes", sizes)
-        if not (self.fps > 0 and self.max_pose_age_s > 0 and self.jpeg_hz >= 0 and 1 <= self.jpeg_quality <= 100
-                and self.jpeg_width > 0):
-            raise BotlabError(f"vision parameters out of range: fps, max_pose_age_s, jpeg_width > 0; "
-                              f"jpeg_hz >= 0; jpeg_quality 1..100 (got {self})")
+        if not (self.fps > 0 and self.max_pose_age_s > 0):
+            raise BotlabError(f"vision parameters: fps and max_pose_age_s must be positive (got {self})")
 
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes.get(int(tag_id), self.tag_size)
@@ -77,7 +72,6 @@ class VisionNode(Node):
         self.published = 0
         self.dropped_frames = 0   # wrong size or not an image
         self.dropped_poses = 0    # non-finite SLAM_POSE
-        self._next_jpeg: int | None = None
         self.last_detections: list = []
 
     def subscriptions(self):
@@ -132,16 +126,4 @@ class VisionNode(Node):
         if robot is not None:
             world = [(tag_id, world_from_tag(T, robot, self.robot_from_camera)) for tag_id, T in poses]
             self.bus.publish(self.profile.apriltags_world, apriltag_array_msg(utime, world))
-        self._maybe_jpeg(utime, image)
         return poses
-
-    def _maybe_jpeg(self, utime: int, image: np.ndarray) -> None:
-        if self.params.jpeg_hz <= 0:
-            return
-        if self._next_jpeg is not None and utime < self._next_jpeg:
-            return
-        from botlab.vision.jpeg import jpeg_frame_msg
-
-        self._next_jpeg = utime + int(1e6 / self.params.jpeg_hz)
-        self.bus.publish(self.profile.camera_jpeg,
-                         jpeg_frame_msg(utime, image, self.params.jpeg_width, self.params.jpeg_quality))
