@@ -63,7 +63,9 @@ def launch_report(seconds: float, world: str = "maze", url: str = "udpm://239.25
                 vision_pid = int(pids["vision"])
         elif cpu0 is None and state["arrays"]:
             cpu0, t_cpu0 = _cpu_seconds(vision_pid), time.monotonic()  # from its first frame (start-up apart)
+            n_cpu0 = len(state["arrays"])
     cpu1, t_cpu1 = (_cpu_seconds(vision_pid), time.monotonic()) if vision_pid else (None, None)
+    n_cpu1 = len(state["arrays"])
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=20)
     text = open(log.name).read()
@@ -84,8 +86,10 @@ def launch_report(seconds: float, world: str = "maze", url: str = "udpm://239.25
     print(f"latency, frame utime to arrival (simulated clock): mean {lags.mean():.0f} ms, median "
           f"{np.median(lags):.0f} ms, p95 {np.percentile(lags, 95):.0f} ms")
     if cpu0 is not None and cpu1 is not None:
-        print(f"vision process CPU: {(cpu1 - cpu0) / (t_cpu1 - t_cpu0):.2f} of one core "
-              f"(machine: {os.cpu_count()} cores)")
+        frames = max(n_cpu1 - n_cpu0, 1)
+        print(f"vision process CPU: {(cpu1 - cpu0) / (t_cpu1 - t_cpu0):.2f} of one core, "
+              f"{(cpu1 - cpu0) / frames * 1e3:.0f} ms of CPU per frame (machine: {os.cpu_count()} cores, "
+              f"load average {os.getloadavg()[0]:.1f})")
     for line in text.splitlines():
         if line.startswith("vision:") or "vision" in line and "frames in" in line:
             print("node's own summary: " + line.strip())
