@@ -94,3 +94,16 @@ def test_vision_params_check_tag_sizes():
         VisionParams(tag_size=0.0)
     with pytest.raises(BotlabError, match="positive"):
         VisionParams(tag_sizes={"3": -0.05})
+
+
+def test_launch_starts_the_vision_node_only_when_a_camera_is_configured(tmp_path):
+    from botlab.launch.stack import StackConfig, robot_stack, sim_stack
+
+    names = [s.name for s in sim_stack(StackConfig(lcm_url="memq://"), tmp_path / "pty")]
+    assert "vision" not in names
+    sim = {s.name: s for s in sim_stack(StackConfig(lcm_url="memq://", camera="sim", world="maze"), tmp_path / "pty")}
+    argv = list(sim["vision"].argv)
+    assert argv[argv.index("vision"):argv.index("vision") + 5] == ["vision", "node", "--sim", "--world", "maze"]
+    robot = {s.name: s for s in robot_stack(StackConfig(lcm_url="memq://", camera="/dev/video0", camera_info="c.yaml"))}
+    argv = list(robot["vision"].argv)
+    assert argv[argv.index("--camera") + 1] == "/dev/video0" and argv[argv.index("--camera-info") + 1] == "c.yaml"
