@@ -2,6 +2,7 @@
 
   botlab bench vision                      all three sections
   botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
+  botlab bench vision --section calibration  simulated views of each board: K error and reprojection error
   botlab bench vision --section pose       simulated camera: pose error by distance (0.3 .. 1.5 m)
   botlab bench vision --section table4     simulated drive backwards 0.8 m with a tag in sight, 5 runs
   botlab bench vision --section launch --netns --seconds 60
@@ -24,8 +25,8 @@ MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner dista
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--section", choices=["detect", "pose", "table4", "launch", "all"], default="all",
-                        help="all = detect, pose and table4 (launch runs processes: ask for it)")
+    parser.add_argument("--section", choices=["detect", "calibration", "pose", "table4", "launch", "all"],
+                        default="all", help="all = every section but launch (it runs processes: ask for it)")
     parser.add_argument("--data", default=str(DATA), help="folder of images with reference <name>.txt files")
     parser.add_argument("--repeats", type=int, default=5, help="timing repeats per image (the median is shown)")
     parser.add_argument("--runs", type=int, default=5, help="Table IV runs")
@@ -44,6 +45,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.section in ("detect", "all"):
         detection_table(Path(args.data), max(1, args.repeats))
+    if args.section in ("calibration", "all"):
+        from botlab.bench.vision_sim import calibration_table
+
+        calibration_table()
     if args.section in ("pose", "all"):
         from botlab.bench.vision_sim import pose_table
 

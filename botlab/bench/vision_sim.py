@@ -79,7 +79,6 @@ def backing_up_run(seed: int, speed: float = 0.1, distance: float = 0.8, samples
     from botlab.sim.world import World, WorldTag
     from botlab.vision.node import VisionParams
     from botlab.vision.sim_feed import SimVisionNode
-    from botlab.vision.transforms import planar
 
     mount = CameraMount()
     tag_x = mount.x + start_gap + 0.0
@@ -130,8 +129,8 @@ def backing_up_run(seed: int, speed: float = 0.1, distance: float = 0.8, samples
         o = odom[np.argmin(np.abs(odom[:, 0] - u))]
         g = truth[np.argmin(np.abs(truth[:, 0] - u))]
         d_tag = float(robot_tag[0])                      # forward distance from the robot centre to the tag
-        d_true = float((planar(*g[1:4]) @ np.array([0, 0, 0, 1.0]))[0])
-        d_true = tag_x - d_true                          # the tag's true forward distance (straight drive)
+        gx, gy, gt = g[1:4]
+        d_true = math.cos(gt) * (tag_x - gx) + math.sin(gt) * (0.0 - gy)  # the tag's true x in the robot frame
         rows.append(((u - t0) / 1e6, float(o[1]), float(o[2]), d_tag, d_true, d_tag + float(o[1])))
     return rows
 
@@ -168,3 +167,28 @@ def table_iv(runs: int = 5) -> None:
     print(f"mean variance of (tag distance + odometry x) over the 5 samples: {np.mean(variances):.2e} m^2 "
           f"(report, real robot: 1.05e-03); variance over the runs of tag-odom: {np.var(vs_odom):.2e} m^2, "
           f"of tag-truth: {np.var(vs_truth):.2e} m^2")
+
+
+# ---- calibration ---------------------------------------------------------------------------
+def calibration_table(views: int = 24, seed: int = 3) -> None:
+    """Calibrate each pattern from simulated views of a camera with a known K and distortion."""
+    from botlab.sim.camera_views import render_board_views
+    from botlab.vision.boards import BoardSpec
+    from botlab.vision.calibration import calibrate_images
+    from botlab.vision.camera_model import CameraModel, report_camera
+
+    truth = CameraModel(report_camera().K, [-0.12, 0.04, 0.0008, -0.0005, 0.0], 1280, 720, "truth")
+    boards = [BoardSpec("chessboard", 9, 6, 0.03), BoardSpec("circles", 7, 6, 0.035),
+              BoardSpec("acircles", 4, 11, 0.02), BoardSpec("charuco", 8, 6, 0.035, 0.026)]
+    print(f"\ncalibration on {views} simulated views per pattern (random board poses, 0.35-0.9 m, tilt up to 35 deg); "
+          f"true K = report K at 1280x720, distortion k1 {truth.dist[0]}, k2 {truth.dist[1]}")
+    header = f"{'pattern':<11} {'board':>6} {'views':>6} {'fx %':>7} {'fy %':>7} {'cx %':>7} {'cy %':>7} {'k1':>8} {'RMS px':>7}"
+    print(header)
+    print("-" * len(header))
+    for board in boards:
+        shots = render_board_views(board, truth, views, seed)
+        cal = calibrate_images(board, [(n, i) for n, i, _ in shots])
+        c = cal.camera
+        rel = [(a / b - 1) * 100 for a, b in ((c.fx, truth.fx), (c.fy, truth.fy), (c.cx, truth.cx), (c.cy, truth.cy))]
+        print(f"{board.pattern:<11} {f'{board.cols}x{board.rows}':>6} {cal.views:>3}/{views:<2} "
+              + " ".join(f"{v:>+7.3f}" for v in rel) + f" {c.dist[0]:>8.4f} {cal.rms_px:>7.3f}")
