@@ -40,8 +40,8 @@ class DetectorParams:
     min_perimeter_rate: float = 0.02     # aruco: smallest quad perimeter, as a fraction of the image's larger side
     polygon_accuracy_rate: float = 0.05  # aruco: polygon approximation tolerance (wider finds more candidates)
     threshold_windows: tuple = (3, 13)   # aruco: adaptive threshold window sizes (smallest, largest; step 10)
-    margin_rate: float = 0.5             # flat-gray mask: keep this fraction of a candidate's size around it
-    margin_px: int = 6                   # ... plus this many pixels
+    margin_rate: float = 0.3             # flat-gray mask: keep this fraction of a candidate's size around it
+    margin_px: int = 4                   # ... plus this many pixels
     max_hamming: int = 2                 # decoder: bit errors accepted (the AprilTag library's default for tag36h11)
     min_decision_margin: float = 0.0     # decoder: weaker decodes are dropped (0: all, as the reference library)
     second_reading: bool = False         # decode again the small candidates the AprilTag decoder left (finds tags
