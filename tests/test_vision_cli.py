@@ -137,3 +137,20 @@ def test_camera_info_not_yaml_or_missing(tmp_path, capsys):
 def test_bad_board_argument(tmp_path, capsys):
     _fails(["vision", "calibrate", str(tmp_path), "--board", "nine", "--square", "0.025"], capsys, "COLSxROWS")
     _fails(["vision", "calibrate", str(tmp_path), "--board", "9x6", "--square", "-1"], capsys, "positive")
+
+
+def test_node_on_a_video_file_camera(tmp_path, capsys):
+    """The robot's driver path (cv2.VideoCapture) on a recorded video: frames in, one summary line out."""
+    cam = SimCamera(seed=0)
+    tag = TagPlacement.upright(5, 0.6, 0.0, 0.1, math.pi, 0.06)
+    video = tmp_path / "cam.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (1280, 720), isColor=False)
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video")
+    for k in range(6):
+        frame = cam.render(world_from_camera(-0.02 * k, 0.0, 0.0, CameraMount().robot_from_camera()), [tag])
+        writer.write(frame.image)
+    writer.release()
+    assert main(["vision", "node", "--camera", str(video), "--lcm-url", "memq://", "--duration", "30"]) == 0
+    err = capsys.readouterr().err
+    assert "vision: 6 frames" in err, err

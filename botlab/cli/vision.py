@@ -58,7 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     node = sub.add_parser("node", help="run the vision node on LCM (robot camera or simulated camera)",
                           description="Detect tags in every frame; publish MBOT_APRILTAG_ARRAY at camera rate.")
-    node.add_argument("--camera", default=None, help="index, device or GStreamer pipeline (robot)")
+    node.add_argument("--camera", default=None,
+                      help="index, device or GStreamer pipeline (robot); a video file replays a recording")
     node.add_argument("--sim", action="store_true", help="the simulated camera, rendered at TRUE_POSE")
     node.add_argument("--world", default="maze", help="simulated world (with --sim)")
     node.add_argument("--seed", type=int, default=0, help="simulated camera noise seed")
@@ -195,8 +196,14 @@ def _node(args) -> int:
         def make(bus):
             return VisionNode(bus, camera, mount, params, profile)
 
+        from botlab.vision.drivers import EndOfStream
+        from botlab.vision.runner import STOP
+
         def next_frame(_node):
-            utime, image = cam.read()
+            try:
+                utime, image = cam.read()
+            except EndOfStream:
+                return STOP
             return None if image is None else (utime, image, time.monotonic())
     print(f"vision: {'simulated camera, world ' + args.world if args.sim else 'camera ' + str(args.camera)}, "
           f"{camera.width}x{camera.height}, fx={camera.fx:.1f}", file=sys.stderr, flush=True)

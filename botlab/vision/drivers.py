@@ -18,6 +18,10 @@ class CameraOpenError(BotlabError):
     """The camera could not be opened or stopped delivering frames."""
 
 
+class EndOfStream(Exception):
+    """A video file (used as a camera, for replaying recordings) has no more frames."""
+
+
 @dataclass(frozen=True)
 class CaptureSettings:
     width: int = 1280
@@ -51,6 +55,8 @@ class VideoCaptureCamera:
             self.cap.set(cv2.CAP_PROP_FRAME_HEIGHT, self.settings.height)
             self.cap.set(cv2.CAP_PROP_FPS, self.settings.fps)
         self.source = source
+        self.is_file = isinstance(src, str) and "!" not in src and not src.startswith("/dev/") and \
+            __import__("os").path.isfile(src)
         self.failures = 0
         deadline = time.monotonic() + open_timeout_s
         ok = False
@@ -59,11 +65,15 @@ class VideoCaptureCamera:
         if not ok:
             self.close()
             raise CameraOpenError(f"camera {source!r} opened but delivers no frames")
+        if self.is_file:
+            self.cap.set(cv2.CAP_PROP_POS_FRAMES, 0)  # a recording: the check above must not eat its first frame
 
     def read(self) -> tuple[int, np.ndarray]:
         ok, frame = self.cap.read()
         utime = time.time_ns() // 1000
         if not ok or frame is None:
+            if self.is_file:
+                raise EndOfStream(self.source)
             self.failures += 1
             if self.failures > 30:
                 raise CameraOpenError(f"camera {self.source!r} stopped delivering frames")

@@ -16,6 +16,9 @@ from botlab.runtime.process import LcmBus, lcm_url
 from botlab.vision.node import VisionNode
 
 
+STOP = object()  # what next_frame returns when the source has ended (a video file)
+
+
 class FrameStats:
     """Per-frame processing latency (wall time from frame to publish) and frame count."""
 
@@ -40,7 +43,8 @@ class FrameStats:
 
 def serve(make_node: Callable[[LcmBus], VisionNode], next_frame: Callable[[VisionNode], tuple | None],
           url: str | None = None, duration_s: float | None = None, idle_wait_ms: int = 5) -> FrameStats:
-    """Run until SIGTERM/SIGINT (or duration_s): `next_frame(node)` returns (utime, image, t_frame_wall) or None."""
+    """Run until SIGTERM/SIGINT, duration_s or the source's end: `next_frame(node)` returns
+    (utime, image, t_frame_wall), None (no frame yet) or STOP."""
     lc = lcm.LCM(lcm_url(url))
     node = make_node(LcmBus(lc))
     dropped = {"n": 0}
@@ -67,6 +71,8 @@ def serve(make_node: Callable[[LcmBus], VisionNode], next_frame: Callable[[Visio
             except OSError:
                 continue  # EINTR from a signal: the flag is set by its handler
             frame = next_frame(node)
+            if frame is STOP:
+                break
             if frame is None:
                 continue
             utime, image, t_wall = frame
