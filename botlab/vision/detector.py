@@ -50,10 +50,12 @@ class DetectorParams:
     second_upsample: int = 3             # ... on a crop scaled up this much
     refine_corners: bool = True          # re-fit the tag edges at full resolution (False: the reference's corners)
     full_image: bool = False             # skip the aruco proposals: the AprilTag decoder on the whole image
+    proposal_decimate: int = 0           # find candidates on an image this much smaller (a quarter of the work at 2,
+                                         # for tags 30 px and larger); 0: 2 for images 1000 px wide or more, else 1
 
     def __post_init__(self) -> None:
         if not (self.min_perimeter_rate > 0 and self.polygon_accuracy_rate > 0 and self.margin_rate >= 0
-                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and len(self.threshold_windows) in (1, 2)
+                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and 0 <= self.proposal_decimate <= 4 and len(self.threshold_windows) in (1, 2)
                 and all(int(w) >= 3 and int(w) % 2 == 1 for w in self.threshold_windows)):
             raise BotlabError(f"detector parameters out of range: {self}")
 
@@ -114,6 +116,12 @@ class TagDetector:
         aruco_params.perspectiveRemovePixelPerCell = 2  # its own decoding is not used: the cheapest setting
         dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
         self._proposer = cv2.aruco.ArucoDetector(dictionary, aruco_params)
+        # on a decimated image the smallest window alone: the larger one there loses tag borders to inner blobs
+        small_params = cv2.aruco.DetectorParameters()
+        for name in ("minMarkerPerimeterRate", "polygonalApproxAccuracyRate", "perspectiveRemovePixelPerCell"):
+            setattr(small_params, name, getattr(aruco_params, name))
+        small_params.adaptiveThreshWinSizeMin = small_params.adaptiveThreshWinSizeMax = int(p.threshold_windows[0])
+        self._small_proposer = cv2.aruco.ArucoDetector(dictionary, small_params)
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         """The tags in `image`, sorted by id then position."""
@@ -138,8 +146,14 @@ class TagDetector:
 
     def candidates(self, gray: np.ndarray) -> list[np.ndarray]:
         """aruco's quads, accepted and rejected: (4, 2) pixel arrays."""
-        corners, _ids, rejected = self._proposer.detectMarkers(gray)
-        return [np.asarray(c, dtype=np.float64).reshape(4, 2) for c in (*corners, *rejected)]
+        import cv2
+
+        k = self.params.proposal_decimate or (2 if max(gray.shape) >= 1000 else 1)
+        small = gray if k == 1 else cv2.resize(gray, (gray.shape[1] // k, gray.shape[0] // k),
+                                               interpolation=cv2.INTER_AREA)
+        corners, _ids, rejected = (self._proposer if k == 1 else self._small_proposer).detectMarkers(small)
+        quads = [np.asarray(c, dtype=np.float64).reshape(4, 2) for c in (*corners, *rejected)]
+        return quads if k == 1 else [(q + 0.5) * k - 0.5 for q in quads]
 
     def _second_reading(self, src: np.ndarray, candidates: list[np.ndarray], found: list[Detection]) -> list[Detection]:
         """Small candidates no tag explains, that look like a tag: decoded again on a crop upsampled 3x."""
