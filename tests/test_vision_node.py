@@ -107,3 +107,18 @@ def test_launch_starts_the_vision_node_only_when_a_camera_is_configured(tmp_path
     robot = {s.name: s for s in robot_stack(StackConfig(lcm_url="memq://", camera="/dev/video0", camera_info="c.yaml"))}
     argv = list(robot["vision"].argv)
     assert argv[argv.index("--camera") + 1] == "/dev/video0" and argv[argv.index("--camera-info") + 1] == "c.yaml"
+
+
+def test_vision_parameters_load_from_toml(tmp_path):
+    from botlab.config import load_section
+    from botlab.errors import BotlabError
+
+    path = tmp_path / "p.toml"
+    path.write_text("[vision]\ntag_size = 0.05\nfps = 15\n[vision.tag_sizes]\n7 = 0.1\n"
+                    "[vision.detector]\nthreshold_windows = [5, 15]\nrefine_corners = false\n")
+    params = load_section(VisionParams, path, "vision")
+    assert params.size_of(7) == 0.1 and params.size_of(1) == 0.05 and params.fps == 15.0
+    assert params.detector.threshold_windows == (5, 15) and not params.detector.refine_corners
+    path.write_text("[vision]\ntag_sise = 0.05\n")
+    with pytest.raises(BotlabError, match="unknown parameter"):
+        load_section(VisionParams, path, "vision")

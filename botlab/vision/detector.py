@@ -54,6 +54,7 @@ class DetectorParams:
                                          # for tags 30 px and larger); 0: 2 for images 1000 px wide or more, else 1
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "threshold_windows", tuple(self.threshold_windows))  # a TOML list
         if not (self.min_perimeter_rate > 0 and self.polygon_accuracy_rate > 0 and self.margin_rate >= 0
                 and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and 0 <= self.proposal_decimate <= 4 and len(self.threshold_windows) in (1, 2)
                 and all(int(w) >= 3 and int(w) % 2 == 1 for w in self.threshold_windows)):
