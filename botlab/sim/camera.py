@@ -15,7 +15,7 @@ blurred, and given Gaussian noise.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from botlab.errors import BotlabError
 from botlab.vision.camera_model import CameraModel, report_camera
 from botlab.vision.tag36h11 import BLACK_CELLS, TOTAL_CELLS, check_id, tag_image
-from botlab.vision.transforms import invert, make_transform, rot_z
+from botlab.vision.transforms import invert, make_transform, rot_z, upright_pose
 
 NEAR_M = 0.01  # nearer than this, geometry is clipped away
 OCCLUSION_TOLERANCE_M = 0.005  # a wall this close behind a tag corner is the surface it is on, not in front
@@ -49,11 +49,7 @@ class TagPlacement:
     @classmethod
     def upright(cls, tag_id: int, x: float, y: float, z: float, facing: float, size: float) -> "TagPlacement":
         """A tag on a vertical surface, centre at (x, y, z), its face looking towards world heading `facing`."""
-        # tag z (out of the face) along the heading, tag y up, tag x = y cross z
-        normal = np.array([math.cos(facing), math.sin(facing), 0.0])
-        up = np.array([0.0, 0.0, 1.0])
-        R = np.column_stack([np.cross(up, normal), up, normal])
-        return cls(tag_id, make_transform(R, (x, y, z)), size)
+        return cls(tag_id, upright_pose(x, y, z, facing), size)
 
     def corners_world(self) -> np.ndarray:
         """(4, 3) world corners of the black square, in the order TL, TR, BR, BL (IPPE_SQUARE)."""

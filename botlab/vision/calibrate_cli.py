@@ -74,20 +74,20 @@ def run_calibrate(args) -> int:
 def run_extrinsics(args) -> int:
     import math
 
-    from botlab.sim.camera import TagPlacement
     from botlab.vision.camera_model import load_camera_info
     from botlab.vision.detector import TagDetector
     from botlab.vision.extrinsics import robot_from_camera, spread
     from botlab.vision.images import read_image
     from botlab.vision.mount import CameraMount, extrinsics_path, save_mount
     from botlab.vision.pose import check_tag_size, estimate_pose
+    from botlab.vision.transforms import upright_pose
 
     size = check_tag_size(args.tag_size)
     camera = load_camera_info(args.camera_info)
     x, y, z, facing = args.tag_pose
     if not all(math.isfinite(v) for v in args.tag_pose):
         raise BotlabError("--tag-pose needs finite numbers")
-    robot_from_tag = TagPlacement.upright(args.tag_id if args.tag_id is not None else 0, x, y, z, facing, size).pose
+    robot_from_tag = upright_pose(x, y, z, facing)
     detector = TagDetector()
     observations = []
     for path in args.images:

@@ -8,7 +8,7 @@ too few views, the pattern found in too few images, low coverage, error too high
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np

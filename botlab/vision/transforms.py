@@ -68,6 +68,16 @@ def planar(x: float, y: float, theta: float, z: float = 0.0) -> np.ndarray:
     return make_transform(rot_z(theta), (x, y, z))
 
 
+def upright_pose(x: float, y: float, z: float, facing: float) -> np.ndarray:
+    """The pose of a tag on a vertical surface: centre (x, y, z), its face looking towards heading `facing`.
+
+    Tag z (out of the face) along the heading, tag y up, tag x = y cross z.
+    """
+    normal = np.array([math.cos(facing), math.sin(facing), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    return make_transform(np.column_stack([np.cross(up, normal), up, normal]), (x, y, z))
+
+
 def rotation_angle(R: np.ndarray) -> float:
     """Angle (rad) of a rotation matrix: for the angular error between two rotations, R1.T @ R2."""
     return math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0)))
