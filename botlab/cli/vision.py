@@ -43,7 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     cal.add_argument("--marker", type=float, default=None, help="charuco: marker side in meters (default 0.75 x square)")
     cal.add_argument("--views", type=int, default=30, help="live camera: views to collect (default 30)")
     cal.add_argument("-o", "--output", default=None, help="write the camera_info YAML here")
-    cal.add_argument("--max-error", type=float, default=None, help="refuse above this RMS reprojection error (px)")
+    cal.add_argument("--max-error", type=float, default=None,
+                     help="refuse above this RMS reprojection error (px; default [vision.calibration] max_rms_px, 1.0)")
+    _config_flag(cal)
 
     ext = sub.add_parser("extrinsics", help="camera-to-robot transform from a tag at a known robot-frame pose",
                          description="Find the camera mount from images of a tag placed at a known pose in the "

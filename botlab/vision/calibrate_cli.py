@@ -47,7 +47,7 @@ def _live_images(source: str, board, views: int, min_interval_s: float = 0.5, ti
 
 def run_calibrate(args) -> int:
     from botlab.vision.boards import BoardSpec
-    from botlab.vision.calibration import CalibrationParams, calibrate_images
+    from botlab.vision.calibration import calibrate_images
     from botlab.vision.camera_model import save_camera_info
     from botlab.vision.images import image_files, read_image
 
@@ -61,7 +61,13 @@ def run_calibrate(args) -> int:
         if not files:
             raise BotlabError(f"no images (.jpg, .png, ...) in {args.folder}")
         images = [(f.name, read_image(f)) for f in files]
-    params = CalibrationParams() if args.max_error is None else CalibrationParams(max_rms_px=args.max_error)
+    import dataclasses
+
+    from botlab.cli.vision import _vision_params
+
+    params = _vision_params(args).calibration
+    if args.max_error is not None:
+        params = dataclasses.replace(params, max_rms_px=args.max_error)
     cal = calibrate_images(board, images, params)
     _print_camera(cal)
     if args.output:

@@ -24,13 +24,18 @@ class CalibrationRefused(BotlabError):
 
 @dataclass(frozen=True)
 class CalibrationParams:
-    """Acceptance rules (`[vision.calibration]`)."""
+    """Acceptance rules (`[vision.calibration]` in a TOML file)."""
 
     min_views: int = 10               # views with the pattern found
     min_found_fraction: float = 0.5   # of the images given
     min_coverage: float = 0.5         # fraction of a 4x4 grid of image cells that pattern points fell in
     max_rms_px: float = 1.0           # overall RMS reprojection error
-    grid: int = 4
+    grid: int = 4                     # coverage is counted on a grid x grid tiling of the image
+
+    def __post_init__(self) -> None:
+        if not (self.min_views >= 1 and 0 <= self.min_found_fraction <= 1 and 0 <= self.min_coverage
+                and self.max_rms_px > 0 and self.grid >= 1):
+            raise BotlabError(f"calibration rules out of range: {self}")
 
 
 class View(NamedTuple):

@@ -19,6 +19,7 @@ from botlab.channels import F24, ChannelProfile
 from botlab.errors import BotlabError
 from botlab.geometry import angle_diff
 from botlab.runtime.node import Bus, Node
+from botlab.vision.calibration import CalibrationParams
 from botlab.vision.camera_model import CameraModel, report_camera
 from botlab.vision.detector import DetectorParams, TagDetector
 from botlab.vision.messages import apriltag_array_msg
@@ -35,6 +36,7 @@ class VisionParams:
     fps: float = 10.0                      # frames a second the camera delivers (the simulated camera renders this)
     max_pose_age_s: float = 0.3            # a SLAM_POSE further than this from the frame: no world poses
     detector: DetectorParams = field(default_factory=DetectorParams)
+    calibration: CalibrationParams = field(default_factory=CalibrationParams)  # `botlab vision calibrate`'s rules
 
     def __post_init__(self) -> None:
         check_tag_size(self.tag_size)
