@@ -102,10 +102,10 @@ def _detectors():
 
     ref_corners = TagDetector(DetectorParams(refine_corners=False))
     refined = TagDetector(DetectorParams())
-    second = TagDetector(DetectorParams(refine_corners=False, second_reading=True))
+    first_only = TagDetector(DetectorParams(refine_corners=False, second_reading=False))
     out = [("botlab (reference corners)", lambda g: [d.corners for d in ref_corners.detect(g)]),
            ("botlab (refined corners)", lambda g: [d.corners for d in refined.detect(g)]),
-           ("botlab + second reading", lambda g: [d.corners for d in second.detect(g)])]
+           ("botlab, first pass only", lambda g: [d.corners for d in first_only.detect(g)])]
     try:
         import pupil_apriltags  # noqa: F401  (the reference: the AprilTag C library on the whole image)
 
@@ -130,33 +130,38 @@ def detection_table(folder: Path, repeats: int) -> None:
         print(f"detection: no reference images in {folder} (the shared data is absent): section skipped")
         return
     data = [(p.name, cv2.imread(str(p), cv2.IMREAD_GRAYSCALE), read_reference(p.with_suffix(".txt"))) for p in images]
-    print(f"detection on {len(data)} photographs ({', '.join(n for n, _, _ in data)}); "
-          f"median of {repeats} timings per image, one thread, one run")
-    header = f"{'detector':<30} {'found':>12} {'extra':>8} {'corner err px':>14} {'ms / image':>16}"
+    print(f"detection on {len(data)} photographs ({', '.join(n for n, _, _ in data)}); one thread each, timed "
+          f"round-robin {repeats} times (median); CPU ms = the process's CPU time, which the machine's load does "
+          f"not inflate")
+    header = f"{'detector':<30} {'found':>12} {'extra':>8} {'corner err px':>14} {'CPU ms / image':>16} {'wall ms':>14}"
     print(header)
     print("-" * len(header))
-    pupil_ms = botlab_ms = None
-    for name, detect in _detectors():
-        found_s, extra_s, errs, times = [], [], [], []
-        for _, gray, ref in data:
-            result = detect(gray)  # warm-up (caches, first-call allocation)
-            t = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
+    detectors = _detectors()
+    results = [[detect(gray) for _, gray, _ in data] for _, detect in detectors]  # also the warm-up
+    cpu = np.zeros((len(detectors), len(data), repeats))
+    wall = np.zeros_like(cpu)
+    for r in range(repeats):
+        for i, (_, detect) in enumerate(detectors):
+            for j, (_, gray, _) in enumerate(data):
+                c0, w0 = time.process_time(), time.perf_counter()
                 detect(gray)
-                t.append((time.perf_counter() - t0) * 1e3)
-            f, e, err = score(result, ref)
+                cpu[i, j, r], wall[i, j, r] = time.process_time() - c0, time.perf_counter() - w0
+    cpu_ms, wall_ms = np.median(cpu, axis=2) * 1e3, np.median(wall, axis=2) * 1e3
+    pupil_ms = botlab_ms = None
+    for i, (name, _) in enumerate(detectors):
+        found_s, extra_s, errs = [], [], []
+        for j, (_, _, ref) in enumerate(data):
+            f, e, err = score(results[i][j], ref)
             found_s.append(f"{f}/{len(ref)}")
             extra_s.append(str(e))
             errs += err
-            times.append(float(np.median(t)))
         mean_err = f"{np.mean(errs):.3f}" if errs else "-"
         print(f"{name:<30} {' '.join(found_s):>12} {' '.join(extra_s):>8} {mean_err:>14} "
-              f"{' '.join(f'{v:.1f}' for v in times):>16}")
+              f"{' '.join(f'{v:.1f}' for v in cpu_ms[i]):>16} {' '.join(f'{v:.0f}' for v in wall_ms[i]):>14}")
         if name.startswith("pupil"):
-            pupil_ms = float(np.mean(times))
+            pupil_ms = float(np.mean(cpu_ms[i]))
         if name.startswith("botlab (reference"):
-            botlab_ms = float(np.mean(times))
+            botlab_ms = float(np.mean(cpu_ms[i]))
     if pupil_ms and botlab_ms:
-        print(f"botlab (reference corners) takes {botlab_ms / pupil_ms:.2f}x the time of pupil-apriltags at full "
+        print(f"botlab (reference corners) takes {botlab_ms / pupil_ms:.2f}x the CPU time of pupil-apriltags at full "
               f"resolution ({botlab_ms:.1f} vs {pupil_ms:.1f} ms per image, mean of the images)")

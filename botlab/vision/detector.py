@@ -10,7 +10,8 @@ texture that holds no tag; OpenCV's aruco quad finder is fast and proposes a qua
    AprilTag decoder (pupil-apriltags, decimate 1) runs on that image: its corners are
    then the reference library's own, in a fraction of its time;
 3. small candidates no decoded tag covers, that look like a tag (`candidate_filter.py`),
-   get a second reading on a crop upsampled 3x (tags too small for the decoder at 1x);
+   get a second reading on their crop with a sharper decode (tiny tags whose bits blur
+   together), accepting at most one bit error;
 4. optionally (`refine_corners`, on by default for pose) each tag's four edges are
    re-fitted to the image gradient at full resolution (`corner_refine.py`).
 
@@ -38,16 +39,18 @@ class DetectorParams:
     """Tag detection settings (`[vision.detector]` in a TOML file)."""
 
     min_perimeter_rate: float = 0.02     # aruco: smallest quad perimeter, as a fraction of the image's larger side
-    polygon_accuracy_rate: float = 0.05  # aruco: polygon approximation tolerance (wider finds more candidates)
-    threshold_windows: tuple = (3, 13)   # aruco: adaptive threshold window sizes (smallest, largest; step 10)
+    polygon_accuracy_rate: float = 0.06  # aruco: polygon approximation tolerance (wider finds more candidates)
+    threshold_windows: tuple = (3,)      # aruco: adaptive threshold window sizes (smallest, largest; step 10)
     margin_rate: float = 0.3             # flat-gray mask: keep this fraction of a candidate's size around it
     margin_px: int = 4                   # ... plus this many pixels
     max_hamming: int = 2                 # decoder: bit errors accepted (the AprilTag library's default for tag36h11)
     min_decision_margin: float = 0.0     # decoder: weaker decodes are dropped (0: all, as the reference library)
-    second_reading: bool = False         # decode again the small candidates the AprilTag decoder left (finds tags
-                                         # the reference misses too: off, to stay within the reference's findings)
+    second_reading: bool = True          # decode again, sharper, the small candidates the first pass left
     second_max_side_px: float = 24.0     # ... only candidates this small (larger tags the first pass reads)
-    second_upsample: int = 3             # ... on a crop scaled up this much
+    second_upsample: int = 1             # ... on a crop scaled up this much (3 finds more small tags, and more
+                                         # that the reference library does not report)
+    second_sharpening: float = 1.0       # ... with this decode sharpening (the first pass: 0.25, the library's)
+    second_max_hamming: int = 1          # ... accepting fewer bit errors: sharpening also sharpens noise
     refine_corners: bool = True          # re-fit the tag edges at full resolution (False: the reference's corners)
     full_image: bool = False             # skip the aruco proposals: the AprilTag decoder on the whole image
     proposal_decimate: int = 0           # find candidates on an image this much smaller (a quarter of the work at 2,
@@ -56,7 +59,8 @@ class DetectorParams:
     def __post_init__(self) -> None:
         object.__setattr__(self, "threshold_windows", tuple(self.threshold_windows))  # a TOML list
         if not (self.min_perimeter_rate > 0 and self.polygon_accuracy_rate > 0 and self.margin_rate >= 0
-                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and 0 <= self.proposal_decimate <= 4 and len(self.threshold_windows) in (1, 2)
+                and self.margin_px >= 0 and 0 <= self.max_hamming <= 3 and 0 <= self.proposal_decimate <= 4
+                and 1 <= self.second_upsample <= 4 and 0 <= self.second_max_hamming <= 3 and len(self.threshold_windows) in (1, 2)
                 and all(int(w) >= 3 and int(w) % 2 == 1 for w in self.threshold_windows)):
             raise BotlabError(f"detector parameters out of range: {self}")
 
@@ -109,6 +113,8 @@ class TagDetector:
         self.params = params or DetectorParams()
         p = self.params
         self._decoder = apriltag_decoder(quad_decimate=1.0, quad_sigma=0.0, refine_edges=0, decode_sharpening=0.25)
+        self._sharp_decoder = apriltag_decoder(quad_decimate=1.0, quad_sigma=0.0, refine_edges=0,
+                                               decode_sharpening=float(p.second_sharpening))
         aruco_params = cv2.aruco.DetectorParameters()
         aruco_params.minMarkerPerimeterRate = p.min_perimeter_rate
         aruco_params.polygonalApproxAccuracyRate = p.polygon_accuracy_rate
@@ -157,31 +163,40 @@ class TagDetector:
         return quads if k == 1 else [(q + 0.5) * k - 0.5 for q in quads]
 
     def _second_reading(self, src: np.ndarray, candidates: list[np.ndarray], found: list[Detection]) -> list[Detection]:
-        """Small candidates no tag explains, that look like a tag: decoded again on a crop upsampled 3x."""
+        """Small candidates no tag explains, that look like a tag: decoded again, sharper, on their crop."""
         import cv2
 
         from botlab.vision.candidate_filter import looks_like_tag
 
         p = self.params
         taken = [(d.corners.mean(axis=0), _side(d.corners)) for d in found]
-        left = [q for q in candidates if _side(q) <= p.second_max_side_px
-                and not any(np.hypot(*(q.mean(axis=0) - c)) < 0.75 * s for c, s in taken)]
+        quads = np.asarray(candidates, dtype=np.float64)
+        sides = np.linalg.norm(np.roll(quads, -1, axis=1) - quads, axis=2).mean(axis=1)
+        keep = sides <= p.second_max_side_px
+        if taken:
+            centres = np.array([c for c, _ in taken])
+            radius = 0.75 * np.array([s for _, s in taken])
+            dist = np.linalg.norm(quads.mean(axis=1)[:, None, :] - centres[None, :, :], axis=2)
+            keep &= ~np.any(dist < radius[None, :], axis=1)
+        left = [quads[i] for i in np.flatnonzero(keep)]
         left = [q for q, ok in zip(left, looks_like_tag(src, left)) if ok]
         extra: list[Detection] = []
-        h, w = src.shape
         k = p.second_upsample
+        h, w = src.shape
         for quad in left:
             centre = quad.mean(axis=0)
             if any(np.hypot(*(centre - c)) < 0.75 * s for c, s in taken):
-                continue  # another candidate of a tag already read
-            half = int(np.ceil(_side(quad))) + 4
-            x0, y0 = max(int(centre[0]) - half, 0), max(int(centre[1]) - half, 0)
-            crop = src[y0:min(int(centre[1]) + half, h), x0:min(int(centre[0]) + half, w)]
+                continue  # inside a tag read already
+            half = int(np.ceil(_side(quad))) + 8
+            # crops start on multiples of 4: the decoder's threshold tiles then fall as on the whole image
+            x0, y0 = max(int(centre[0]) - half, 0) // 4 * 4, max(int(centre[1]) - half, 0) // 4 * 4
+            crop = np.ascontiguousarray(src[y0:min(int(centre[1]) + half, h), x0:min(int(centre[0]) + half, w)])
             if min(crop.shape) < 8:
                 continue
-            up = cv2.resize(crop, None, fx=k, fy=k, interpolation=cv2.INTER_CUBIC)
-            for r in self._decoder.detect(up):
-                if r.hamming > p.max_hamming or r.decision_margin < p.min_decision_margin:
+            if k > 1:
+                crop = cv2.resize(crop, None, fx=k, fy=k, interpolation=cv2.INTER_CUBIC)
+            for r in self._sharp_decoder.detect(crop):
+                if r.hamming > p.second_max_hamming or r.decision_margin < p.min_decision_margin:
                     continue
                 # pixel centres: x_up = k * (x + 0.5) - 0.5
                 corners = (np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)] + 0.5) / k - 0.5
