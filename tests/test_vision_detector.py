@@ -103,7 +103,7 @@ def test_shared_photographs_match_the_reference():
         found = [d.corners for d in detector.detect(cv2.imread(str(image), cv2.IMREAD_GRAYSCALE))]
         hits, extra, errors = score(found, ref)
         assert extra == 0
-        assert hits >= len(ref) - 1
+        assert hits == len(ref)
         assert np.mean(errors) < 0.1
 
 
