@@ -42,7 +42,7 @@ def test_too_few_views_is_refused_with_the_reason():
 
 
 def test_pattern_not_found_is_refused():
-    blank = [(f"b{k}", np.full((720, 1280), 128, np.uint8)) for k in range(12)]
+    blank = [(f"b{k}", np.full((240, 320), 128, np.uint8)) for k in range(12)]
     with pytest.raises(CalibrationRefused, match="found in only 0 of 12"):
         calibrate_images(BOARDS["chessboard"], blank)
 
