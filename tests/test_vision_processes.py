@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import pytest
@@ -14,7 +15,7 @@ from conftest import REPO, run_in_netns
 @pytest.mark.netns
 def test_sim_vision_node_publishes_tags_stamped_with_true_pose_times() -> None:
     done = run_in_netns([sys.executable, str(REPO / "tests" / "vision_node_probe.py"), "25"], timeout=120, cwd=REPO,
-                        env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+                        env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout)
     arrays = report["arrays"]
