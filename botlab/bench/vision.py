@@ -1,6 +1,6 @@
 """AprilTag detection against the usual detectors, tag pose accuracy by distance, and the report's Table IV.
 
-  botlab bench vision                      all three sections
+  botlab bench vision                      every section but launch
   botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
   botlab bench vision --section calibration  simulated views of each board: K error and reprojection error
   botlab bench vision --section pose       simulated camera: pose error by distance (0.3 .. 1.5 m)
