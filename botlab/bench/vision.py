@@ -1,4 +1,4 @@
-"""AprilTag detection against the usual detectors, tag pose accuracy by distance, and the report's Table IV.
+"""AprilTag detection against the usual detectors, calibration and tag pose in the simulator, the report's Table IV.
 
   botlab bench vision                      every section but launch
   botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
