@@ -36,6 +36,7 @@ class ChannelProfile:
     body_vel: str = "MBOT_VEL"
     apriltags: str = "MBOT_APRILTAG_ARRAY"              # tag poses in the camera frame (mbot_apriltag_array_t)
     apriltags_world: str = "MBOT_APRILTAG_ARRAY_WORLD"  # the same tags in the world (SLAM) frame
+    camera_jpeg: str = "MBOT_CAMERA_JPEG"              # JPEG frames for viewers (botlab_msgs.camera_jpeg_t)
     lidar_clockwise: bool = False
     """The generation's lidar convention (COMPAT.md): W20 ray angle = pose.theta - thetas[i], whatever order
     the thetas come in; F24 pose.theta + thetas[i]."""

@@ -122,3 +122,35 @@ def test_vision_parameters_load_from_toml(tmp_path):
     path.write_text("[vision]\ntag_sise = 0.05\n")
     with pytest.raises(BotlabError, match="unknown parameter"):
         load_section(VisionParams, path, "vision")
+
+
+def test_jpeg_frames_at_their_rate_and_decodable():
+    from botlab.msgs.botlab_msgs import camera_jpeg_t
+    from botlab.vision.jpeg import image_from_msg
+
+    bus = RecordingBus()
+    node = SimVisionNode(bus, WORLD, params=VisionParams(fps=10.0, jpeg_hz=2.0, jpeg_width=320))
+    for k in range(50):  # one second of TRUE_POSE at 50 Hz: 10 frames
+        node.subscriptions()["TRUE_POSE"](_pose(k * 20_000, 0.0, 0.0, 0.0))
+    jpegs = [m for ch, m in bus.messages if ch == "MBOT_CAMERA_JPEG"]
+    assert [m.utime for m in jpegs] == [0, 500_000]
+    msg = camera_jpeg_t.decode(jpegs[0].encode())
+    image = image_from_msg(msg)
+    assert image.shape[:2] == (180, 320) == (msg.height, msg.width)
+    assert msg.size == len(msg.data) < 30_000
+
+
+def test_jpeg_is_the_frame_scaled_down():
+    import cv2
+
+    from botlab.vision.jpeg import image_from_msg, jpeg_frame_msg
+
+    rng = np.random.default_rng(1)
+    frame = cv2.GaussianBlur(rng.integers(0, 256, (720, 1280), dtype=np.uint8), (0, 0), 8)
+    msg = jpeg_frame_msg(5, frame, width=320, quality=90)
+    small = cv2.resize(frame, (320, 180), interpolation=cv2.INTER_AREA)
+    assert np.abs(image_from_msg(msg).astype(int) - small).mean() < 2.0
+    from botlab.errors import BotlabError
+
+    with pytest.raises(BotlabError, match="jpeg_quality"):
+        VisionParams(jpeg_quality=0)

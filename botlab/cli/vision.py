@@ -10,7 +10,7 @@ examples:
 
 The node publishes MBOT_APRILTAG_ARRAY (tag poses in the camera frame, utime = frame
 time), MBOT_APRILTAG_ARRAY_WORLD (the same tags in the world through SLAM_POSE and the
-camera mount).
+camera mount) and, with --jpeg-hz, JPEG frames for viewers on MBOT_CAMERA_JPEG.
 """
 
 from __future__ import annotations
@@ -72,6 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     node.add_argument("--height", type=int, default=720, help="capture height (robot)")
     node.add_argument("--fps", type=float, default=None, help="frames per second (default: [vision] fps, 10)")
     node.add_argument("--tag-size", type=float, default=None, help="black square side in meters (default [vision])")
+    node.add_argument("--jpeg-hz", type=float, default=None,
+                      help="also publish JPEG frames (320 px wide) on MBOT_CAMERA_JPEG this often (default 0: off)")
     node.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or udpm ttl=0)")
     node.add_argument("--profile", default="F24", help="channel profile F24 or W20")
     node.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
@@ -94,6 +96,8 @@ def _vision_params(args):
         changes["tag_size"] = args.tag_size
     if getattr(args, "fps", None) is not None:
         changes["fps"] = args.fps
+    if getattr(args, "jpeg_hz", None) is not None:
+        changes["jpeg_hz"] = args.jpeg_hz
     if getattr(args, "reference_corners", False):
         changes["detector"] = dataclasses.replace(params.detector, refine_corners=False)
     return dataclasses.replace(params, **changes) if changes else params

@@ -35,6 +35,9 @@ class VisionParams:
     tag_sizes: dict = field(default_factory=dict)  # per-id sizes, e.g. {"7" = 0.1}
     fps: float = 10.0                      # frames a second the camera delivers (the simulated camera renders this)
     max_pose_age_s: float = 0.3            # a SLAM_POSE further than this from the frame: no world poses
+    jpeg_hz: float = 0.0                   # JPEG frames on MBOT_CAMERA_JPEG this often, for viewers (0: off)
+    jpeg_width: int = 320                  # ... scaled to this width
+    jpeg_quality: int = 60                 # ... at this JPEG quality (1..100)
     detector: DetectorParams = field(default_factory=DetectorParams)
     calibration: CalibrationParams = field(default_factory=CalibrationParams)  # `botlab vision calibrate`'s rules
 
@@ -47,8 +50,10 @@ class VisionParams:
             except (TypeError, ValueError):
                 raise BotlabError(f"vision tag_sizes: key {key!r} is not a tag id") from None
         object.__setattr__(self, "tag_sizes", sizes)
-        if not (self.fps > 0 and self.max_pose_age_s > 0):
-            raise BotlabError(f"vision parameters: fps and max_pose_age_s must be positive (got {self})")
+        if not (self.fps > 0 and self.max_pose_age_s > 0 and self.jpeg_hz >= 0 and self.jpeg_width > 0
+                and 1 <= self.jpeg_quality <= 100):
+            raise BotlabError(f"vision parameters out of range: fps, max_pose_age_s and jpeg_width must be positive, "
+                              f"jpeg_hz >= 0, jpeg_quality 1..100 (got {self})")
 
     def size_of(self, tag_id: int) -> float:
         return self.tag_sizes.get(int(tag_id), self.tag_size)
@@ -75,6 +80,8 @@ class VisionNode(Node):
         self.dropped_frames = 0   # wrong size or not an image
         self.dropped_poses = 0    # non-finite SLAM_POSE
         self.last_detections: list = []
+        self._next_jpeg: int | None = None
+        self.jpeg_frames = 0
 
     def subscriptions(self):
         return {self.profile.slam_pose: self.on_slam_pose}
@@ -128,4 +135,18 @@ class VisionNode(Node):
         if robot is not None:
             world = [(tag_id, world_from_tag(T, robot, self.robot_from_camera)) for tag_id, T in poses]
             self.bus.publish(self.profile.apriltags_world, apriltag_array_msg(utime, world))
+        self._maybe_jpeg(utime, image)
         return poses
+
+    def _maybe_jpeg(self, utime: int, image: np.ndarray) -> None:
+        """A JPEG of the frame every 1 / jpeg_hz of frame time (frame utimes: replay and simulation alike)."""
+        p = self.params
+        if p.jpeg_hz <= 0 or (self._next_jpeg is not None and utime < self._next_jpeg):
+            return
+        from botlab.vision.jpeg import jpeg_frame_msg
+
+        period = int(1e6 / p.jpeg_hz)
+        self._next_jpeg = utime + period if self._next_jpeg is None or utime - self._next_jpeg > period \
+            else self._next_jpeg + period
+        self.bus.publish(self.profile.camera_jpeg, jpeg_frame_msg(utime, image, p.jpeg_width, p.jpeg_quality))
+        self.jpeg_frames += 1
