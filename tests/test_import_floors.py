@@ -79,7 +79,8 @@ def imported_modules(tree: ast.AST, package: str) -> list[tuple[int, str]]:
 
 def library_modules() -> list[Path]:
     paths = sorted((REPO / "botlab").rglob("*.py")) + sorted((REPO / "firmware_bridge").rglob("*.py"))
-    return [p for p in paths if "/msgs/mbot_" not in p.as_posix()]
+    generated = REPO / "botlab" / "msgs"
+    return [p for p in paths if not (p.is_relative_to(generated) and p.parent != generated)]  # lcm-gen output
 
 
 def floor_violations() -> list[str]:
