@@ -1,25 +1,25 @@
 """The serial bridge to the MBot control board: framing, wheel control, odometry.
 
-Light on import (the simulator imports the framing): `framing`, `payloads` and
-`topics` load at once; `BridgeNode`, `BridgeParams` and `Calibration` on first use.
+Light on import (the simulator imports the framing): `Frame`, `FrameDecoder` and
+`encode_frame` load at once, the node, parameters and calibration on first use
+(botlab.faces).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from botlab.faces import lazy_face
 from firmware_bridge.framing import Frame, FrameDecoder, encode_frame
 
-__all__ = ["Frame", "FrameDecoder", "encode_frame", "BridgeNode", "BridgeParams", "Calibration"]
+_all, __getattr__, __dir__ = lazy_face(__name__, {
+    "BridgeNode": "firmware_bridge.node",
+    "BridgeParams": "firmware_bridge.params",
+    "Calibration": "firmware_bridge.calibration",
+})
+__all__ = sorted([*_all, "Frame", "FrameDecoder", "encode_frame"])
 
-
-def __getattr__(name: str):
-    if name == "BridgeNode":
-        from firmware_bridge.node import BridgeNode
-
-        return BridgeNode
-    if name == "BridgeParams":
-        from firmware_bridge.params import BridgeParams
-
-        return BridgeParams
-    if name == "Calibration":
-        from firmware_bridge.calibration import Calibration
-
-        return Calibration
-    raise AttributeError(f"module 'firmware_bridge' has no attribute {name!r}")
+if TYPE_CHECKING:
+    from firmware_bridge.calibration import Calibration
+    from firmware_bridge.node import BridgeNode
+    from firmware_bridge.params import BridgeParams

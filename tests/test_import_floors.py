@@ -14,8 +14,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: botlab's top-level modules: errors, configuration, geometry, channel profiles, robot description.
-CORE = {"botlab", "errors", "config", "geometry", "channels", "sensors", "robot"}
+#: botlab's top-level modules: errors, configuration, geometry, channel profiles, robot description, package faces.
+CORE = {"botlab", "errors", "config", "geometry", "channels", "sensors", "robot", "faces"}
 _BASE = CORE | {"msgs"}
 _ALGORITHMS = {"control", "planning", "slam", "vision", "evaluation", "datasets", "lidar", "launch"}
 _BELOW_TOOLS = _BASE | {"runtime", "maps", "logs", "viz", "spy", "firmware_bridge", "sim"} | _ALGORITHMS
@@ -149,3 +149,38 @@ def test_tests_never_skip_on_botlab_s_own_import_errors():
                     and unit_of(str(node.args[0].value)) is not None):
                 skips.append(f"{path.name}:{node.lineno} {node.args[0].value}")
     assert skips == []
+
+
+def _packages() -> list[str]:
+    names = [module_name(p.parent) for p in sorted((REPO / "botlab").glob("*/__init__.py"))]
+    names = [n for n in names if n not in ("botlab.cli", "botlab.bench", "botlab.experiments")]  # modules by name
+    return ["firmware_bridge", *names]
+
+
+@pytest.mark.parametrize("package", _packages())
+def test_every_package_face_exports_its_public_names(package):
+    """Each package lists its public names in __all__, and every one of them resolves (eager or on first use)."""
+    import importlib
+
+    module = importlib.import_module(package)
+    assert module.__all__, f"{package} exports nothing"
+    missing = [name for name in module.__all__ if not hasattr(module, name)]
+    assert missing == []
+    assert set(module.__all__) <= set(dir(module))
+
+
+def test_the_package_faces_named_in_the_issue():
+    from botlab.planning import ExplorerNode
+    from botlab.slam import SlamNode
+    from botlab.slam.node import SlamNode as SlamNodeItself
+    from firmware_bridge import BridgeNode
+    from firmware_bridge.node import BridgeNode as BridgeNodeItself
+
+    assert SlamNode is SlamNodeItself and BridgeNode is BridgeNodeItself and ExplorerNode.__name__ == "ExplorerNode"
+
+
+def test_a_face_refuses_a_name_it_does_not_export():
+    import botlab.slam
+
+    with pytest.raises(AttributeError, match="no attribute 'NoSuchThing'"):
+        botlab.slam.NoSuchThing  # noqa: B018

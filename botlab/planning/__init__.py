@@ -1,14 +1,16 @@
 """Planning and exploration: obstacle distances, A* with pruning, frontiers, the explore-and-return node.
 
-Public names load on first use (PEP 562), so importing botlab.planning.params does
-not pull in numba or OpenCV.
+Public names load on first use (botlab.faces), so importing botlab.planning.params
+does not pull in numba or OpenCV.
 """
 
 from __future__ import annotations
 
-import importlib
+from typing import TYPE_CHECKING
 
-_EXPORTS = {
+from botlab.faces import lazy_face
+
+__all__, __getattr__, __dir__ = lazy_face(__name__, {
     "DistanceGrid": "botlab.planning.distances",
     "obstacle_distances": "botlab.planning.distances",
     "PlanResult": "botlab.planning.astar",
@@ -22,13 +24,11 @@ _EXPORTS = {
     "ExplorerParams": "botlab.planning.params",
     "FrontierParams": "botlab.planning.params",
     "PlannerParams": "botlab.planning.params",
-}
+})
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'botlab.planning' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+if TYPE_CHECKING:
+    from botlab.planning.astar import Planner, PlanResult, plan_path
+    from botlab.planning.distances import DistanceGrid, obstacle_distances
+    from botlab.planning.explorer import ExplorerNode
+    from botlab.planning.frontiers import Frontier, FrontierFinder, FrontierResult, find_frontiers
+    from botlab.planning.params import ExplorerParams, FrontierParams, PlannerParams

@@ -1,10 +1,32 @@
 """SLAM: occupancy-grid mapping and Monte Carlo localization with numba kernels.
 
-SlamCore (core.py) is the algorithm; SlamNode (node.py) wires it to LCM channels.
+SlamCore (core.py) is the algorithm; SlamNode (node.py) wires it to LCM channels;
+replay (replay.py) runs a log through it. Names load on first use (botlab.faces).
 """
 
-from botlab.slam.odometry_buffer import PoseBuffer
-from botlab.slam.params import SlamMode, SlamParams
-from botlab.slam.scan import Scan, ScanError
+from __future__ import annotations
 
-__all__ = ["PoseBuffer", "Scan", "ScanError", "SlamMode", "SlamParams"]
+from typing import TYPE_CHECKING
+
+from botlab.faces import lazy_face
+
+__all__, __getattr__, __dir__ = lazy_face(__name__, {
+    "PoseBuffer": "botlab.slam.odometry_buffer",
+    "SlamMode": "botlab.slam.params",
+    "SlamParams": "botlab.slam.params",
+    "Scan": "botlab.slam.scan",
+    "ScanError": "botlab.slam.scan",
+    "SlamCore": "botlab.slam.core",
+    "SlamNode": "botlab.slam.node",
+    "SlamNodeParams": "botlab.slam.node",
+    "ReplayResult": "botlab.slam.replay",
+    "replay": "botlab.slam.replay",
+})
+
+if TYPE_CHECKING:
+    from botlab.slam.core import SlamCore
+    from botlab.slam.node import SlamNode, SlamNodeParams
+    from botlab.slam.odometry_buffer import PoseBuffer
+    from botlab.slam.params import SlamMode, SlamParams
+    from botlab.slam.replay import ReplayResult, replay
+    from botlab.slam.scan import Scan, ScanError
