@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from botlab.robot import MBOT
 from firmware_bridge import payloads, topics as T
 from firmware_bridge.calibration import Calibration, FitError, FitQuality, WheelCalibration, fit_direction
 from firmware_bridge.framing import FrameDecoder, encode_frame
@@ -49,7 +50,7 @@ class CalibrateParams:
     min_gyro_rad_s: float = 0.05  # less than this while one wheel drives: no usable gyro (robot on a stand)
     pattern: str = "spin"  # or "straight"
     timesync_period_s: float = 0.5
-    ticks_per_rev: float = 3744.0
+    ticks_per_rev: float = MBOT.ticks_per_rev
     quality: FitQuality = field(default_factory=FitQuality)
     max_relative_std: float = 0.15  # trials whose slopes scatter more than this are refused
 

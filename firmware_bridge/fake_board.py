@@ -12,12 +12,13 @@ from __future__ import annotations
 import math
 
 from firmware_bridge import payloads, topics as T
+from botlab.robot import MBOT
 from firmware_bridge.framing import FrameDecoder, encode_frame
 
 
 class FakeBoard:
-    def __init__(self, rate_hz: float = 50.0, ticks_per_rev: float = 3744.0, wheel_radius: float = 0.04185,
-                 wheel_base: float = 0.15572, slope=(0.0769, 0.0671), intercept=(0.0593, 0.0544),
+    def __init__(self, rate_hz: float = 50.0, ticks_per_rev: float = MBOT.ticks_per_rev,
+                 wheel_radius: float = MBOT.wheel_radius, wheel_base: float = MBOT.wheel_base, slope=(0.0769, 0.0671), intercept=(0.0593, 0.0544),
                  time_constant: float = 0.05, start_utime: int = 0):
         self.rate_hz = rate_hz
         self.ticks_per_rev = ticks_per_rev

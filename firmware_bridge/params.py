@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from botlab.robot import MBOT
 from firmware_bridge.calibration import Calibration
 
 
@@ -21,9 +22,9 @@ from firmware_bridge.calibration import Calibration
 class RobotGeometry:
     """MBot Classic constants (COMPAT.md): 78:1 gearbox x 48 counts = 3744 ticks per wheel turn."""
 
-    ticks_per_rev: float = 3744.0
-    wheel_radius: float = 0.04185  # m
-    wheel_base: float = 0.15572  # m, 2 x the half wheel base 0.07786
+    ticks_per_rev: float = MBOT.ticks_per_rev
+    wheel_radius: float = MBOT.wheel_radius  # m
+    wheel_base: float = MBOT.wheel_base  # m, 2 x the half wheel base 0.07786
 
     @property
     def meters_per_tick(self) -> float:

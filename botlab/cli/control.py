@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-ROBOT_RADIUS = 0.1  # m, the MBot's footprint, for the clearance check
+from botlab.robot import MBOT
+
+ROBOT_RADIUS = MBOT.radius  # m, the MBot's footprint, for the clearance check
 MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route (the figure)
 MAX_CROSS_TRACK_RMS = 0.05  # m
 

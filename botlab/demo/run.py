@@ -19,6 +19,7 @@ import numpy as np
 from botlab.channels import F24
 from botlab.demo.monitor import STATE_NAMES, DemoMonitor
 from botlab.logs import LogWriter
+from botlab.robot import MBOT
 from botlab.runtime.inprocess import InProcessRuntime
 
 COMPLETED, FAILED = 3, 4
@@ -30,7 +31,7 @@ class DemoParams:
     seed: int = 0
     max_sim_s: float = 600.0  # give up (FAILED) after this much simulated time
     particles: int | None = None  # SLAM particles (None: SlamParams' default, as `botlab replay` uses)
-    robot_radius: float = 0.1  # m: for the reachable area and the collision check
+    robot_radius: float = MBOT.radius  # m: for the reachable area and the collision check
     step_s: float = 0.05  # simulated time per runtime step (nodes tick inside it at their own rates)
     settle_s: float = 1.0  # simulated time after the final state, so the log holds the stop
     controller: str = "auto"  # "auto" (pure pursuit for paths of more than two poses), "pp" or "rtr"

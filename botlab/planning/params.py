@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from botlab.robot import MBOT
+
 
 @dataclass(frozen=True)
 class PlannerParams:
-    robot_radius: float = 0.1
+    robot_radius: float = MBOT.radius
     """Cells whose obstacle distance is <= this (meters) are forbidden (original astar_test: 0.1 m)."""
     max_distance_with_cost: float = 1.0
     """Cells closer than this to an obstacle cost extra (original: 10 x the minimum distance)."""

@@ -22,13 +22,14 @@ from typing import NamedTuple
 import numpy as np
 
 from botlab.geometry import Pose2D
+from botlab.robot import MBOT
 from botlab.sim import physics_kernels as kern
 from botlab.sim.world import World
 
-# MBot Classic (COMPAT.md)
-WHEEL_RADIUS = 0.04185
-HALF_WHEEL_BASE = 0.07786
-TICKS_PER_REV = 3744  # 48 counts per motor turn x gear ratio 78
+# MBot Classic (COMPAT.md), from the robot description
+WHEEL_RADIUS = MBOT.wheel_radius
+HALF_WHEEL_BASE = MBOT.half_wheel_base
+TICKS_PER_REV = int(MBOT.ticks_per_rev)  # 48 counts per motor turn x gear ratio 78
 
 
 class FeedForward(NamedTuple):
@@ -133,7 +134,7 @@ class PhysicsParams:
 
     wheel_radius: float = WHEEL_RADIUS
     half_wheel_base: float = HALF_WHEEL_BASE
-    robot_radius: float = 0.1          # collision disk (m)
+    robot_radius: float = MBOT.radius  # collision disk (m)
     left_motor: MotorParams = LEFT_MOTOR
     right_motor: MotorParams = RIGHT_MOTOR
     slip: SlipParams = field(default_factory=SlipParams)

@@ -26,6 +26,7 @@ import numpy as np
 from botlab.errors import BotlabError
 from botlab.geometry import Pose2D
 from botlab.maps import OccupancyGrid
+from botlab.robot import MBOT
 from botlab.sim import raycast_kernels as kern
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
@@ -145,7 +146,7 @@ class World:
             cells[~walls & ~self.reachable_free_cells(spec, 0.0)] = 0
         return _make_grid(cells, spec)
 
-    def reachable_free_cells(self, grid_spec: Any = 0.05, robot_radius: float = 0.1) -> np.ndarray:
+    def reachable_free_cells(self, grid_spec: Any = 0.05, robot_radius: float = MBOT.radius) -> np.ndarray:
         """Bool (height, width): cells whose center the robot's center can reach from the start.
 
         A cell counts when no wall passes through it, its center is at least `robot_radius`

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.robot import MBOT
 from botlab.vision.transforms import CAMERA_AXES_IN_BODY, make_transform, matrix_rpy, rpy_matrix
 
 
@@ -25,12 +26,12 @@ class CameraMount:
     roll/pitch/yaw rotate a camera that looks straight ahead (pitch > 0 tilts it down).
     """
 
-    x: float = 0.08      # ahead of the robot's centre (between the wheels)
-    y: float = 0.0
-    z: float = 0.10      # above the floor
-    roll: float = 0.0
-    pitch: float = math.radians(10.0)
-    yaw: float = 0.0
+    x: float = MBOT.camera.x          # ahead of the robot's centre (between the wheels)
+    y: float = MBOT.camera.y
+    z: float = MBOT.camera.z          # above the floor
+    roll: float = MBOT.camera.roll
+    pitch: float = MBOT.camera.pitch  # 10 degrees down
+    yaw: float = MBOT.camera.yaw
 
     def __post_init__(self) -> None:
         if not all(math.isfinite(v) for v in (self.x, self.y, self.z, self.roll, self.pitch, self.yaw)):
