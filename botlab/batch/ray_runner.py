@@ -37,6 +37,8 @@ class RayRunner:
         self.how = ""
 
     def describe(self) -> str:
+        if not self.cpus:
+            return f"Ray ({self.address}, inputs by {self.ship})"
         return f"Ray ({self.how}, {self.cpus} CPU(s), inputs by {self.ship})"
 
     def _connect(self):
