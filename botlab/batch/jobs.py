@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from botlab.batch.cache import code_version, input_hash, job_key
+from botlab.batch.cache import code_version, file_hash, input_hash, job_key
 from botlab.batch.space import nest
 from botlab.batch.spec import InputRef, JobEntry, Spec
 
@@ -64,8 +64,12 @@ def expand_jobs(spec: Spec) -> list[Job]:
                             ident = "-"
                         else:
                             ident = identities.setdefault((e, ref.label), _identity(entry, ref))
+                        files = {k: file_hash(Path(entry.options[k])) for k in entry.kind.file_options
+                                 if entry.options[k]}
                         job.key = job_key({"kind": entry.kind.name, "input": ident, "code": code, "params": own,
-                                           "seed": seed, "options": entry.options})
+                                           "seed": seed, "option_files": files,
+                                           "options": {k: v for k, v in entry.options.items()
+                                                       if k not in entry.kind.file_options}})
                         job.payload = {"kind": entry.kind.name, "path": None if ref.path is None else str(ref.path),
                                        "config": nest(own), "seed": 0 if seed is None else seed,
                                        "options": entry.options, "key": job.key}

@@ -38,6 +38,7 @@ class JobKind:
     primary: str = ""
     needs_inputs: bool = True
     uses_seed: bool = True  # False: one job per input and parameter set, whatever the seeds
+    file_options: tuple[str, ...] = ()  # options naming a file (relative to the spec): found, and hashed into the key
     input_suffixes: tuple[str, ...] = ()  # a folder entry expands to its files with these suffixes
 
     def metric(self, name: str) -> Metric:
@@ -243,6 +244,55 @@ class DemoKind(JobKind):
                 "sim_s": r.sim_s}
 
 
+class RelationsKind(JobKind):
+    """A CARMEN log through `botlab convert carmen`, `botlab replay`, then `botlab eval relations`."""
+
+    name = "relations"
+    doc = ("a CARMEN log converted (botlab convert carmen), replayed through botlab SLAM, scored by the "
+           "relations metric of Kuemmerle et al. 2009 (botlab eval relations)")
+    sections = ("slam", "slam_node")
+    options = {"relations": "", "max_gap_s": 0.05}
+    file_options = ("relations",)
+    metrics = (
+        Metric("translation_m", doc="mean translation error of the relations"),
+        Metric("translation_std_m", doc="its standard deviation"),
+        Metric("rotation_deg", doc="mean rotation error"),
+        Metric("rotation_std_deg", doc="its standard deviation"),
+        Metric("relations_used", True, doc="relations with an estimated pose at both ends"),
+    )
+    primary = "translation_m"
+    input_suffixes = (".clf", ".gz", ".carmen")
+
+    def check(self, config, options):
+        from botlab.cli.slam_settings import settings_from_config
+
+        if not options["relations"]:
+            raise BotlabError('relations jobs need relations = "FILE.relations" (relative to the spec)')
+        if not options["max_gap_s"] >= 0:
+            raise BotlabError("relations jobs: max_gap_s must be >= 0")
+        settings_from_config(config, offline=True)
+
+    def run(self, path, config, seed, options, workdir):
+        from botlab.cli.slam_settings import settings_from_config
+        from botlab.datasets import convert_carmen
+        from botlab.evaluation.relations import read_estimate_log, read_relations, relations_error
+        from botlab.sensors import write_sidecar
+        from botlab.slam.replay import replay
+
+        relations = read_relations(options["relations"])
+        converted = convert_carmen(path, workdir / f"{path.stem}.log")
+        write_sidecar(converted.output, converted.sensor)  # what `botlab replay` reads beside a converted log
+        params, node_params, mode, _ = settings_from_config(config, offline=True)
+        result = replay(converted.output, workdir / f"{path.stem}_botlab.log", params=params, node_params=node_params,
+                        mode=mode, seed=seed, progress=False, write_png=False, write_map_file=False, overwrite=True,
+                        say=lambda s: None)
+        estimate = read_estimate_log(result.output_log, result.profile.slam_pose)
+        r = relations_error(estimate, relations, max_time_gap_s=options["max_gap_s"])
+        (tm, ts), (rm, rs) = r.translation_mean_std, r.rotation_mean_std_deg
+        return {"translation_m": tm, "translation_std_m": ts, "rotation_deg": rm, "rotation_std_deg": rs,
+                "relations_used": float(r.used)}
+
+
 class PythonKind(JobKind):
     """A researcher's own job: `function = "module:name"`, called as name(input, config, seed, workdir)
     and returning a dict of numbers; `higher = [...]` names the metrics where more is better."""
@@ -276,5 +326,5 @@ def _function(ref: str) -> Callable:
         raise BotlabError(f"python jobs: cannot load {ref}: {exc}") from None
 
 
-for _kind in (ReplayKind(), PlanKind(), DemoKind(), PythonKind()):
+for _kind in (ReplayKind(), PlanKind(), DemoKind(), RelationsKind(), PythonKind()):
     register(_kind)

@@ -7,7 +7,7 @@
     seeds = [0]                  # default seeds of every job
 
     [[jobs]]                     # one entry per job kind and input list
-    kind = "replay"              # replay | plan | demo | python (botlab eval kinds)
+    kind = "replay"              # replay | plan | demo | relations | python (botlab eval kinds)
     inputs = ["../shared/data/botlab_logs/*.log"]   # files, globs, folders (relative to the spec)
     seeds = [0, 1]
     mode = "full"                # options of the kind
@@ -99,14 +99,23 @@ def _unknown(table: dict, known: set[str], where: str) -> None:
 def _entry(raw: Any, k: int, base: Path, seeds: list[int], timeout_s: float) -> JobEntry:
     where = f"[[jobs]] #{k + 1}"
     if not isinstance(raw, dict) or "kind" not in raw:
-        raise BotlabError(f"{where}: needs kind = \"replay\" (or plan, demo, python)")
+        raise BotlabError(f"{where}: needs kind = \"replay\" (or plan, demo, relations, python)")
     kind = get_kind(raw["kind"])
     where += f" ({kind.name})"
     _unknown(raw, JOB_KEYS | set(kind.options), where)
     options = {**kind.options, **{k: v for k, v in raw.items() if k in kind.options}}
     for key, default in kind.options.items():
-        if type(options[key]) is not type(default):
-            raise BotlabError(f"{where}: {key} must be {type(default).__name__}, not {options[key]!r}")
+        value = options[key]
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            options[key] = value = float(value)
+        if type(value) is not type(default):
+            raise BotlabError(f"{where}: {key} must be {type(default).__name__}, not {value!r}")
+    for key in kind.file_options:
+        if options[key]:
+            full = (base / Path(options[key]).expanduser()).resolve()
+            if not full.is_file():
+                raise BotlabError(f"{where}: {key} = {options[key]!r}: no such file ({full})")
+            options[key] = str(full)
     inputs_raw = raw.get("inputs")
     if inputs_raw is None:
         if kind.needs_inputs:
