@@ -2,11 +2,14 @@
 
 Workers start with NUMBA_NUM_THREADS=1 (set before numba is imported) so that N jobs on N cores
 do not each spawn N scoring threads and fight. An exception inside a job is its result (status
-`error`, with the message); only a dead or hung worker is the runner's business.
+`error`, with the message); only a dead or hung worker is the runner's business. The nodes' log
+warnings (odometry re-based, scans dropped: counted in their own counters) are silenced in workers,
+where a hundred jobs would bury the progress bar under them.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import tempfile
@@ -22,6 +25,7 @@ SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS
 def init_worker() -> None:
     """Make this process single-threaded for numba and BLAS (before either is imported)."""
     os.environ.update(SINGLE_THREAD_ENV)
+    logging.disable(logging.WARNING)
     if "numba" in sys.modules:  # too late for the environment: set the thread count directly
         import numba
 
