@@ -205,3 +205,31 @@ def test_config_text_round_trips_through_toml():
     assert flat == params and isinstance(back["slam"]["beam_weight"], float)
     assert math.isnan(tomllib.loads(config_text({"a.b": float("nan")}))["a"]["b"])
     assert json.loads(json.dumps(params)) == params
+
+
+def test_ray_not_installed_is_a_clear_error(tmp_path, logs, monkeypatch, capsys):
+    monkeypatch.setitem(__import__("sys").modules, "ray", None)  # import ray -> ImportError
+    assert cli_main(["eval", "run", str(write_spec(tmp_path, SPEC)), "--ray", "local", "-q", "--no-plots"]) == 2
+    assert "pip install 'botlab[ray]'" in capsys.readouterr().err
+
+
+def test_dry_run_lists_jobs_and_kinds_lists_metrics(tmp_path, logs, capsys):
+    path = write_spec(tmp_path, SPEC.replace('["logs/*.log"]', '["logs/a.log", "logs/gone.log"]'))
+    assert cli_main(["eval", "run", str(path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "24 job rows, 12 distinct jobs, 0 cached, 12 to run" in out
+    assert "logs/gone.log seed 0: missing: logs/gone.log: no such file" in out
+    assert not (tmp_path / "spec_eval" / "table.csv").exists()
+    assert cli_main(["eval", "kinds"]) == 0
+    out = capsys.readouterr().out
+    assert "relations:" in out and "rms_position_m" in out and "reads [planner]" in out
+
+
+def test_relations_jobs_need_their_relations_file(tmp_path, logs):
+    clf = tmp_path / "x.clf"
+    clf.write_text("FLASER 0\n")
+    text = '[[jobs]]\nkind = "relations"\ninputs = ["x.clf"]\nrelations = "none.relations"\n'
+    with pytest.raises(BotlabError, match="none.relations'?: no such file"):
+        parse_spec(write_spec(tmp_path, text))
+    with pytest.raises(BotlabError, match="need relations"):
+        parse_spec(write_spec(tmp_path, text.replace('relations = "none.relations"\n', "")))
