@@ -233,3 +233,20 @@ def test_relations_jobs_need_their_relations_file(tmp_path, logs):
         parse_spec(write_spec(tmp_path, text))
     with pytest.raises(BotlabError, match="need relations"):
         parse_spec(write_spec(tmp_path, text.replace('relations = "none.relations"\n', "")))
+
+
+def test_a_relations_job_converts_replays_and_scores_a_carmen_log(tmp_path):
+    from test_carmen import T, _flaser, _write
+
+    poses = [(0.1 * k, 0.0, 0.0) for k in range(12)]
+    clf = _write(tmp_path / "run.clf", [_flaser(T + k, pose) for k, pose in enumerate(poses)])
+    rel = tmp_path / "run.relations"
+    rel.write_text("".join(f"{T + k:.6f} {T + k + 2:.6f} 0.2 0 0 0 0 0\n" for k in range(2, 9)))
+    spec = parse_spec(write_spec(tmp_path, '[[jobs]]\nkind = "relations"\ninputs = ["run.clf"]\n'
+                                 'relations = "run.relations"\n[params]\nslam.num_particles = 50\n'))
+    job = expand_jobs(spec)[0]
+    metrics = KINDS["relations"].run(clf, job.payload["config"], 0, job.payload["options"], tmp_path)
+    assert metrics["relations_used"] == 7
+    assert 0 <= metrics["translation_m"] < 0.2 and math.isfinite(metrics["rotation_deg"])
+    rel.write_text(rel.read_text() + f"{T:.6f} {T + 1:.6f} 0.1 0 0 0 0 0\n")
+    assert expand_jobs(spec)[0].key != job.key  # the relations file's content is part of the key
