@@ -1,8 +1,8 @@
 """Plots of a sweep: for each job kind, its main metric against each swept parameter (PNG).
 
-Each panel shows every job (small grey dots), each parameter set's mean (blue), and the mean
-over all sets at each value of that parameter (the line): how the metric moves with it when the
-other parameters take all their values.
+Each panel shows every job (small grey dots) and, for each input, the mean over the other
+parameters' values at each value of this one (a line per input, up to MAX_LINES inputs; past
+that, one line over all inputs): inputs differ more than settings, so one mean would hide the trend.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ import numpy as np
 
 from botlab.batch.kinds import KINDS
 from botlab.batch.table import Table, parse_value
+
+MAX_LINES = 8
 
 
 def _x(values: list) -> tuple[np.ndarray, list[str] | None]:
@@ -45,18 +47,20 @@ def plot_sweep(table: Table, spec, out: Path) -> dict[str, Path]:
         metric = kind.primary or next((c for c in table.metric_columns if any(r.get(c) for r in jobs)), "")
         if not metric or not jobs:
             continue
-        means = [r for r in table.rows if r["row"] == "mean" and r["kind"] == kind_name and r.get(metric)]
+        inputs = list(dict.fromkeys(r["input"] for r in jobs))
+        groups = {label: [k for k, r in enumerate(jobs) if r["input"] == label] for label in inputs}
+        if len(groups) > MAX_LINES:
+            groups = {f"all {len(inputs)} inputs": list(range(len(jobs)))}
         fig, axes = plt.subplots(1, len(swept), figsize=(4.2 * len(swept), 3.6), squeeze=False)
         for ax, key in zip(axes[0], swept):
             xs, labels = _x([parse_value(r[key], key) for r in jobs])
             ys = np.array([float(r[metric]) if r[metric] else math.nan for r in jobs])
             ax.scatter(xs, ys, s=8, color="0.6", label="jobs")
-            mx, _ = _x([parse_value(r[key], key) for r in means]) if means else (np.array([]), None)
-            my = np.array([float(r[metric]) for r in means])
-            ax.scatter(mx, my, s=22, color="tab:blue", label="set means")
             levels = np.unique(xs)
-            line = [np.nanmean(ys[xs == v]) if np.any(~np.isnan(ys[xs == v])) else math.nan for v in levels]
-            ax.plot(levels, line, color="tab:red", label="mean at this value")
+            for label, members in groups.items():
+                gx, gy = xs[members], ys[members]
+                line = [np.nanmean(gy[gx == v]) if np.any(~np.isnan(gy[gx == v])) else math.nan for v in levels]
+                ax.plot(levels, line, marker="o", markersize=3, label=Path(label).name or label)
             if labels:
                 ax.set_xticks(range(len(labels)), labels)
             elif levels.size > 2 and levels.min() > 0 and levels.max() / levels.min() >= 20:
