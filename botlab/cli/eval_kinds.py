@@ -17,5 +17,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{kind.name}: {kind.doc}")
         print(f"  reads {tables}; options: {', '.join(f'{k} = {v!r}' for k, v in kind.options.items()) or 'none'}")
         for m in kind.metrics:
-            print(f"  {m.name:<18} {'higher' if m.higher_is_better else 'lower'} is better{': ' + m.doc if m.doc else ''}")
+            timing = " (a time: varies from run to run)" if m.timing else ""
+            print(f"  {m.name:<18} {'higher' if m.higher_is_better else 'lower'} is better"
+                  f"{': ' + m.doc if m.doc else ''}{timing}")
     return 0
