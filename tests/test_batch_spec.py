@@ -115,6 +115,7 @@ def test_missing_inputs_are_rows_and_nothing_to_run_is_exit_2(tmp_path, logs, ca
     path = write_spec(tmp_path, SPEC.replace('["logs/*.log"]', '["nowhere/*.log"]'))
     assert cli_main(["eval", "run", str(path), "-q"]) == 2
     assert "no job can run" in capsys.readouterr().err
+    assert not (tmp_path / "spec_eval").exists()
 
 
 def test_random_search_is_seeded_within_its_ranges(tmp_path, logs):

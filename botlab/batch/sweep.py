@@ -94,7 +94,6 @@ def run_sweep(spec: Spec, runner, *, cache_dir: Path | None = None, progress: bo
     start = time.perf_counter()
     jobs = expand_jobs(spec)
     out = spec.out
-    out.mkdir(parents=True, exist_ok=True)
     cache = ResultCache(cache_dir or out / "cache")
     records: dict[str, dict[str, Any]] = {}
     todo: dict[str, Job] = {}
@@ -107,11 +106,12 @@ def run_sweep(spec: Spec, runner, *, cache_dir: Path | None = None, progress: bo
         else:
             todo[job.key] = job
     missing = sum(not j.runnable for j in jobs)
-    for label, problem in sorted({(j.input.label, j.input.problem) for j in jobs if not j.runnable}):
+    for problem in sorted({j.input.problem for j in jobs if not j.runnable}):
         say(f"missing input: {problem}")
     distinct = len(records) + len(todo)
     if distinct == 0:
         raise BotlabError("no job can run: every input is missing (see above)")
+    out.mkdir(parents=True, exist_ok=True)
     say(f"{spec.name}: {len(spec.param_sets)} parameter set(s), {len(jobs)} job rows, {distinct} distinct jobs: "
         f"{len(records)} in the cache, {len(todo)} to run on {runner.describe() if todo else 'nothing'}")
     bar = _Progress(len(todo), progress, say)
