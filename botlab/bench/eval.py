@@ -143,8 +143,9 @@ def _local_vs_ray(args, folder: Path) -> float | None:
     spec_path = _spec(folder, "sweep", f'[[jobs]]\nkind = "replay"\ninputs = [{inputs}]', "slam.sensor_sigma", values,
                       f"slam.num_particles = {args.particles}")
     n_jobs = len(logs) * len(values)
-    walls, tables, busy = {}, {}, {}
+    walls, tables, busy, load = {}, {}, {}, {}
     for name in ("local", "ray"):
+        load[name] = os.getloadavg()[0]
         spec = parse_spec(spec_path, out=folder / f"sweep_{name}")
         if name == "ray":
             t0 = time.perf_counter()
@@ -165,8 +166,10 @@ def _local_vs_ray(args, folder: Path) -> float | None:
     same = "the same table" if tables["local"] == tables["ray"] else "DIFFERENT tables"
     print(f"\nlocal pool vs Ray, one replay sweep of {n_jobs} jobs ({len(logs)} logs x {len(values)} settings, "
           f"{args.workers} workers each, fresh caches, cold workers):")
-    print(f"  local pool  {walls['local']:6.1f} s wall, {busy['local']:6.1f} s inside jobs")
-    print(f"  Ray         {walls['ray']:6.1f} s wall, {busy['ray']:6.1f} s inside jobs (+ {start_s:.1f} s ray.init)")
+    print(f"  local pool  {walls['local']:6.1f} s wall, {busy['local']:6.1f} s inside jobs (load average "
+          f"{load['local']:.1f} at its start)")
+    print(f"  Ray         {walls['ray']:6.1f} s wall, {busy['ray']:6.1f} s inside jobs (+ {start_s:.1f} s ray.init; load "
+          f"average {load['ray']:.1f} at its start)")
     print(f"  Ray / local {walls['ray'] / walls['local']:.2f}x wall; {same}; Ray overhead "
           f"{(walls['ray'] - busy['ray'] / args.workers) / n_jobs:.2f} s per job beyond its work")
     return busy["local"] / (walls["local"] * args.workers)
