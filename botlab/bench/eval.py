@@ -9,8 +9,9 @@ Local vs Ray: the same replay sweep (fresh caches) on the local pool and on a Ra
 here with as many CPUs, in one run; Ray's wall time includes its start-up, printed apart too.
 Scaling: a 100-log x 50-setting sweep is 5000 jobs per kind; its cost on 1, 8 and 64 cores is
 5000 / (rate per core x cores), the rate measured here on this machine. That assumes each core
-keeps its single-core rate (the measured pool efficiency on this machine's cores is printed
-beside it) and ignores Ray's per-job overhead, which is printed.
+keeps its single-core rate (jobs share nothing but their inputs) and leaves out the start-up and
+per-job overhead printed above (the share of the local pool's wall time its workers spent inside
+jobs, and Ray's seconds per job beyond the work).
 """
 
 from __future__ import annotations
@@ -81,6 +82,8 @@ def _timing(path: Path) -> list[dict[str, str]]:
 
 
 def _hours(hours: float) -> str:
+    if hours < 1 / 60:
+        return f"{hours * 3600:.0f} s"
     if hours < 1:
         return f"{hours * 60:.0f} min"
     if hours < 48:
@@ -118,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     logs, settings = SWEEP_SIZE
     n = logs * settings
     print(f"\nscaling on paper: {logs} logs x {settings} settings = {n} jobs per kind, at the rates above"
-          + (f" (pool efficiency measured here on {args.workers} cores: {100 * efficiency:.0f} %)" if efficiency else ""))
+          + (f" (in the local pool run here, workers were inside jobs {100 * efficiency:.0f} % of the wall time)"
+             if efficiency else ""))
     print(f"  {'kind':<10}" + "".join(f"{c:>12} core{'s' if c > 1 else ''}" for c in CORES))
     for kind, rate in rates.items():
         print(f"  {kind:<10}" + "".join(f"{_hours(n / (rate * c)):>17}" for c in CORES))
@@ -126,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _local_vs_ray(args, folder: Path) -> float | None:
-    """Wall time of one replay sweep on the local pool and on Ray; the pool's parallel efficiency."""
+    """Wall time of one replay sweep on the local pool and on Ray; the share of the pool's worker time in jobs."""
     from botlab.batch import LocalRunner, RayRunner, parse_spec, run_sweep
 
     logs = sorted((SHARED / "botlab_logs").glob("*.log"))
