@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
-    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
+    parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
+                        help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
     parser.add_argument("--reference-offset-ms", type=float,
                         help="shift of the --pose-channel utimes onto the lidar clock (default: estimated from the log)")
     parser.add_argument("--global", dest="global_localization", action="store_true",
@@ -57,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.slam.replay import replay, report_rms
 
     params, node_params, mode, grid = slam_settings(args, offline=True)
+    compare, compare_grid = _map_to_compare(args)  # every input checked before the replay writes anything
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
     result = replay(
@@ -88,15 +90,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote: {result.map_path}")
     if result.png_path:
         print(f"wrote: {result.png_path}")
+    if compare_grid is not None:
+        from botlab.evaluation import compare_maps
+
+        print(f"map vs {compare}: {compare_maps(result.grid, compare_grid).describe()}")
+    if args.rms:
+        print(report_rms(result))
+    return 0
+
+
+def _map_to_compare(args):
+    """(path, grid) of --compare-map, else of the .map beside the log when there is one; (None, None) if neither.
+    Read before replaying, so a bad map fails at once (BotlabError) instead of after the whole replay."""
+    from botlab.maps import read_map
+
     compare = args.compare_map
     if compare is None:
         sibling = Path(args.log).with_suffix(".map")
         compare = str(sibling) if sibling.is_file() else None
-    if compare:
-        from botlab.evaluation import compare_maps
-        from botlab.maps import read_map
-
-        print(f"map vs {compare}: {compare_maps(result.grid, read_map(compare)).describe()}")
-    if args.rms:
-        print(report_rms(result))
-    return 0
+    return (compare, read_map(compare)) if compare else (None, None)

@@ -19,6 +19,7 @@ import argparse
 import math
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"kernel warm-up (numba compile or cache load): {jit_s * 1000:.0f} ms", file=sys.stderr)
     params = PlannerParams()
     flush = np.ones(1 << 20)  # 8 MB: written before each "cold" plan, so no planner finds its arrays in L1/L2
-    print("A* on the shared cases (should-exist cases), microseconds per plan, mean (median)")
+    print(f"A* on the cases in {args.dir} (should-exist cases), microseconds per plan, mean (median)")
     print(f"{'':<14}{'botlab':>16}{'race, warm caches':>44}{'race, cold caches':>46}")
     print(f"{'map':<8}{'cases':>6}{'plan':>16}{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}"
           f"{'botlab':>15}{'pyastar2d':>15}{'speed-up':>11}{'|cost diff|':>12}")
@@ -152,8 +153,121 @@ def run(args: argparse.Namespace) -> int:
     print("race: botlab's A* kernel vs pyastar2d's C++ core on one integer weight grid with pyastar2d's move cost")
     print("(the weight of the cell entered, straight or diagonal); |cost diff|: both paths re-costed in float64.")
     print(f"verdict: {'met: every map plan mean < 2 ms' + (', botlab at least as fast warm and cold, same optimum' if pyastar else '') if all(verdicts) else 'NOT MET on some map'}")
+    generated_ok = _bench_generated(args, pyastar)
     _bench_frontiers(args)
-    return 0 if all(verdicts) else 1
+    return 0 if all(verdicts) and generated_ok else 1
+
+
+def _bench_generated(args, pyastar) -> bool:
+    """Per case, not per map: the worst A* case (edge gap), the float boundary and the escape starts."""
+    from botlab.planning import search_kernels as kern
+    from botlab.planning.astar import Planner, cell_path_cost
+    from botlab.planning.landmarks import active_landmarks, place_landmarks
+    from botlab.planning.params import PlannerParams
+
+    params = PlannerParams()
+    print("\nGenerated cases (bench.edge_gap_map, bench.fine_boundary_map), each case on its own, microseconds per "
+          "plan: mean (median) / max")
+    print(f"{'case':<54}{'expanded':>9}{'plan':>24}{'race botlab':>13}{'pyastar2d':>11}{'|cost diff|':>12}  verdict")
+    ok_all = True
+    for grid, cases in (edge_gap_map(), fine_boundary_map()):
+        planner = Planner(grid, params)
+        planner.prepare()  # setting the map: distances, costs and the landmarks' sweeps
+        w = race_weights(planner)
+        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_flat = np.ascontiguousarray(w.astype(np.float64))
+        h_scale = float(w[np.isfinite(w)].min())
+        work = planner._work
+        labels = planner.region_flat
+        cell = int(np.argmax(labels == int(np.argmax(np.bincount(labels)[1:])) + 1))
+        race_table = place_landmarks(w_padded, planner.pw, 1.0, planner.padded_index(cell % planner.width,
+                                     cell // planner.width), params.landmarks, work)
+        for c in cases:
+            result = planner.plan(c.start, c.goal)
+            result, times = _time(lambda c=c: planner.plan(c.start, c.goal), args.repeats)
+            outcome = "escape" if result.escaped else ("path" if result.ok else "refused")
+            s = grid.world_to_cell(*(result.escape if result.escaped else c.start))
+            g = grid.world_to_cell(*c.goal)
+            sp, gp = planner.padded_index(*s), planner.padded_index(*g)
+
+            def ours(sp=sp, gp=gp):
+                active, at_goal = active_landmarks(race_table, sp, gp, params.active_landmarks,
+                                                   planner._neighbour_offsets)
+                cost, _ = kern.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
+                                               work.g, work.parent, work.pos, work.stamp, work.next_gen(), work.keys,
+                                               work.items)
+                return cost, kern.trace_back(work.parent, gp, planner.pw)
+
+            (race_cost, cells), t_ours = _time(ours, args.repeats)
+            diff, t_theirs = math.nan, []
+            if pyastar is not None:
+                w2d = w.reshape(planner.height, planner.width)
+                path, t_theirs = _time(lambda s=s, g=g: pyastar.astar_path(w2d, (s[1], s[0]), (g[1], g[0]),
+                                                                           allow_diagonal=True), args.repeats)
+                if path is not None:
+                    diff = abs(cell_path_cost(w_flat, planner.width, cells, 1.0)
+                               - cell_path_cost(w_flat, planner.width, np.asarray(path)[:, ::-1], 1.0))
+            good = outcome == c.expect and float(np.median(times)) < 2000.0 and (pyastar is None or diff <= 1e-6)
+            ok_all &= good
+            theirs = f"{np.mean(t_theirs):>11.0f}" if t_theirs else f"{'-':>11}"
+            print(f"{c.name:<54}{result.expanded:>9}{np.mean(times):>10.0f} ({np.median(times):>5.0f}) /{np.max(times):>6.0f}"
+                  f"{np.mean(t_ours):>13.0f}{theirs}{diff:>12.1e}  {'ok' if good else 'NOT MET'} ({outcome})")
+    print("plan: the full plan (landmark A*, pruning, headings; an escape first leaves to the nearest safe cell);")
+    print("race: botlab's landmark A* kernel vs pyastar2d on one integer weight grid (pyastar2d's move cost); |cost diff|:")
+    print("both paths re-costed in float64 (the escape case races from the escape cell).")
+    print("verdict on each case's median plan (the mean and max show the preemptions of a shared machine):")
+    print(f"verdict: {'met: every case under 2 ms, the expected outcome, the same optimum as pyastar2d' if ok_all else 'NOT MET on some case'}")
+    return ok_all
+
+
+class GeneratedCase(NamedTuple):
+    name: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    expect: str  # "path", "escape" or "refused" (with escape_radius 0)
+
+
+def _cell_centre(grid, cx: int, cy: int) -> tuple[float, float]:
+    return (grid.origin_x + (cx + 0.5) * grid.meters_per_cell, grid.origin_y + (cy + 0.5) * grid.meters_per_cell)
+
+
+def edge_gap_map(size: int = 300, gap_cells: int = 12):
+    """The worst A* case: a size x size free map at 0.05 m (origin -7.5, -7.5 like the shared maps) cut by a
+    wall 4 cells thick whose only gap, gap_cells wide, is at the map's left edge; a one-cell pillar below
+    the wall for the boundary and escape starts. Cases: start and goal on either side of the wall, far from
+    the gap; a start exactly 2 cells (0.100 m) from the pillar, which the original harness passes; a start
+    1 cell from it, inside the robot radius, which escapes."""
+    from botlab.maps.grid import OccupancyGrid
+
+    cells = np.full((size, size), -127, np.int8)
+    mid = size // 2
+    cells[mid - 2:mid + 2, gap_cells:] = 127
+    pillar = (size // 2, size // 5)
+    cells[pillar[1], pillar[0]] = 127
+    grid = OccupancyGrid(cells, -size * 0.025, -size * 0.025, 0.05)
+    far_x = size - size // 15
+    goal = _cell_centre(grid, far_x, size - size // 5)
+    cases = [GeneratedCase("edge gap", _cell_centre(grid, far_x, size // 5), goal, "path"),
+             GeneratedCase("edge gap, back", goal, _cell_centre(grid, far_x, size // 5), "path"),
+             GeneratedCase("start 2 cells from an obstacle (0.05 m cells)", _cell_centre(grid, pillar[0] + 2, pillar[1]),
+                           goal, "path"),
+             GeneratedCase("start 1 cell from an obstacle: escape", _cell_centre(grid, pillar[0] + 1, pillar[1]),
+                           goal, "escape")]
+    return grid, cases
+
+
+def fine_boundary_map(size: int = 150):
+    """The other side of the float boundary: 0.02 m cells, where 5 * 0.02f = 0.0999999978 <= 0.1, so an
+    obstacle exactly 5 cells (0.100 m) away is counted: that start is inside the radius and escapes."""
+    from botlab.maps.grid import OccupancyGrid
+
+    cells = np.full((size, size), -127, np.int8)
+    pillar = (size // 2, size // 2)
+    cells[pillar[1], pillar[0]] = 127
+    grid = OccupancyGrid(cells, 0.0, 0.0, 0.02)
+    goal = _cell_centre(grid, size - 10, size - 10)
+    return grid, [GeneratedCase("start 5 cells from an obstacle (0.02 m cells): escape",
+                                _cell_centre(grid, pillar[0] + 5, pillar[1]), goal, "escape")]
 
 
 def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: float = 0.35):
