@@ -4,13 +4,27 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN = $(VENV)/bin
 
-.PHONY: demo test install lcmtypes clean
+CHROMIUM ?= /usr/bin/chromium
+
+.PHONY: demo test install lcmtypes clean chromium
 
 demo: $(VENV)/.installed
 	$(BIN)/botlab demo
 
-test: $(VENV)/.installed
+test: $(VENV)/.installed chromium
 	$(BIN)/python -m pytest -q
+
+# The GUI's browser tests drive Debian's Chromium (Playwright never downloads a browser here).
+# Installed when absent and we are root; otherwise say how, and those tests skip with that reason.
+chromium:
+	@if [ -x $(CHROMIUM) ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+		echo "installing chromium for the GUI's browser tests"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	else \
+		echo "note: $(CHROMIUM) is absent and this is not root: the GUI's browser tests will skip" \
+		     "(install it with: sudo apt-get install chromium)"; \
+	fi
 
 install: $(VENV)/.installed
 

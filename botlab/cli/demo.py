@@ -28,6 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--direct-drive", action="store_true",
                         help="ideal wheel speeds instead of the virtual board and the bridge")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
+    parser.add_argument("--gui", action="store_true",
+                        help="watch and drive it in the browser (botlab gui): runs in real time, and on after "
+                             "exploration ends until Ctrl-C")
+    parser.add_argument("--gui-port", type=int, default=None, help="--gui: TCP port (default 8765)")
+    parser.add_argument("--gui-host", default=None, help="--gui: address to bind (default 127.0.0.1)")
+    parser.add_argument("--gui-speed", type=float, default=1.0, help="--gui: simulated seconds per wall second")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +43,12 @@ def run(args: argparse.Namespace) -> int:
 
     params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
                       max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
-    result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
+    if args.gui:
+        from botlab.gui.session import run_demo_with_gui
+
+        result = run_demo_with_gui(params, args, run_demo, progress=None if args.quiet else print_progress)
+    else:
+        result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
     if not args.quiet and sys.stderr.isatty():
         print(file=sys.stderr)
     print(result.summary())

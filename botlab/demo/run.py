@@ -120,8 +120,12 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
     return world, sim, slam, explorer, controller, monitor
 
 
-def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None) -> DemoResult:
-    """Explore, return home, and measure; writes demo.log, demo.map and demo.png into out_dir."""
+def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
+             watch=None) -> DemoResult:
+    """Explore, return home, and measure; writes demo.log, demo.map and demo.png into out_dir.
+
+    watch (botlab.gui.DemoWatch, for `demo --gui`): attach(rt) adds its nodes, after_step(utime) paces the run
+    to the wall clock and returns False to stop; with watch.linger the stack runs on after exploration ends."""
     from botlab.maps import write_map
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -131,15 +135,19 @@ def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] 
     with LogWriter(log_path) as writer:
         rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
         world, sim, slam, explorer, controller, monitor = build_stack(rt, params)
+        if watch is not None:
+            watch.attach(rt)
         step_us = int(params.step_s * 1e6)
         t_end_us = int(params.max_sim_s * 1e6)
         done_at: int | None = None
         next_report = 0.0
         while rt.utime < t_end_us:
             rt.advance_to(rt.utime + step_us)
+            if watch is not None and not watch.after_step(rt.utime):
+                break
             if done_at is None and monitor.state in (COMPLETED, FAILED):
                 done_at = rt.utime
-            if done_at is not None and rt.utime - done_at >= params.settle_s * 1e6:
+            if done_at is not None and rt.utime - done_at >= params.settle_s * 1e6 and not getattr(watch, "linger", False):
                 break
             if progress and time.perf_counter() >= next_report:
                 next_report = time.perf_counter() + 1.0
