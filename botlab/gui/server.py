@@ -119,7 +119,7 @@ class GuiServer:
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/ws", self._socket)
         app.router.add_get("/logs", self._logs)
-        app.router.add_get("/favicon.ico", lambda request: web.Response(status=204))
+        app.router.add_get("/favicon.ico", self._no_icon)
         runner = web.AppRunner(app, access_log=None, handle_signals=False)
         await runner.setup()
         try:
@@ -150,6 +150,9 @@ class GuiServer:
             raise web.HTTPNotFound()
         return web.Response(body=self._asset(name), content_type=STATIC_FILES[name],
                             headers={"Cache-Control": "no-store"})
+
+    async def _no_icon(self, request: web.Request) -> web.Response:
+        return web.Response(status=204)
 
     async def _logs(self, request: web.Request) -> web.Response:
         names = sorted(p.name for p in self.log_dir.glob("*.log")) if self.log_dir and self.log_dir.is_dir() else []
