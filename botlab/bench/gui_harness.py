@@ -61,7 +61,8 @@ class StackThread:
         from botlab.gui.params import GuiParams
 
         self.demo_params = demo_params or DemoParams()
-        self.gui_params = gui_params or GuiParams(port=0)
+        # the dead-man counts message time: at N x real time it allows N x as much, the same wall time
+        self.gui_params = gui_params or GuiParams(port=0, deadman_s=GuiParams().deadman_s * speed)
         self.slam_params = slam_params
         self.speed = speed
         self.step_us = int(step_s * 1e6)

@@ -1,0 +1,202 @@
+"""The GUI in a real browser: Debian's Chromium through Playwright, against the demo stack on memq (2x real time).
+
+One page on one stack, in order: the map fills as the robot explores; the robot is drawn
+where SLAM_POSE says (a pixel of the screenshot); a click sends a goal that the planner
+plans and the controller follows; W drives forward and its release gives a zero within
+100 ms; blur stops; the emergency stop zeroes and holds; closing the page mid-drive stops
+the robot within 0.5 s. Screenshots go to tests/artifacts/.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from botlab.bench.gui_harness import StackThread, chromium_context, chromium_path
+
+pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install -e '.[test]')")
+if chromium_path() is None:
+    pytest.skip("Chromium is absent (/usr/bin/chromium): `make chromium` as root installs it", allow_module_level=True)
+
+ARTIFACTS = Path(__file__).parent / "artifacts"
+ROBOT_RGB = (30, 144, 255)  # COLORS.robot in app.js
+SPEED = 2.0
+
+
+@pytest.fixture(scope="module")
+def stack():
+    from botlab.demo.run import DemoParams
+
+    st = StackThread(DemoParams(seed=0), speed=SPEED)
+    st.start()
+    yield st
+    st.stop()
+
+
+@pytest.fixture(scope="module")
+def page(stack, tmp_path_factory):
+    ARTIFACTS.mkdir(exist_ok=True)
+    with chromium_context(tmp_path_factory.mktemp("chromium-profile")) as context:
+        pg = context.new_page()
+        errors = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(stack.url)
+        pg.wait_for_function("botgui.connected() && botgui.state.map && botgui.state.poses.slam", timeout=30000)
+        pg.errors = errors
+        yield pg
+        assert not errors, errors
+
+
+def wait_for(pred, timeout=10.0, period=0.01):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = pred()
+        if value:
+            return value
+        time.sleep(period)
+    return None
+
+
+def screenshot(page, name):
+    import cv2
+
+    path = ARTIFACTS / name
+    page.screenshot(path=str(path))
+    return cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+
+
+def gui_drive_after(stack, since, pred):
+    """The first drive command the GUI node published after wall time `since` that satisfies pred(vx, wz)."""
+    own = {(u, round(vx, 4), round(wz, 4)) for u, vx, wz in stack.gui.sent}
+    for rec in list(stack.drives):
+        if rec.wall >= since and (rec.utime, round(rec.vx, 4), round(rec.wz, 4)) in own and pred(rec.vx, rec.wz):
+            return rec
+    return None
+
+
+def test_the_map_fills_as_the_robot_explores(stack, page):
+    first = page.evaluate("botgui.knownCells()")
+    shot1 = screenshot(page, "gui_explore_start.png")
+    time.sleep(8.0)
+    page.evaluate("botgui.fitMap()")
+    later = page.evaluate("botgui.knownCells()")
+    shot2 = screenshot(page, "gui_explore_later.png")
+    assert later > 1.3 * first > 0
+    # the page's own cells are the stack's map
+    with stack.lock:
+        cells = stack.slam.core.grid.cells
+        known_now = int(np.count_nonzero(cells))
+    assert abs(page.evaluate("botgui.knownCells()") - known_now) < 0.1 * known_now
+    white = lambda img: int(np.count_nonzero((img[:, :980] > 240).all(axis=2)))  # free cells drawn white
+    assert white(shot2) > white(shot1) > 0
+
+
+def test_a_click_sends_a_goal_that_the_controller_follows(stack, page):
+    trail = page.evaluate("botgui.state.trail")
+    x, y = stack.true_pose()[:2]
+    gx, gy = max(trail, key=lambda p: math.hypot(p[0] - x, p[1] - y))  # where the robot was: free and reachable
+    assert math.hypot(gx - x, gy - y) > 0.3
+    px, py = page.evaluate(f"botgui.worldToScreen({gx}, {gy})")
+    page.mouse.click(px, py)
+    req = wait_for(lambda: stack.explorer.request)
+    assert req is not None and abs(req.x - gx) < 0.02 and abs(req.y - gy) < 0.02
+    def path_to_goal():
+        end = page.evaluate("botgui.state.path && botgui.state.path.poses.slice(-1)[0]")
+        return end is not None and math.hypot(end[0] - gx, end[1] - gy) < 0.05
+
+    assert wait_for(path_to_goal, timeout=5.0), "the page never showed a path to the goal"
+    best = [1e9]
+
+    def near():
+        tx, ty, _ = stack.true_pose()
+        best[0] = min(best[0], math.hypot(tx - gx, ty - gy))
+        return best[0] < 0.12
+
+    assert wait_for(near, timeout=30.0, period=0.05), f"closest {best[0]:.2f} m"
+    screenshot(page, "gui_goal.png")
+
+
+def test_w_drives_forward_and_release_stops_within_100_ms(stack, page):
+    page.locator("#scene").focus()
+    t0 = time.monotonic()
+    page.keyboard.down("w")
+    fwd = wait_for(lambda: gui_drive_after(stack, t0, lambda vx, wz: vx > 0.1 and wz == 0.0), timeout=2.0)
+    assert fwd is not None
+    time.sleep(0.6)
+    assert stack.gui.driver is not None
+    t1 = time.monotonic()
+    page.keyboard.up("w")
+    zero = wait_for(lambda: gui_drive_after(stack, t1, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
+    assert zero is not None
+    release_ms = (zero.wall - t1) * 1000
+    print(f"W press -> forward {1000 * (fwd.wall - t0):.0f} ms; release -> zero {release_ms:.0f} ms")
+    assert release_ms < 100
+    assert stack.gui.counts["deadman_stops"] == 0  # that zero was the release, not the dead-man
+
+
+def test_losing_focus_stops_the_drive(stack, page):
+    page.locator("#scene").focus()
+    page.keyboard.down("d")
+    t0 = time.monotonic()
+    assert wait_for(lambda: gui_drive_after(stack, t0 - 0.5, lambda vx, wz: wz < 0), timeout=2.0)
+    t1 = time.monotonic()
+    page.evaluate("window.dispatchEvent(new Event('blur'))")
+    zero = wait_for(lambda: gui_drive_after(stack, t1, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
+    page.keyboard.up("d")
+    assert zero is not None and (zero.wall - t1) < 0.1
+    assert stack.gui.driver is None
+
+
+def test_emergency_stop_zeroes_and_the_robot_is_drawn_where_slam_says(stack, page):
+    page.locator("#scene").focus()
+    page.keyboard.down("w")
+    wait_for(lambda: stack.gui.driver is not None, timeout=2.0)
+    page.hover("#estop")  # Playwright's actionability checks, before the clock starts
+    t0 = time.monotonic()
+    page.mouse.down()
+    page.mouse.up()
+    zero = wait_for(lambda: gui_drive_after(stack, t0, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
+    page.keyboard.up("w")
+    assert zero is not None and (zero.wall - t0) < 0.1
+    print(f"emergency stop click -> zero {1000 * (zero.wall - t0):.0f} ms")
+    assert stack.gui.estop
+    time.sleep(1.5)  # the wheels' low-pass settles; the stack's own commands are answered with zeros
+    a = stack.true_pose()
+    time.sleep(1.0)
+    b = stack.true_pose()
+    assert math.hypot(b[0] - a[0], b[1] - a[1]) < 0.01 and abs(b[2] - a[2]) < 0.02
+    assert page.locator("#release").is_visible()
+
+    # the robot is drawn where SLAM_POSE says: the pixel there has the robot's colour in the screenshot
+    with stack.lock:
+        sx, sy, _ = stack.gui.pose
+    page.evaluate("botgui.view.scale = 150")
+    page.evaluate(f"botgui.view.cx = {sx}; botgui.view.cy = {sy}")
+    time.sleep(0.3)
+    shown = page.evaluate("botgui.state.poses.slam")
+    assert math.hypot(shown["x"] - sx, shown["y"] - sy) < 0.005
+    px, py = page.evaluate(f"botgui.worldToScreen({shown['x']}, {shown['y']})")
+    img = screenshot(page, "gui_estop.png")
+    at = img[int(round(py)), int(round(px))]
+    assert np.abs(at.astype(int) - ROBOT_RGB).max() <= 10, at
+    off = img[int(round(py)), int(round(px + 0.25 * 150))]  # 25 cm to the side: not the robot
+    assert np.abs(off.astype(int) - ROBOT_RGB).max() > 10
+    page.click("#release")
+    assert wait_for(lambda: not stack.gui.estop, timeout=2.0)
+
+
+def test_a_page_closed_mid_drive_stops_the_robot_within_half_a_second(stack, page):
+    page.locator("#scene").focus()
+    page.keyboard.down("w")
+    assert wait_for(lambda: stack.gui.driver is not None, timeout=2.0)
+    time.sleep(0.5)
+    screenshot(page, "gui_driving.png")
+    t0 = time.monotonic()
+    page.close()
+    zero = wait_for(lambda: gui_drive_after(stack, t0, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
+    assert zero is not None and (zero.wall - t0) < 0.5, "no zero drive command within 0.5 s of the socket closing"
+    assert stack.gui.driver is None
