@@ -1,0 +1,1 @@
+"""Benchmarks run by `botlab bench NAME` (each module has add_arguments/run), apart from the algorithm packages."""

@@ -56,16 +56,17 @@ class DriveRecord:
 class StackThread:
     """The demo stack + GUI on memq in a background thread, at `speed` times real time."""
 
-    def __init__(self, demo_params=None, gui_params=None, slam_params=None, speed: float = 1.0, step_s: float = 0.01):
+    def __init__(self, demo_params=None, gui_params=None, speed: float = 1.0, step_s: float = 0.01,
+                 particles_published: int | None = None):
         from botlab.demo.run import DemoParams
         from botlab.gui.params import GuiParams
 
         self.demo_params = demo_params or DemoParams()
         # the dead-man counts message time: at N x real time it allows N x as much, the same wall time
         self.gui_params = gui_params or GuiParams(port=0, deadman_s=GuiParams().deadman_s * speed)
-        self.slam_params = slam_params
         self.speed = speed
         self.step_us = int(step_s * 1e6)
+        self.particles_published = particles_published  # SLAM_PARTICLES size (None: SLAM's default sub-sample)
         self.drives: list[DriveRecord] = []
         self.error: BaseException | None = None
         self._stop = threading.Event()
@@ -92,8 +93,11 @@ class StackThread:
         self.rt = rt
         (self.world, self.sim, self.slam, self.explorer, self.controller,
          self.monitor) = build_stack(rt, self.demo_params)
-        if self.slam_params is not None:
-            self.slam.core.params = self.slam_params
+        if self.particles_published is not None:
+            import dataclasses
+
+            self.slam.node_params = dataclasses.replace(self.slam.node_params,
+                                                        particles_published=self.particles_published)
         self.session = GuiSession(self.gui_params)
         self.gui = self.session.attach(rt)
         self.url = self.session.start()

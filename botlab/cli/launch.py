@@ -34,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--gui", action="store_true", help="also serve the web GUI (botlab gui)")
+    parser.add_argument("--gui-host", default=None, help="--gui: address to bind (default 127.0.0.1)")
+    parser.add_argument("--gui-port", type=int, default=None, help="--gui: TCP port (default 8765)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,6 +54,12 @@ def run(args: argparse.Namespace) -> int:
                       world=args.world, speed=args.speed, seed=args.seed)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
+        if args.gui:
+            from botlab.launch.stack import gui_spec
+
+            gui_args = [*(["--host", args.gui_host] if args.gui_host else []),
+                        *(["--port", str(args.gui_port)] if args.gui_port is not None else [])]
+            specs.append(gui_spec(cfg, gui_args))
         supervisor = Supervisor(specs)
         stop = {"now": False}
 

@@ -41,6 +41,7 @@ class DemoParams:
     true_wheel_radius: float = 0.0421  # m (nominal 0.04185)
     true_half_wheel_base: float = 0.0790  # m (nominal 0.07786)
     slip_rate_hz: float = 0.1  # wheel-slip events per second
+    slam_map_m: float | None = None  # side of SLAM's square map (m); None: SlamParams' default (10 m)
 
 
 @dataclass
@@ -111,6 +112,10 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
 
         rt.add(BridgeNode(rt.bus, sim.board))
     slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
+    if params.slam_map_m is not None:
+        from dataclasses import replace
+
+        slam_params = replace(slam_params, map_width_m=params.slam_map_m, map_height_m=params.slam_map_m)
     start = world.start
     slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
                            seed=params.seed))

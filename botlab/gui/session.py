@@ -17,6 +17,8 @@ from botlab.gui.node import GuiNode
 from botlab.gui.params import GuiParams
 from botlab.gui.server import GuiServer
 
+SWITCH_INTERVAL_S = 0.001
+
 
 class GuiSession:
     def __init__(self, params: GuiParams | None = None, profile: ChannelProfile = F24, token: str | None = None,
@@ -33,6 +35,9 @@ class GuiSession:
         self.node: GuiNode | None = None
 
     def start(self, say=None) -> str:
+        # the server's thread shares the GIL with the stack's: a shorter switch interval (5 ms by default)
+        # lets it send a frame soon after it was heard, at a small cost to the stack's throughput
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
         url = self.server.start()
         if say is not None:
             where = "" if self.server.token is None else " (the token in this URL lets a page drive; keep it private)"

@@ -17,7 +17,7 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5, "gui": 0}
 
 
 @dataclass
@@ -68,6 +68,14 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         cfg.record.parent.mkdir(parents=True, exist_ok=True)
         specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
     return specs
+
+
+def gui_spec(cfg: StackConfig, gui_args: list[str]) -> ProcessSpec:
+    """`botlab gui` on the stack's URL (stopped first, with the planners: no drive command after the stop)."""
+    argv = _botlab("gui", "--lcm-url", cfg.lcm_url, "--profile", cfg.profile, *gui_args)
+    if cfg.config:
+        argv += ["--config", cfg.config]
+    return ProcessSpec("gui", argv, RANK["gui"])
 
 
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:

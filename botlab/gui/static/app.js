@@ -24,7 +24,7 @@
   };
   const view = { cx: 0, cy: 0, scale: 60, fitted: false };
   const stats = { frames: 0, fpsFrames: 0, fpsT0: performance.now(), fps: 0, bytes: 0, messages: 0,
-                  latencies: [], pendingRx: [], started: performance.now() };
+                  latencies: [], received: [], pendingRx: [], started: performance.now() };
   let ws = null;
   let dirty = true;
 
@@ -77,6 +77,7 @@
       S.map = { width: h.width, height: h.height, origin: h.origin, res: h.res, cells, layer, lctx, img, utime: h.utime };
       for (let i = 0; i < cells.length; i++) paintCell(i, cells[i]);
       lctx.putImageData(img, 0, 0);
+      S.map.version = 0;
       if (!view.fitted) fitMap();
     } else if (S.map) {
       const m = S.map;
@@ -84,7 +85,7 @@
       const vals = new Int8Array(buf, off + 4 * h.n, h.n);
       for (let k = 0; k < h.n; k++) { m.cells[idx[k]] = vals[k]; paintCell(idx[k], vals[k]); }
       m.lctx.putImageData(m.img, 0, 0);
-      m.utime = h.utime;
+      m.utime = h.utime; m.version++;
     }
   }
   function paintCell(i, v) {
@@ -120,7 +121,7 @@
       case "trail": S.trail = h.points; break;
       case "particles": S.particles = new Float32Array(buf, off, 4 * h.n); break;
       case "lidar": S.lidar = { h, pts: new Float32Array(buf, off, 2 * h.n) }; break;
-      case "frontiers": S.frontiers = new Float32Array(buf, off, 2 * h.n); break;
+      case "frontiers": S.frontiers = new Float32Array(buf, off, 2 * h.n); S.frontiersVersion = (S.frontiersVersion || 0) + 1; break;
       case "path": S.path = h; break;
       case "goal": S.goal = h; break;
       case "explore": $("explore-state").textContent = `${h.state} (${h.status})`; break;
@@ -134,7 +135,7 @@
       case "player": showPlayer(h); break;
       default: break;
     }
-    if (h.rx) stats.pendingRx.push(h.rx);
+    if (h.rx) { stats.pendingRx.push(h.rx); stats.received.push(Date.now() - h.rx); }
     dirty = true;
   }
 
@@ -156,22 +157,36 @@
   }
 
   // ---------- drawing ----------
-  function draw() {
-    resize();
-    ctx.setTransform(1, 0, 0, 1, 0, 0);
-    ctx.fillStyle = "#7f7f7f"; ctx.fillRect(0, 0, canvas.width, canvas.height);
-    const L = S.layers, s = view.scale;
-    const m = S.map;
+  // the map and the frontiers change about once a second: drawn into a screen-sized layer only when they or
+  // the view change, so a frame is one blit plus what moves
+  const bg = document.createElement("canvas");
+  const bgctx = bg.getContext("2d");
+  let bgKey = "";
+  function drawBackground() {
+    const m = S.map, L = S.layers, s = view.scale;
+    const key = [canvas.width, canvas.height, view.cx, view.cy, s, L.map, L.frontiers, m && m.version, S.frontiersVersion].join();
+    if (key === bgKey) return;
+    bgKey = key;
+    if (bg.width !== canvas.width || bg.height !== canvas.height) { bg.width = canvas.width; bg.height = canvas.height; }
+    bgctx.fillStyle = "#7f7f7f"; bgctx.fillRect(0, 0, bg.width, bg.height);
     if (m && L.map) {
       const [x0, y1] = worldToScreen(m.origin[0], m.origin[1] + m.height * m.res);
-      ctx.imageSmoothingEnabled = false;
-      ctx.drawImage(m.layer, x0, y1, m.width * m.res * s, m.height * m.res * s);
+      bgctx.imageSmoothingEnabled = false;
+      bgctx.drawImage(m.layer, x0, y1, m.width * m.res * s, m.height * m.res * s);
     }
     if (S.frontiers && L.frontiers && m) {
-      ctx.fillStyle = COLORS.frontier;
+      bgctx.fillStyle = COLORS.frontier;
       const f = S.frontiers, half = Math.max(1, m.res * s / 2);
-      for (let i = 0; i < f.length; i += 2) { const [px, py] = worldToScreen(f[i], f[i + 1]); ctx.fillRect(px - half, py - half, 2 * half, 2 * half); }
+      for (let i = 0; i < f.length; i += 2) { const [px, py] = worldToScreen(f[i], f[i + 1]); bgctx.fillRect(px - half, py - half, 2 * half, 2 * half); }
     }
+  }
+
+  function draw() {
+    resize();
+    drawBackground();
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.drawImage(bg, 0, 0);
+    const L = S.layers;
     if (L.trail && S.trail.length > 1) polyline(S.trail, COLORS.trail, 2);
     if (S.lidar && L.lidar) {
       const { h, pts } = S.lidar;
@@ -187,14 +202,17 @@
           const [px, py] = worldToScreen(x, y); ctx.moveTo(ox, oy); ctx.lineTo(px, py); ends.push(px, py);
         }
         ctx.stroke();
-        ctx.fillStyle = COLORS.lidarHit;
-        for (let i = 0; i < ends.length; i += 2) ctx.fillRect(ends[i] - 1, ends[i + 1] - 1, 2, 2);
+        ctx.fillStyle = COLORS.lidarHit; ctx.beginPath();
+        for (let i = 0; i < ends.length; i += 2) ctx.rect(ends[i] - 1, ends[i + 1] - 1, 2, 2);
+        ctx.fill();
       }
     }
     if (S.particles && L.particles) {
       ctx.fillStyle = COLORS.particles;
       const p = S.particles;
-      for (let i = 0; i < p.length; i += 4) { const [px, py] = worldToScreen(p[i], p[i + 1]); ctx.fillRect(px - 1, py - 1, 3, 3); }
+      ctx.beginPath();
+      for (let i = 0; i < p.length; i += 4) { const [px, py] = worldToScreen(p[i], p[i + 1]); ctx.rect(px - 1, py - 1, 3, 3); }
+      ctx.fill();
     }
     if (S.path && L.path && S.path.poses.length > 1) {
       polyline(S.path.poses, COLORS.path, 2);
@@ -258,6 +276,7 @@
       for (const rx of stats.pendingRx) stats.latencies.push(t - rx);
       stats.pendingRx = [];
       if (stats.latencies.length > 5000) stats.latencies.splice(0, 2500);
+      if (stats.received.length > 5000) stats.received.splice(0, 2500);
     }
     dirty = false;
   }
@@ -423,12 +442,16 @@
     worldToScreen, screenToWorld, fitMap, state: S, view,
     knownCells() { if (!S.map) return 0; let n = 0; for (const v of S.map.cells) if (v !== 0) n++; return n; },
     stats() {
-      const l = stats.latencies.slice().sort((a, b) => a - b);
-      const q = (f) => (l.length ? l[Math.min(l.length - 1, Math.floor(f * l.length))] : null);
+      const quantile = (values, f) => {
+        const l = values.slice().sort((a, b) => a - b);
+        return l.length ? l[Math.min(l.length - 1, Math.floor(f * l.length))] : null;
+      };
       return { fps: stats.fps, frames: stats.frames, bytes: stats.bytes, messages: stats.messages,
-               latency_p50: q(0.5), latency_p95: q(0.95), latency_n: l.length };
+               latency_p50: quantile(stats.latencies, 0.5), latency_p95: quantile(stats.latencies, 0.95),
+               latency_n: stats.latencies.length, received_p50: quantile(stats.received, 0.5),
+               received_p95: quantile(stats.received, 0.95) };
     },
-    resetStats() { stats.latencies = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
+    resetStats() { stats.latencies = []; stats.received = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
     connected() { return !!ws && ws.readyState === WebSocket.OPEN; },
   };
 
