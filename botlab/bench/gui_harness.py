@@ -38,7 +38,8 @@ def chromium_context(user_data_dir: Path, width: int = 1280, height: int = 800):
     with sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(
             str(user_data_dir), executable_path=path, headless=True, args=CHROMIUM_ARGS,
-            viewport={"width": width, "height": height})
+            viewport={"width": width, "height": height},
+            bypass_csp=True)  # Playwright's polling predicates are evaluated strings, which the page's CSP forbids
         try:
             yield context
         finally:

@@ -30,7 +30,8 @@ STEP_S = 0.01  # the play loop's sleep
 
 
 class DirectBus:
-    """What SLAM publishes in log mode goes straight to the GUI node's handlers (no encoding)."""
+    """What SLAM publishes in log mode goes straight to the GUI node's handlers, through LCM encoding (as on the
+    bus: SLAM hands over lazily encoded messages, the node takes decoded ones)."""
 
     def __init__(self, handlers: dict[str, Any]):
         self.handlers = handlers
@@ -38,7 +39,7 @@ class DirectBus:
     def publish(self, channel: str, msg: Any) -> None:
         handler = self.handlers.get(channel)
         if handler is not None:
-            handler(msg)
+            handler(registry.decode(msg.encode()))
 
 
 def load_log(path: Path) -> tuple[list[LogEvent], str | None]:

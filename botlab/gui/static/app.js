@@ -101,6 +101,7 @@
       case "hello":
         S.mode = h.mode; S.authed = h.authed; S.limits = h.limits;
         $("player").hidden = h.mode !== "log";
+        document.body.classList.toggle("log-mode", h.mode === "log");
         if (h.limits) $("drive-speed").max = h.limits.max_linear_speed;
         if (token) send({ t: "auth", token });
         if (h.mode === "log") loadLogList();
@@ -394,6 +395,11 @@
   function showPlayer(h) {
     S.player = h;
     $("play").textContent = h.playing ? "pause" : "play";
+    const sel = $("speed");
+    if (document.activeElement !== sel && parseFloat(sel.value) !== h.speed) {
+      if (![...sel.options].some((o) => parseFloat(o.value) === h.speed)) sel.add(new Option(h.speed + "x", String(h.speed)));
+      sel.value = String(h.speed);
+    }
     $("clock").textContent = `${h.time.toFixed(1)} / ${h.duration.toFixed(1)} s` + (h.file ? " " + h.file : "");
     if (!seeking && h.duration > 0) $("timeline").value = Math.round(1000 * h.time / h.duration);
   }
