@@ -148,6 +148,7 @@ def test_losing_focus_stops_the_drive(stack, page):
     zero = wait_for(lambda: gui_drive_after(stack, t1, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
     page.keyboard.up("d")
     assert zero is not None and (zero.wall - t1) < 0.1
+    print(f"blur -> zero {1000 * (zero.wall - t1):.0f} ms")
     assert stack.gui.driver is None
 
 
@@ -199,4 +200,5 @@ def test_a_page_closed_mid_drive_stops_the_robot_within_half_a_second(stack, pag
     page.close()
     zero = wait_for(lambda: gui_drive_after(stack, t0, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
     assert zero is not None and (zero.wall - t0) < 0.5, "no zero drive command within 0.5 s of the socket closing"
+    print(f"page closed mid-drive -> zero {1000 * (zero.wall - t0):.0f} ms")
     assert stack.gui.driver is None
