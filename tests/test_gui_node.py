@@ -357,3 +357,55 @@ def test_channel_rates_use_message_time():
         m.utime, m.x, m.y, m.theta = S + k * 20_000, 0.0, 0.0, 0.0
         handler(m)
     assert h.node.rates()[F24.slam_pose] == pytest.approx(50, abs=1)
+
+
+def test_garbage_on_the_bus_is_dropped_without_a_crash():
+    from botlab.msgs.mbot_lcm_msgs.occupancy_grid_t import occupancy_grid_t
+
+    h = Harness()
+    published = []
+    h.hub.publish = lambda key, header, payload=None, keep=True: published.append((key, header))
+    pose = pose2D_t()
+    pose.utime, pose.x, pose.y, pose.theta = S, float("nan"), 0.0, 0.0
+    h.subs[F24.slam_pose](pose)
+    scan = lidar_t()
+    scan.utime, scan.num_ranges, scan.ranges, scan.thetas, scan.times, scan.intensities = S, 5, [1.0], [0.0], [], []
+    h.subs[F24.lidar](scan)
+    bad_map = occupancy_grid_t()
+    bad_map.utime, bad_map.width, bad_map.height, bad_map.num_cells, bad_map.cells = S, 10, 10, 3, [0, 0, 0]
+    bad_map.meters_per_cell = 0.05
+    h.subs[F24.slam_map](bad_map)
+    path = convert.path_message(F24, S, np.array([[0, 0, 0], [np.nan, 1, 0], [1, 1, 0]], float))
+    h.subs[F24.controller_path](path)
+    drive = twist2D_t()
+    drive.utime, drive.vx, drive.vy, drive.wz = S, float("inf"), 0.0, 0.0
+    h.subs[F24.drive_command](drive)
+    h.subs[F24.slam_particles](particles_msg(0))
+    assert [k for k, _ in published] == ["path", "particles"]
+    assert published[0][1]["poses"] == [[0, 0, 0], [1, 1, 0]]
+    assert any("malformed map" in e[0] for e in h.events)
+    for _key, header in published:
+        json.dumps(header, allow_nan=False)  # what goes to the page is valid JSON
+
+
+def test_gui_parameters_load_from_the_config(tmp_path):
+    from botlab.config import load_section
+    from botlab.errors import BotlabError
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[gui]\nport = 9000\nmax_message_bytes = 1024\n")
+    params = load_section(GuiParams, cfg, "gui")
+    assert params.port == 9000 and params.max_message_bytes == 1024
+    cfg.write_text("[gui]\nprot = 9000\n")
+    with pytest.raises(BotlabError, match="unknown parameter"):
+        load_section(GuiParams, cfg, "gui")
+    with pytest.raises(BotlabError, match="port"):
+        GuiParams(port=70000)
+
+
+def test_botlab_gui_serves_a_live_bus_until_its_duration(capsys):
+    from botlab.cli import main
+
+    assert main(["gui", "--lcm-url", "memq://", "--port", "0", "--duration", "0.5"]) == 0
+    err = capsys.readouterr().err
+    assert "open http://127.0.0.1:" in err and "memq://" in err

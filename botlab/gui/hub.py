@@ -66,6 +66,8 @@ class Hub:
         self._map: MapState | None = None
         self._ids = itertools.count(1)
         self._seq = itertools.count()
+        self._calls: list = []
+        self._wake_pending = False
         self.stats = {"frames_published": 0, "bytes_sent": 0, "frames_sent": 0, "malformed": 0, "oversized": 0,
                       "rate_limited": 0, "unauthenticated": 0, "refused_sockets": 0, "sockets_opened": 0}
         self.hello: dict = {"t": "hello"}
@@ -111,13 +113,26 @@ class Hub:
 
     # ---- inside the loop ------------------------------------------------------------------------
     def _call(self, fn, *args) -> None:
+        """Run fn(*args) in the loop: queued, with one wake-up of the loop per batch rather than per frame."""
         loop = self.loop
         if loop is None or loop.is_closed():
             return
+        with self._lock:
+            self._calls.append((fn, args))
+            if self._wake_pending:
+                return
+            self._wake_pending = True
         try:
-            loop.call_soon_threadsafe(fn, *args)
+            loop.call_soon_threadsafe(self._run_calls)
         except RuntimeError:  # the loop is closing
             pass
+
+    def _run_calls(self) -> None:
+        with self._lock:
+            calls, self._calls = self._calls, []
+            self._wake_pending = False
+        for fn, args in calls:
+            fn(*args)
 
     def _deliver(self, key: str, data, client_id: int | None = None) -> None:
         targets = self.clients.values() if client_id is None else [c for c in (self.clients.get(client_id),) if c]

@@ -66,6 +66,7 @@ class GuiNode(Node):
         self._own_drive: deque = deque(maxlen=64)  # what this node published, to tell it from the stack's
         self._own_paths: deque = deque(maxlen=16)
         self._seen: dict[str, deque] = {}
+        self._last_sent: dict[str, int] = {}
         self._next_rates = 0
         self.counts = {"commands": 0, "drive_overrides": 0, "goals_refused": 0, "deadman_stops": 0}
 
@@ -102,12 +103,23 @@ class GuiNode(Node):
 
         return handle
 
+    def _due(self, key: str, utime: int) -> bool:
+        """Whether a frame of this kind may go now (at most max_pose_hz per kind, in message time)."""
+        last = self._last_sent.get(key)
+        if last is not None and 0 <= utime - last < 1e6 / self.params.max_pose_hz:
+            return False
+        self._last_sent[key] = utime
+        return True
+
     def _pose_handler(self, role: str, channel: str):
+        key = f"pose:{channel}"
+
         def on_pose(msg) -> None:
             frame = convert.pose_frame(role, channel, msg)
             if frame is None:
                 return
-            self.hub.publish(f"pose:{channel}", frame)
+            if self._due(key, frame["utime"]):
+                self.hub.publish(key, frame)
             if role == "slam":
                 self.pose = (frame["x"], frame["y"], frame["theta"])
                 last = self.trail[-1] if self.trail else None
@@ -187,7 +199,7 @@ class GuiNode(Node):
         vx, wz = convert.drive_values(msg)
         own = (int(msg.utime), float(np.float32(vx)), float(np.float32(wz))) in self._own_drive
         frame = convert.drive_frame(msg, "gui" if own else "stack")
-        if frame is not None:
+        if frame is not None and (own or self._due("drive", frame["utime"])):
             self.hub.publish("drive", frame)
         if own:
             return

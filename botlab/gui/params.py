@@ -32,6 +32,9 @@ class GuiParams:
     """A pose joins the trail when it is this far from the trail's last point."""
     trail_points: int = 5000
     """Trail points kept (the oldest go first)."""
+    max_pose_hz: float = 30.0
+    """Pose and drive frames of one channel at most this often (message time); the page draws at 60 Hz at best,
+    and fewer messages leave its main thread free to draw."""
     max_particles_sent: int = 5000
     """Particles per frame at most (evenly sub-sampled beyond)."""
     full_map_fraction: float = 0.3
@@ -55,7 +58,7 @@ class GuiParams:
         for name in ("max_message_bytes", "burst_messages", "max_clients", "trail_points", "max_particles_sent"):
             if getattr(self, name) < 1:
                 raise BotlabError(f"gui {name} must be at least 1, not {getattr(self, name)}")
-        for name in ("max_messages_per_s", "max_linear_speed", "max_angular_speed", "deadman_s", "drive_repeat_s",
+        for name in ("max_messages_per_s", "max_pose_hz", "max_linear_speed", "max_angular_speed", "deadman_s", "drive_repeat_s",
                      "rates_period_s", "rates_window_s"):
             if not getattr(self, name) > 0:
                 raise BotlabError(f"gui {name} must be positive, not {getattr(self, name)}")

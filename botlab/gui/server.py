@@ -15,6 +15,7 @@ import asyncio
 import hmac
 import ipaddress
 import json
+import logging
 import secrets
 import threading
 import time
@@ -29,6 +30,7 @@ from botlab.gui.commands import NEEDS_AUTH, Auth, CommandError, Disconnected, pa
 from botlab.gui.hub import Client, Hub, wall_ms
 from botlab.gui.params import GuiParams
 
+_log = logging.getLogger(__name__)
 STATIC_FILES = {"index.html": "text/html", "app.js": "text/javascript", "style.css": "text/css"}
 HARD_SIZE_FACTOR = 16  # a message this many times over the limit closes the socket (aiohttp's own check)
 CSP = ("default-src 'self'; img-src 'self' data: blob:; style-src 'self'; script-src 'self'; "
@@ -249,3 +251,6 @@ class GuiServer:
                     hub.stats["frames_sent"] += 1
         except (ConnectionError, RuntimeError, asyncio.CancelledError):
             pass
+        except Exception:  # a bug must not leave the page connected and silent: say so and close
+            _log.exception("the GUI's sender failed; closing the socket")
+            await ws.close(code=1011, message=b"server error")
