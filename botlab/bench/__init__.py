@@ -1,1 +1,1 @@
-"""Benchmarks run by `botlab bench NAME` (each module has add_arguments/run), apart from the algorithm packages."""
+"""Benchmarks and experiments (`botlab bench NAME`): they import the algorithm packages, never the reverse."""
