@@ -409,3 +409,23 @@ def test_botlab_gui_serves_a_live_bus_until_its_duration(capsys):
     assert main(["gui", "--lcm-url", "memq://", "--port", "0", "--duration", "0.5"]) == 0
     err = capsys.readouterr().err
     assert "open http://127.0.0.1:" in err and "memq://" in err
+
+
+def test_apriltags_are_listed_in_the_camera_frame_and_drawn_in_the_world():
+    from botlab.msgs.mbot_lcm_msgs.mbot_apriltag_array_t import mbot_apriltag_array_t
+    from botlab.msgs.mbot_lcm_msgs.mbot_apriltag_t import mbot_apriltag_t
+    from botlab.msgs.mbot_lcm_msgs.pose3D_t import pose3D_t
+
+    h = Harness()
+    published = []
+    h.hub.publish = lambda key, header, payload=None, keep=True: published.append((key, header))
+    msg = mbot_apriltag_array_t()
+    det = mbot_apriltag_t()
+    det.tag_id, det.pose = 7, pose3D_t()
+    det.pose.x, det.pose.y, det.pose.z = 1.5, -0.5, 0.0
+    msg.utime, msg.array_size, msg.detections = S, 1, [det]
+    h.subs[F24.apriltags_world](msg)
+    h.subs[F24.apriltags](msg)
+    assert [(k, f["frame"], f["tags"]) for k, f in published] == [
+        ("tags:world", "world", [{"id": 7, "x": 1.5, "y": -0.5, "z": 0.0}]),
+        ("tags:camera", "camera", [{"id": 7, "x": 1.5, "y": -0.5, "z": 0.0}])]

@@ -164,13 +164,14 @@ def analog_frame(msg) -> dict:
     return {"t": "board", "utime": int(msg.utime), "volts": volts}
 
 
-def apriltags_frame(msg) -> dict:
+def apriltags_frame(msg, frame: str) -> dict:
+    """Tag ids and positions; frame 'camera' (as detected) or 'world' (placed through the SLAM pose)."""
     tags = []
     for det in msg.detections[:max(0, min(int(msg.array_size), 64))]:
         p = det.pose
         if _finite(p.x, p.y, p.z):
             tags.append({"id": int(det.tag_id), "x": float(p.x), "y": float(p.y), "z": float(p.z)})
-    return {"t": "tags", "utime": int(msg.utime), "tags": tags}
+    return {"t": "tags", "frame": frame, "utime": int(msg.utime), "tags": tags}
 
 
 # ---- page -> LCM ---------------------------------------------------------------------------------

@@ -87,7 +87,9 @@ class GuiNode(Node):
                 subs[channel] = self._counted(channel, handlers[role])
         for channel, role in self.extra_poses.items():
             subs[channel] = self._counted(channel, self._pose_handler(role, channel))
-        subs[self.params.apriltag_channel] = self._counted(self.params.apriltag_channel, self.on_tags)
+        # AprilTags (a vision node): in the camera frame, listed; in the world (through SLAM_POSE), drawn
+        subs[p.apriltags] = self._counted(p.apriltags, self._tags_handler("camera"))
+        subs[p.apriltags_world] = self._counted(p.apriltags_world, self._tags_handler("world"))
         subs[self.params.analog_channel] = self._counted(self.params.analog_channel, self.on_board)
         return subs
 
@@ -189,8 +191,11 @@ class GuiNode(Node):
         if math.isfinite(x) and math.isfinite(y):
             self.hub.publish("goal", {"t": "goal", "x": x, "y": y, "theta": theta if math.isfinite(theta) else None})
 
-    def on_tags(self, msg) -> None:
-        self.hub.publish("tags", convert.apriltags_frame(msg))
+    def _tags_handler(self, frame_name: str):
+        def on_tags(msg) -> None:
+            self.hub.publish(f"tags:{frame_name}", convert.apriltags_frame(msg, frame_name))
+
+        return on_tags
 
     def on_board(self, msg) -> None:
         self.hub.publish("board", convert.analog_frame(msg))

@@ -43,8 +43,6 @@ class GuiParams:
     """How often channel rates go to the page (message time)."""
     rates_window_s: float = 2.0
     """Channel rates are averaged over this window (message time)."""
-    apriltag_channel: str = "MBOT_APRILTAG_ARRAY"
-    """Where AprilTag detections arrive (mbot_apriltag_array_t), when a vision node runs."""
     analog_channel: str = "MBOT_ANALOG_IN"
     """Where the board reports its analog inputs (mbot_analog_t: battery volts on input 0)."""
     save_dir: str = "maps"

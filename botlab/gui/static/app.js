@@ -131,7 +131,10 @@
       case "gui": S.gui = h; showGui(); break;
       case "rates": showRates(h.rates); break;
       case "board": showBoard(h); break;
-      case "tags": S.tags = h; $("tags").textContent = "tags: " + (h.tags.map((t) => "#" + t.id).join(", ") || "none"); break;
+      case "tags":
+        if (h.frame === "world") S.tags = h;
+        else $("tags").textContent = "tags in view: " + (h.tags.map((t) => `#${t.id} ${t.z.toFixed(2)} m`).join(", ") || "none");
+        break;
       case "event": addEvent(h.text, h.level); break;
       case "player": showPlayer(h); break;
       default: break;
@@ -254,13 +257,9 @@
     ctx.moveTo(px + 0.5 * r * c, py - 0.5 * r * sn); ctx.lineTo(px + 1.3 * r * c, py - 1.3 * r * sn); ctx.stroke();
   }
   function drawTags() {
-    const p = robotPose();
-    if (!p) return;
-    const c = Math.cos(p.theta), sn = Math.sin(p.theta);
     ctx.fillStyle = COLORS.tags; ctx.font = "11px sans-serif";
-    for (const t of S.tags.tags) { // in the robot frame: x ahead, y to the left
-      const wx = p.x + c * t.x - sn * t.y, wy = p.y + sn * t.x + c * t.y;
-      const [px, py] = worldToScreen(wx, wy);
+    for (const t of S.tags.tags) { // in the world frame (MBOT_APRILTAG_ARRAY_WORLD)
+      const [px, py] = worldToScreen(t.x, t.y);
       ctx.fillRect(px - 4, py - 4, 8, 8); ctx.fillText("#" + t.id, px + 6, py - 6);
     }
   }
