@@ -229,11 +229,15 @@ def test_teleop_drives_repeats_and_stops_on_release():
 
 
 def test_the_dead_man_stops_a_page_that_went_silent():
-    h = Harness(deadman_s=0.3)
+    h = Harness()
     h.send(1, cmd.Drive(0.3, 0.5))
     h.tick(0.25)
     assert h.drives()[-1] == (0.3, 0.5)
-    h.tick(0.1)
+    h.send(2, cmd.Silent(0.3))  # not the driver: nothing changes
+    h.tick()
+    assert h.drives()[-1] == (0.3, 0.5)
+    h.send(1, cmd.Silent(0.3))
+    h.tick()
     assert h.drives()[-1] == (0.0, 0.0)
     assert h.node.counts["deadman_stops"] == 1 and any("dead-man" in e[0] for e in h.events)
 

@@ -215,3 +215,28 @@ def test_token_bucket():
     assert sum(bucket.take() for _ in range(20)) == 5
     t[0] = 0.5
     assert sum(bucket.take() for _ in range(20)) == 5
+
+
+def test_a_page_that_drives_then_goes_silent_trips_the_dead_man(server):
+    hub = server.hub
+
+    async def go():
+        async with aiohttp.ClientSession() as s:
+            async with s.ws_connect(ws_url(server)) as ws:
+                hello = await receive_until(ws, lambda f: f["t"] == "hello")
+                await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
+                sent = time.monotonic()
+                got = []
+                while time.monotonic() - sent < 1.0:  # the socket stays open, the page just stops sending
+                    try:
+                        got.append((time.monotonic() - sent, hub.inbox.get(timeout=0.01)))
+                    except queue.Empty:
+                        pass
+                await ws.send_str(json.dumps({"t": "stop"}))
+                await asyncio.sleep(0.5)
+                return hello["client"], got
+
+    client, got = run(go())
+    silent = [(t, c) for t, (cid, c) in got if isinstance(c, cmd.Silent)]
+    assert len(silent) == 1 and 0.3 <= silent[0][0] < 0.45 and silent[0][1].seconds == 0.3
+    assert not any(isinstance(c, cmd.Silent) for _, c in inbox(hub))  # a stop is not silence

@@ -49,6 +49,7 @@ def chromium_context(user_data_dir: Path, width: int = 1280, height: int = 800):
 @dataclass
 class DriveRecord:
     wall: float  # time.monotonic() when it was published
+    epoch_ms: float  # the same moment on the wall clock (ms), to compare with the page's Date.now()
     utime: int
     vx: float
     wz: float
@@ -63,8 +64,7 @@ class StackThread:
         from botlab.gui.params import GuiParams
 
         self.demo_params = demo_params or DemoParams()
-        # the dead-man counts message time: at N x real time it allows N x as much, the same wall time
-        self.gui_params = gui_params or GuiParams(port=0, deadman_s=GuiParams().deadman_s * speed)
+        self.gui_params = gui_params or GuiParams(port=0)
         self.speed = speed
         self.step_us = int(step_s * 1e6)
         self.particles_published = particles_published  # SLAM_PARTICLES size (None: SLAM's default sub-sample)
@@ -108,7 +108,8 @@ class StackThread:
 
         def record(channel, data):
             msg = registry.decode(data)
-            self.drives.append(DriveRecord(time.monotonic(), int(msg.utime), float(msg.vx), float(msg.wz)))
+            self.drives.append(DriveRecord(time.monotonic(), time.time() * 1000.0, int(msg.utime), float(msg.vx),
+                                           float(msg.wz)))
 
         rt.lc.subscribe(drive_channel, record)
 

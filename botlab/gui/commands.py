@@ -74,6 +74,12 @@ class Disconnected:
     """Not from the page: its socket closed (the node stops a robot that socket was driving)."""
 
 
+@dataclass(frozen=True)
+class Silent:
+    """Not from the page: it drove, then sent no drive message for `seconds` (wall time): the dead-man."""
+    seconds: float
+
+
 SLAM_MODES = ("full", "mapping", "localization")
 PLAYER_ACTIONS = ("play", "pause", "speed", "seek", "open")
 NEEDS_AUTH = (Drive, EStop, Goal, SlamMode, Explore, SaveMap, Player)

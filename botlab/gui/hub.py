@@ -47,7 +47,8 @@ class Client:
     wake: asyncio.Event = field(default_factory=asyncio.Event)
     bytes_sent: int = 0
     frames_sent: int = 0
-    driving: bool = False
+    driving: bool = False  # its last drive message asked for motion (the server's dead-man watches it)
+    last_drive: float = 0.0  # time.monotonic() of its last drive message
 
 
 def wall_ms() -> float:

@@ -6,8 +6,8 @@ commands, goals) plus AprilTag and board channels, converts each message once
 commands the server checked and acts on them:
 - teleop: the page repeats its drive command while a key is held; the node stops the
   controller's path, re-publishes the command every `drive_repeat_s`, and goes to zero on
-  release, on the page's blur, when the socket closes, or after `deadman_s` without a
-  drive message (a page that froze or a network that dropped);
+  release, on the page's blur, when the socket closes, or when the server says the page
+  went silent for `deadman_s` (a page that froze or a network that dropped);
 - the emergency stop zeroes the drive at once and holds it (any other drive command
   that follows is answered with a zero) until released; "pause exploration" holds the
   same way, and "resume" re-sends the explorer's last path;
@@ -57,7 +57,6 @@ class GuiNode(Node):
         self.last_path: np.ndarray | None = None  # the stack's latest path of 2+ poses (resume after a pause)
         self.driver: int | None = None  # the socket that drives, while a key is held
         self.drive_cmd = (0.0, 0.0)
-        self._last_drive_msg = 0  # message time of the driver's last drive message
         self._last_repeat = 0
         self.estop = False
         self.hold = False  # exploration paused from the page
@@ -228,12 +227,8 @@ class GuiNode(Node):
             self.counts["commands"] += 1
             self.apply(client_id, command)
         p = self.params
-        if self.driver is not None:
-            if self.now - self._last_drive_msg > p.deadman_s * 1e6:
-                self.counts["deadman_stops"] += 1
-                self._stop_driving(f"dead-man: no drive message for {p.deadman_s:g} s: stopped")
-            elif self.now - self._last_repeat >= p.drive_repeat_s * 1e6:
-                self._publish_drive(*self.drive_cmd)
+        if self.driver is not None and self.now - self._last_repeat >= p.drive_repeat_s * 1e6:
+            self._publish_drive(*self.drive_cmd)
         if self.now >= self._next_rates:
             self._next_rates = self.now + int(p.rates_period_s * 1e6)
             self.hub.publish("rates", {"t": "rates", "utime": self.now, "rates": self.rates()})
@@ -260,6 +255,11 @@ class GuiNode(Node):
         if isinstance(command, cmd.Disconnected):
             if self.driver == client_id:
                 self._stop_driving("the driving page's socket closed: stopped")
+            return
+        if isinstance(command, cmd.Silent):
+            if self.driver == client_id:
+                self.counts["deadman_stops"] += 1
+                self._stop_driving(f"dead-man: no drive message for {command.seconds:g} s: stopped")
             return
         if self.mode != "live" and not isinstance(command, cmd.SaveMap):
             reply("this GUI plays a log: there is no robot to command")
@@ -299,7 +299,6 @@ class GuiNode(Node):
             self.hold = False
             self._stop_path()  # the controller lets go, so it does not fight the keys
             self.hub.publish("gui", self.state_frame())
-        self._last_drive_msg = self.now
         if wanted != self.drive_cmd:
             self.drive_cmd = wanted
             self._publish_drive(*wanted)

@@ -24,8 +24,8 @@ class GuiParams:
     max_angular_speed: float = 3.0
     """rad/s: the fastest turn teleop may command."""
     deadman_s: float = 0.3
-    """A driving socket that sends no drive message for this long (message time) is stopped. The page repeats
-    its command every 0.1 s while a key is held; `demo --gui --gui-speed N` multiplies this by N."""
+    """A driving socket that sends no drive message for this long (wall time, timed by the server) is stopped.
+    The page repeats its command every 0.1 s while a key is held."""
     drive_repeat_s: float = 0.05
     """Teleop commands are re-published this often while a key is held (the bridge stops after 0.5 s)."""
     trail_min_step_m: float = 0.02

@@ -26,7 +26,7 @@ from urllib.parse import urlsplit
 from aiohttp import WSMsgType, web
 
 from botlab.errors import BotlabError
-from botlab.gui.commands import NEEDS_AUTH, Auth, CommandError, Disconnected, parse_command
+from botlab.gui.commands import NEEDS_AUTH, Auth, CommandError, Disconnected, Drive, Silent, parse_command
 from botlab.gui.hub import Client, Hub, wall_ms
 from botlab.gui.params import GuiParams
 
@@ -185,6 +185,7 @@ class GuiServer:
         client = hub.add_client(self._token_ok(request.query.get("token")))
         self._sockets.add(ws)
         sender = asyncio.create_task(self._send_loop(ws, client))
+        dead_man = asyncio.create_task(self._dead_man(client))
         bucket = TokenBucket(p.max_messages_per_s, p.burst_messages)
         last_rate_note = 0.0
         try:
@@ -224,13 +225,29 @@ class GuiServer:
                     hub.event("this socket is not authenticated (open the URL with the token the server printed): "
                               "it may watch but not drive", "error", client.id)
                     continue
+                if isinstance(cmd, Drive):
+                    client.driving = (cmd.vx, cmd.wz) != (0.0, 0.0)
+                    client.last_drive = time.monotonic()
                 hub.inbox.put((client.id, cmd))
         finally:
             hub.remove_client(client)
             self._sockets.discard(ws)
             hub.inbox.put((client.id, Disconnected()))
             sender.cancel()
+            dead_man.cancel()
         return ws
+
+    async def _dead_man(self, client: Client) -> None:
+        """A page that drives must repeat its drive message; one silent for deadman_s (wall time) is stopped."""
+        limit = self.params.deadman_s
+        try:
+            while True:
+                await asyncio.sleep(min(0.05, limit / 4))
+                if client.driving and time.monotonic() - client.last_drive > limit:
+                    client.driving = False
+                    self.hub.inbox.put((client.id, Silent(limit)))
+        except asyncio.CancelledError:
+            pass
 
     async def _send_loop(self, ws: web.WebSocketResponse, client: Client) -> None:
         hub = self.hub

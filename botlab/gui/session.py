@@ -116,8 +116,6 @@ def run_demo_with_gui(params, args, run_demo, progress=None):
     if not 0.05 <= args.gui_speed <= 50:
         raise BotlabError(f"--gui-speed must be within 0.05..50, not {args.gui_speed}")
     gp = gui_params(argparse_namespace(config=None, host=args.gui_host, port=args.gui_port))
-    # the dead-man counts message time: at N x real time it allows N x as much, the same wall time
-    gp = dataclasses.replace(gp, deadman_s=gp.deadman_s * args.gui_speed)
     session = GuiSession(gp)
     watch = DemoWatch(session, args.gui_speed)
     if args.max_sim_s is None:

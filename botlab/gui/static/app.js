@@ -347,6 +347,7 @@
   function sendDrive() { const c = wanted(); send({ t: "drive", vx: c.vx, wz: c.wz }); }
   function releaseKeys(notify) {
     const was = held.size > 0;
+    if (was) stats.lastRelease = Date.now();
     held.clear();
     if (repeatTimer) { clearInterval(repeatTimer); repeatTimer = null; }
     if (was && notify) send({ t: "stop" });
@@ -363,6 +364,7 @@
   window.addEventListener("keyup", (ev) => {
     const k = ev.key.toLowerCase();
     if (!held.has(k)) return;
+    stats.lastRelease = Date.now();
     held.delete(k);
     if (held.size === 0) { releaseKeys(false); send({ t: "stop" }); } else sendDrive();
   });
@@ -371,7 +373,7 @@
   $("drive-speed").oninput = () => { $("drive-speed-text").textContent = parseFloat($("drive-speed").value).toFixed(2) + " m/s"; if (held.size) sendDrive(); };
 
   // ---------- buttons ----------
-  function estop() { releaseKeys(false); send({ t: "estop", on: true }); }
+  function estop() { releaseKeys(false); stats.lastEstop = Date.now(); send({ t: "estop", on: true }); }
   $("estop").onclick = estop;
   $("release").onclick = () => send({ t: "estop", on: false });
   $("explore-pause").onclick = () => send({ t: "explore", run: false });
@@ -458,6 +460,8 @@
     },
     resetStats() { stats.latencies = []; stats.received = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
     connected() { return !!ws && ws.readyState === WebSocket.OPEN; },
+    lastRelease() { return stats.lastRelease || null; }, // wall ms when the page last let go of the drive
+    lastEstop() { return stats.lastEstop || null; },
   };
 
   window.addEventListener("resize", () => { dirty = true; });
