@@ -30,8 +30,11 @@ SPEED = 2.0
 @pytest.fixture(scope="module")
 def stack():
     from botlab.demo.run import DemoParams
+    from botlab.gui.params import GuiParams
 
-    st = StackThread(DemoParams(seed=0), speed=SPEED)
+    # the dead-man (tested in test_gui_server) is kept out of the way: on this often overloaded machine the
+    # page's 0.1 s repeat can starve past it, and then a release would find the robot already stopped
+    st = StackThread(DemoParams(seed=0), GuiParams(port=0, deadman_s=5.0), speed=SPEED)
     st.start()
     yield st
     st.stop()
@@ -69,11 +72,12 @@ def screenshot(page, name):
     return cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
 
 
-def gui_drive_after(stack, since, pred):
-    """The first drive command the GUI node published after wall time `since` that satisfies pred(vx, wz)."""
+def gui_drive_after(stack, since, pred, since_epoch_ms=0.0):
+    """The first drive command the GUI node published after monotonic time `since` (and wall-clock ms
+    since_epoch_ms) that satisfies pred(vx, wz)."""
     own = {(u, round(vx, 4), round(wz, 4)) for u, vx, wz in stack.gui.sent}
     for rec in list(stack.drives):
-        if rec.wall >= since and (rec.utime, round(rec.vx, 4), round(rec.wz, 4)) in own and pred(rec.vx, rec.wz):
+        if rec.wall >= since and rec.epoch_ms >= since_epoch_ms and (rec.utime, round(rec.vx, 4), round(rec.wz, 4)) in own and pred(rec.vx, rec.wz):
             return rec
     return None
 
@@ -134,11 +138,15 @@ def test_w_drives_forward_and_release_stops_within_100_ms(stack, page):
         presses.append(1000 * (fwd.wall - t0))
         time.sleep(0.4)
         assert stack.gui.driver is not None
+        before = page.evaluate("botgui.lastRelease()")
         t1 = time.monotonic()
         page.keyboard.up("w")
-        zero = wait_for(lambda: gui_drive_after(stack, t1, lambda vx, wz: vx == 0.0 and wz == 0.0), timeout=2.0)
+        released = wait_for(lambda: (page.evaluate("botgui.lastRelease()") or before) != before
+                            and page.evaluate("botgui.lastRelease()"), timeout=2.0)
+        zero = wait_for(lambda: gui_drive_after(stack, t1, lambda vx, wz: vx == 0.0 and wz == 0.0, released),
+                        timeout=2.0)
         assert zero is not None, "no zero drive command after W was released"
-        releases.append(zero.epoch_ms - page.evaluate("botgui.lastRelease()"))
+        releases.append(zero.epoch_ms - released)
         time.sleep(0.2)
     print(f"W press -> forward {', '.join(f'{v:.0f}' for v in presses)} ms; "
           f"release -> zero {', '.join(f'{v:.0f}' for v in releases)} ms")

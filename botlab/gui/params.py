@@ -23,7 +23,7 @@ class GuiParams:
     """m/s: the fastest forward speed teleop may command (the speed slider's top)."""
     max_angular_speed: float = 3.0
     """rad/s: the fastest turn teleop may command."""
-    deadman_s: float = 0.3
+    deadman_s: float = 0.5
     """A driving socket that sends no drive message for this long (wall time, timed by the server) is stopped.
     The page repeats its command every 0.1 s while a key is held."""
     drive_repeat_s: float = 0.05
