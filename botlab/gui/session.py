@@ -42,6 +42,10 @@ class GuiSession:
         if say is not None:
             where = "" if self.server.token is None else " (the token in this URL lets a page drive; keep it private)"
             say(f"botlab gui: open {url}{where}")
+            if self.params.host in ("0.0.0.0", "::"):
+                import socket
+
+                say(f"botlab gui: from another machine: {url.replace('127.0.0.1', socket.gethostname(), 1)}")
         return url
 
     def stop(self) -> None:
