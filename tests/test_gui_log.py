@@ -139,3 +139,30 @@ def test_the_page_plays_pauses_and_seeks(demo_log, tmp_path):
         player.stopped = True
         runner.join(5)
         session.stop()
+
+
+def test_botlab_demo_gui_serves_the_page_while_the_demo_runs(tmp_path):
+    import re
+    import subprocess
+    import sys
+    import urllib.request
+
+    from conftest import REPO
+
+    proc = subprocess.Popen([sys.executable, "-m", "botlab", "demo", "--gui", "--gui-port", "0", "--max-sim-s", "2",
+                             "--out", str(tmp_path), "--quiet"], cwd=REPO, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        for line in proc.stderr:
+            found = re.search(r"open (http://127\.0\.0\.1:\d+/)", line)
+            if found:
+                url = found.group(1)
+                break
+        assert url, "botlab demo --gui printed no URL"
+        with urllib.request.urlopen(url, timeout=10) as r:
+            assert r.status == 200 and b"botgui" in r.read()
+        assert proc.wait(120) == 1  # 2 s is too short to complete the exploration: exit 1, outputs written
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert (tmp_path / "demo.log").stat().st_size > 0 and (tmp_path / "demo.map").exists()
