@@ -24,7 +24,7 @@
   };
   const view = { cx: 0, cy: 0, scale: 60, fitted: false };
   const stats = { frames: 0, fpsFrames: 0, fpsT0: performance.now(), fps: 0, bytes: 0, messages: 0,
-                  latencies: [], received: [], pendingRx: [], started: performance.now() };
+                  latencies: [], received: [], drawMs: [], pendingRx: [], started: performance.now() };
   let ws = null;
   let dirty = true;
 
@@ -268,7 +268,10 @@
   function frame(now) {
     requestAnimationFrame(frame);
     if (!dirty && !continuous) return;
+    const t0 = performance.now();
     draw();
+    stats.drawMs.push(performance.now() - t0);
+    if (stats.drawMs.length > 5000) stats.drawMs.splice(0, 2500);
     stats.frames++; stats.fpsFrames++;
     if (now - stats.fpsT0 >= 1000) { stats.fps = stats.fpsFrames * 1000 / (now - stats.fpsT0); stats.fpsFrames = 0; stats.fpsT0 = now; showPerf(); }
     if (stats.pendingRx.length) {
@@ -456,9 +459,10 @@
       return { fps: stats.fps, frames: stats.frames, bytes: stats.bytes, messages: stats.messages,
                latency_p50: quantile(stats.latencies, 0.5), latency_p95: quantile(stats.latencies, 0.95),
                latency_n: stats.latencies.length, received_p50: quantile(stats.received, 0.5),
-               received_p95: quantile(stats.received, 0.95) };
+               received_p95: quantile(stats.received, 0.95), draw_p50: quantile(stats.drawMs, 0.5),
+               draw_p95: quantile(stats.drawMs, 0.95) };
     },
-    resetStats() { stats.latencies = []; stats.received = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
+    resetStats() { stats.latencies = []; stats.received = []; stats.drawMs = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
     connected() { return !!ws && ws.readyState === WebSocket.OPEN; },
     lastRelease() { return stats.lastRelease || null; }, // wall ms when the page last let go of the drive
     lastEstop() { return stats.lastEstop || null; },
