@@ -86,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
             with chromium_context(Path(profile)) as context:
                 page = context.new_page()
                 page.goto(url + query)
-                page.wait_for_function("botgui.connected() && botgui.state.map && botgui.state.particles", timeout=60000)
+                page.wait_for_function("botgui.connected() && botgui.state.map && botgui.state.particles",
+                                       timeout=60000)
                 time.sleep(args.warmup)
                 page.evaluate("botgui.resetStats()")
                 hub = stack.session.hub
@@ -114,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
           f"over {stats['latency_n']} frames   (target p95 < 100 ms)")
     print(f"    of which to the page p50 {stats['received_p50']:.0f} ms, p95 {stats['received_p95']:.0f} ms "
           f"(server queue + socket); the rest waits for the next drawn frame")
-    print(f"  one frame's drawing    p50 {stats['draw_p50']:.1f} ms, p95 {stats['draw_p95']:.1f} ms (the page's script)")
+    print(f"  one frame's drawing    p50 {stats['draw_p50']:.1f} ms, p95 {stats['draw_p95']:.1f} ms "
+          f"(the page's script)")
     print(f"  GUI server CPU         {100 * (server_cpu + node_cpu) / wall:5.1f} % of one core "
           f"(socket thread {100 * server_cpu / wall:.1f} %, node conversions {100 * node_cpu / wall:.1f} %); "
           f"whole process, stack included: {100 * proc / wall:.0f} %")

@@ -124,7 +124,8 @@ class GuiNode(Node):
             if role == "slam":
                 self.pose = (frame["x"], frame["y"], frame["theta"])
                 last = self.trail[-1] if self.trail else None
-                if last is None or math.hypot(last[0] - frame["x"], last[1] - frame["y"]) >= self.params.trail_min_step_m:
+                step = math.inf if last is None else math.hypot(last[0] - frame["x"], last[1] - frame["y"])
+                if step >= self.params.trail_min_step_m:
                     self.trail.append((round(frame["x"], 3), round(frame["y"], 3)))
 
         return on_pose

@@ -56,7 +56,7 @@ class GuiParams:
         for name in ("max_message_bytes", "burst_messages", "max_clients", "trail_points", "max_particles_sent"):
             if getattr(self, name) < 1:
                 raise BotlabError(f"gui {name} must be at least 1, not {getattr(self, name)}")
-        for name in ("max_messages_per_s", "max_pose_hz", "max_linear_speed", "max_angular_speed", "deadman_s", "drive_repeat_s",
-                     "rates_period_s", "rates_window_s"):
+        for name in ("max_messages_per_s", "max_pose_hz", "max_linear_speed", "max_angular_speed", "deadman_s",
+                     "drive_repeat_s", "rates_period_s", "rates_window_s"):
             if not getattr(self, name) > 0:
                 raise BotlabError(f"gui {name} must be positive, not {getattr(self, name)}")

@@ -464,6 +464,7 @@
     },
     resetStats() { stats.latencies = []; stats.received = []; stats.drawMs = []; stats.bytes = 0; stats.messages = 0; stats.frames = 0; stats.started = performance.now(); },
     connected() { return !!ws && ws.readyState === WebSocket.OPEN; },
+    send, // what the buttons send, for tests of the server's answers
     lastRelease() { return stats.lastRelease || null; }, // wall ms when the page last let go of the drive
     lastEstop() { return stats.lastEstop || null; },
   };
