@@ -126,7 +126,7 @@ def test_a_socket_without_the_token_may_watch_but_not_drive(server):
                 assert "wrong token" in err["text"]
                 assert inbox(hub, 0.2) == []
                 await ws.send_str(json.dumps({"t": "auth", "token": "s3cret-token"}))
-                ok = await receive_until(ws, lambda f: f["t"] == "auth")
+                ok = await receive_until(ws, lambda f: f["t"] == "auth" and f["authed"])  # after the wrong one's
                 assert ok["authed"] is True
                 await ws.send_str(json.dumps({"t": "drive", "vx": 0.2, "wz": 0}))
                 await asyncio.sleep(0.2)

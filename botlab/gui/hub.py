@@ -93,6 +93,11 @@ class Hub:
                 self._events = (self._events + [data])[-SNAPSHOT_EVENTS:]
         self._call(self._deliver, f"event{next(self._seq)}", data, client_id)
 
+    def reply(self, client_id: int, key: str, header: dict) -> None:
+        """A JSON frame for one socket only (an answer to what it asked)."""
+        header["rx"] = wall_ms()
+        self._call(self._deliver, key, text_frame(header), client_id)
+
     def set_map(self, cells: np.ndarray, origin: tuple[float, float], res: float, utime: int) -> None:
         state = MapState(cells, origin, res, utime, wall_ms())
         with self._lock:

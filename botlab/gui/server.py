@@ -14,7 +14,6 @@ from __future__ import annotations
 import asyncio
 import hmac
 import ipaddress
-import json
 import logging
 import secrets
 import threading
@@ -27,7 +26,7 @@ from aiohttp import WSMsgType, web
 
 from botlab.errors import BotlabError
 from botlab.gui.commands import NEEDS_AUTH, Auth, CommandError, Disconnected, Drive, Silent, parse_command
-from botlab.gui.hub import Client, Hub, wall_ms
+from botlab.gui.hub import Client, Hub
 from botlab.gui.params import GuiParams
 
 _log = logging.getLogger(__name__)
@@ -217,8 +216,7 @@ class GuiServer:
                     client.authed = self._token_ok(cmd.token)
                     hub.event("authenticated: this page may drive" if client.authed else "wrong token",
                               "info" if client.authed else "error", client.id)
-                    hub._deliver("auth", json.dumps({"t": "auth", "authed": client.authed, "rx": wall_ms()}),
-                                 client.id)
+                    hub.reply(client.id, "auth", {"t": "auth", "authed": client.authed})
                     continue
                 if isinstance(cmd, NEEDS_AUTH) and not client.authed:
                     hub.stats["unauthenticated"] += 1
