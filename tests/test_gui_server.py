@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import queue
 import time
@@ -44,6 +45,14 @@ async def receive_until(ws, pred, timeout=5.0):
     raise AssertionError("no such frame")
 
 
+@contextlib.asynccontextmanager
+async def page_socket(srv, query=""):
+    """A socket as the page opens one, once its hello frame came: yields (ws, hello)."""
+    async with aiohttp.ClientSession() as s:
+        async with s.ws_connect(ws_url(srv, query)) as ws:
+            yield ws, await receive_until(ws, lambda f: f["t"] == "hello")
+
+
 def inbox(hub, wait=0.5):
     out = []
     end = time.monotonic() + wait
@@ -79,29 +88,26 @@ def test_malformed_and_oversized_messages_get_a_clear_answer_and_the_server_live
     hub = server.hub
 
     async def go():
-        async with aiohttp.ClientSession() as s:
-            async with s.ws_connect(ws_url(server)) as ws:
-                hello = await receive_until(ws, lambda f: f["t"] == "hello")
-                assert hello["authed"] is True  # loopback without a token: this page may drive
-                await ws.send_str("{nope")
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert err["level"] == "error" and "not JSON" in err["text"]
-                await ws.send_str(json.dumps({"t": "drive", "vx": 99, "wz": 0}))
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert "outside" in err["text"]
-                await ws.send_bytes(b"\x00" * 10)
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert "binary" in err["text"]
-                await ws.send_str(json.dumps({"t": "goal", "x": 0, "y": 0, "pad": "x" * 5000}))
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert "refused a message of" in err["text"] and "4096" in err["text"]
-                await ws.send_str("x" * (4096 * 17))  # far beyond the limit: the socket is closed (1009)
-                closed = await receive_until(ws, lambda f: False)
-                assert ws.close_code == 1009 or closed.type != aiohttp.WSMsgType.TEXT
-            async with s.ws_connect(ws_url(server)) as ws:  # and the next socket works
-                await receive_until(ws, lambda f: f["t"] == "hello")
-                await ws.send_str(json.dumps({"t": "estop"}))
-                await asyncio.sleep(0.2)
+        async with page_socket(server) as (ws, hello):
+            assert hello["authed"] is True  # loopback without a token: this page may drive
+            await ws.send_str("{nope")
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert err["level"] == "error" and "not JSON" in err["text"]
+            await ws.send_str(json.dumps({"t": "drive", "vx": 99, "wz": 0}))
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert "outside" in err["text"]
+            await ws.send_bytes(b"\x00" * 10)
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert "binary" in err["text"]
+            await ws.send_str(json.dumps({"t": "goal", "x": 0, "y": 0, "pad": "x" * 5000}))
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert "refused a message of" in err["text"] and "4096" in err["text"]
+            await ws.send_str("x" * (4096 * 17))  # far beyond the limit: the socket is closed (1009)
+            closed = await receive_until(ws, lambda f: False)
+            assert ws.close_code == 1009 or closed.type != aiohttp.WSMsgType.TEXT
+        async with page_socket(server) as (ws, _):  # and the next socket works
+            await ws.send_str(json.dumps({"t": "estop"}))
+            await asyncio.sleep(0.2)
 
     run(go())
     got = [c for _, c in inbox(hub)]
@@ -114,25 +120,22 @@ def test_a_socket_without_the_token_may_watch_but_not_drive(server):
     hub = server.hub
 
     async def go():
-        async with aiohttp.ClientSession() as s:
-            async with s.ws_connect(ws_url(server)) as ws:
-                hello = await receive_until(ws, lambda f: f["t"] == "hello")
-                assert hello["authed"] is False
-                await ws.send_str(json.dumps({"t": "drive", "vx": 0.2, "wz": 0}))
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert "not authenticated" in err["text"]
-                await ws.send_str(json.dumps({"t": "auth", "token": "guess"}))
-                err = await receive_until(ws, lambda f: f["t"] == "event")
-                assert "wrong token" in err["text"]
-                assert inbox(hub, 0.2) == []
-                await ws.send_str(json.dumps({"t": "auth", "token": "s3cret-token"}))
-                ok = await receive_until(ws, lambda f: f["t"] == "auth" and f["authed"])  # after the wrong one's
-                assert ok["authed"] is True
-                await ws.send_str(json.dumps({"t": "drive", "vx": 0.2, "wz": 0}))
-                await asyncio.sleep(0.2)
-            async with s.ws_connect(ws_url(server, "?token=s3cret-token")) as ws:
-                hello = await receive_until(ws, lambda f: f["t"] == "hello")
-                assert hello["authed"] is True
+        async with page_socket(server) as (ws, hello):
+            assert hello["authed"] is False
+            await ws.send_str(json.dumps({"t": "drive", "vx": 0.2, "wz": 0}))
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert "not authenticated" in err["text"]
+            await ws.send_str(json.dumps({"t": "auth", "token": "guess"}))
+            err = await receive_until(ws, lambda f: f["t"] == "event")
+            assert "wrong token" in err["text"]
+            assert inbox(hub, 0.2) == []
+            await ws.send_str(json.dumps({"t": "auth", "token": "s3cret-token"}))
+            ok = await receive_until(ws, lambda f: f["t"] == "auth" and f["authed"])  # after the wrong one's
+            assert ok["authed"] is True
+            await ws.send_str(json.dumps({"t": "drive", "vx": 0.2, "wz": 0}))
+            await asyncio.sleep(0.2)
+        async with page_socket(server, "?token=s3cret-token") as (ws, hello):
+            assert hello["authed"] is True
 
     run(go())
     assert [c for _, c in inbox(hub) if isinstance(c, cmd.Drive)] == [cmd.Drive(0.2, 0.0)]
@@ -163,13 +166,11 @@ def test_a_flood_is_rate_limited_and_said_so(server):
     hub = server.hub
 
     async def go():
-        async with aiohttp.ClientSession() as s:
-            async with s.ws_connect(ws_url(server)) as ws:
-                await receive_until(ws, lambda f: f["t"] == "hello")
-                for _ in range(200):
-                    await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
-                err = await receive_until(ws, lambda f: f["t"] == "event" and "too many" in f["text"])
-                assert err["level"] == "error"
+        async with page_socket(server) as (ws, _):
+            for _ in range(200):
+                await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
+            err = await receive_until(ws, lambda f: f["t"] == "event" and "too many" in f["text"])
+            assert err["level"] == "error"
 
     run(go())
     passed = [c for _, c in inbox(hub) if isinstance(c, cmd.Drive)]
@@ -180,12 +181,10 @@ def test_a_closed_socket_is_reported_to_the_node(server):
     hub = server.hub
 
     async def go():
-        async with aiohttp.ClientSession() as s:
-            async with s.ws_connect(ws_url(server)) as ws:
-                hello = await receive_until(ws, lambda f: f["t"] == "hello")
-                await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
-                await asyncio.sleep(0.1)
-                return hello["client"]
+        async with page_socket(server) as (ws, hello):
+            await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
+            await asyncio.sleep(0.1)
+            return hello["client"]
 
     client = run(go())
     got = inbox(hub)
@@ -221,20 +220,18 @@ def test_a_page_that_drives_then_goes_silent_trips_the_dead_man(server):
     hub = server.hub
 
     async def go():
-        async with aiohttp.ClientSession() as s:
-            async with s.ws_connect(ws_url(server)) as ws:
-                hello = await receive_until(ws, lambda f: f["t"] == "hello")
-                await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
-                sent = time.monotonic()
-                got = []
-                while time.monotonic() - sent < 1.0:  # the socket stays open, the page just stops sending
-                    try:
-                        got.append((time.monotonic() - sent, hub.inbox.get(timeout=0.01)))
-                    except queue.Empty:
-                        pass
-                await ws.send_str(json.dumps({"t": "stop"}))
-                await asyncio.sleep(0.5)
-                return hello["client"], got
+        async with page_socket(server) as (ws, hello):
+            await ws.send_str(json.dumps({"t": "drive", "vx": 0.1, "wz": 0}))
+            sent = time.monotonic()
+            got = []
+            while time.monotonic() - sent < 1.0:  # the socket stays open, the page just stops sending
+                try:
+                    got.append((time.monotonic() - sent, hub.inbox.get(timeout=0.01)))
+                except queue.Empty:
+                    pass
+            await ws.send_str(json.dumps({"t": "stop"}))
+            await asyncio.sleep(0.5)
+            return hello["client"], got
 
     client, got = run(go())
     silent = [(t, c) for t, (cid, c) in got if isinstance(c, cmd.Silent)]
