@@ -16,11 +16,12 @@ import time
 import aiohttp
 
 PORT = 8765
+WANTED = {"hello", "map", "pose:slam", "pose:truth", "particles", "lidar", "explore", "slam", "rates"}
 
 
 async def watch(result: dict) -> None:
     url = f"http://127.0.0.1:{PORT}/ws"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 100
     async with aiohttp.ClientSession() as session:
         ws = None
         while ws is None and time.monotonic() < deadline:
@@ -53,7 +54,7 @@ async def watch(result: dict) -> None:
                     await ws.send_str(json.dumps({"t": "drive", "vx": 0.15, "wz": 0.0}))
                     await asyncio.sleep(0.1)
                 await ws.send_str(json.dumps({"t": "stop"}))
-            if drove and "gui_drive_seen" in result and kinds.get("rates", 0) > 1:
+            if drove and "gui_drive_seen" in result and WANTED <= set(kinds):
                 break
         result["kinds"] = kinds
         await ws.close()
@@ -62,7 +63,7 @@ async def watch(result: dict) -> None:
 def main() -> int:
     log = tempfile.NamedTemporaryFile("w+", suffix=".log", delete=False)
     launch = subprocess.Popen([sys.executable, "-m", "botlab", "launch", "sim", "--gui", "--gui-port", str(PORT),
-                               "--duration", "90"], stdout=log, stderr=subprocess.STDOUT)
+                               "--duration", "150"], stdout=log, stderr=subprocess.STDOUT)
     result: dict = {"t0": time.monotonic()}
     try:
         asyncio.run(watch(result))
