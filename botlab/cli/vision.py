@@ -10,7 +10,7 @@ examples:
 
 The node publishes MBOT_APRILTAG_ARRAY (tag poses in the camera frame, utime = frame
 time), MBOT_APRILTAG_ARRAY_WORLD (the same tags in the world through SLAM_POSE and the
-camera mount) and, with --jpeg-hz, JPEG frames on MBOT_CAMERA_JPEG.
+camera mount) and, with --jpeg-hz, JPEG frames for viewers on MBOT_CAMERA_JPEG.
 """
 
 from __future__ import annotations
@@ -43,7 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     cal.add_argument("--marker", type=float, default=None, help="charuco: marker side in meters (default 0.75 x square)")
     cal.add_argument("--views", type=int, default=30, help="live camera: views to collect (default 30)")
     cal.add_argument("-o", "--output", default=None, help="write the camera_info YAML here")
-    cal.add_argument("--max-error", type=float, default=None, help="refuse above this RMS reprojection error (px)")
+    cal.add_argument("--max-error", type=float, default=None,
+                     help="refuse above this RMS reprojection error (px; default [vision.calibration] max_rms_px, 1.0)")
+    _config_flag(cal)
 
     ext = sub.add_parser("extrinsics", help="camera-to-robot transform from a tag at a known robot-frame pose",
                          description="Find the camera mount from images of a tag placed at a known pose in the "
@@ -58,7 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     node = sub.add_parser("node", help="run the vision node on LCM (robot camera or simulated camera)",
                           description="Detect tags in every frame; publish MBOT_APRILTAG_ARRAY at camera rate.")
-    node.add_argument("--camera", default=None, help="index, device or GStreamer pipeline (robot)")
+    node.add_argument("--camera", default=None,
+                      help="index, device or GStreamer pipeline (robot); a video file replays a recording")
     node.add_argument("--sim", action="store_true", help="the simulated camera, rendered at TRUE_POSE")
     node.add_argument("--world", default="maze", help="simulated world (with --sim)")
     node.add_argument("--seed", type=int, default=0, help="simulated camera noise seed")
@@ -69,7 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     node.add_argument("--height", type=int, default=720, help="capture height (robot)")
     node.add_argument("--fps", type=float, default=None, help="frames per second (default: [vision] fps, 10)")
     node.add_argument("--tag-size", type=float, default=None, help="black square side in meters (default [vision])")
-    node.add_argument("--jpeg-hz", type=float, default=None, help="also publish JPEG frames this often (0: off)")
+    node.add_argument("--jpeg-hz", type=float, default=None,
+                      help="also publish JPEG frames (320 px wide) on MBOT_CAMERA_JPEG this often (default 0: off)")
     node.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or udpm ttl=0)")
     node.add_argument("--profile", default="F24", help="channel profile F24 or W20")
     node.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
@@ -198,8 +202,14 @@ def _node(args) -> int:
         def make(bus):
             return VisionNode(bus, camera, mount, params, profile)
 
+        from botlab.vision.drivers import EndOfStream
+        from botlab.vision.runner import STOP
+
         def next_frame(_node):
-            utime, image = cam.read()
+            try:
+                utime, image = cam.read()
+            except EndOfStream:
+                return STOP
             return None if image is None else (utime, image, time.monotonic())
     print(f"vision: {'simulated camera, world ' + args.world if args.sim else 'camera ' + str(args.camera)}, "
           f"{camera.width}x{camera.height}, fx={camera.fx:.1f}", file=sys.stderr, flush=True)

@@ -47,7 +47,7 @@ def _live_images(source: str, board, views: int, min_interval_s: float = 0.5, ti
 
 def run_calibrate(args) -> int:
     from botlab.vision.boards import BoardSpec
-    from botlab.vision.calibration import CalibrationParams, calibrate_images
+    from botlab.vision.calibration import calibrate_images
     from botlab.vision.camera_model import save_camera_info
     from botlab.vision.images import image_files, read_image
 
@@ -61,7 +61,13 @@ def run_calibrate(args) -> int:
         if not files:
             raise BotlabError(f"no images (.jpg, .png, ...) in {args.folder}")
         images = [(f.name, read_image(f)) for f in files]
-    params = CalibrationParams() if args.max_error is None else CalibrationParams(max_rms_px=args.max_error)
+    import dataclasses
+
+    from botlab.cli.vision import _vision_params
+
+    params = _vision_params(args).calibration
+    if args.max_error is not None:
+        params = dataclasses.replace(params, max_rms_px=args.max_error)
     cal = calibrate_images(board, images, params)
     _print_camera(cal)
     if args.output:
@@ -74,20 +80,20 @@ def run_calibrate(args) -> int:
 def run_extrinsics(args) -> int:
     import math
 
-    from botlab.sim.camera import TagPlacement
     from botlab.vision.camera_model import load_camera_info
     from botlab.vision.detector import TagDetector
     from botlab.vision.extrinsics import robot_from_camera, spread
     from botlab.vision.images import read_image
     from botlab.vision.mount import CameraMount, extrinsics_path, save_mount
     from botlab.vision.pose import check_tag_size, estimate_pose
+    from botlab.vision.transforms import upright_pose
 
     size = check_tag_size(args.tag_size)
     camera = load_camera_info(args.camera_info)
     x, y, z, facing = args.tag_pose
     if not all(math.isfinite(v) for v in args.tag_pose):
         raise BotlabError("--tag-pose needs finite numbers")
-    robot_from_tag = TagPlacement.upright(args.tag_id if args.tag_id is not None else 0, x, y, z, facing, size).pose
+    robot_from_tag = upright_pose(x, y, z, facing)
     detector = TagDetector()
     observations = []
     for path in args.images:
