@@ -433,3 +433,24 @@ def test_apriltags_are_listed_in_the_camera_frame_and_drawn_in_the_world():
     assert [(k, f["frame"], f["tags"]) for k, f in published] == [
         ("tags:world", "world", [{"id": 7, "x": 1.5, "y": -0.5, "z": 0.0}]),
         ("tags:camera", "camera", [{"id": 7, "x": 1.5, "y": -0.5, "z": 0.0}])]
+
+
+def test_camera_jpegs_go_to_the_page_as_they_are_and_garbage_does_not():
+    import cv2
+
+    from botlab.msgs.botlab_msgs.camera_jpeg_t import camera_jpeg_t
+
+    h = Harness()
+    published = []
+    h.hub.publish = lambda key, header, payload=None, keep=True: published.append((key, header, payload))
+    ok, jpeg = cv2.imencode(".jpg", np.full((24, 32, 3), 128, np.uint8))
+    msg = camera_jpeg_t()
+    msg.utime, msg.width, msg.height, msg.data = S, 32, 24, jpeg.tobytes()
+    msg.size = len(msg.data)
+    h.subs[F24.camera_jpeg](msg)
+    msg.data = b"not a jpeg"
+    msg.size = len(msg.data)
+    h.subs[F24.camera_jpeg](msg)
+    assert len(published) == 1
+    key, header, payload = published[0]
+    assert key == "camera" and (header["width"], header["height"]) == (32, 24) and payload == jpeg.tobytes()

@@ -174,6 +174,18 @@ def apriltags_frame(msg, frame: str) -> dict:
     return {"t": "tags", "frame": frame, "utime": int(msg.utime), "tags": tags}
 
 
+MAX_CAMERA_BYTES = 1 << 20  # a JPEG larger than this is not forwarded (a viewer's stream is far smaller)
+
+
+def camera_frame(msg) -> Frame | None:
+    """A camera_jpeg_t's JPEG as it is (the page decodes it); None when it is not a JPEG or too large."""
+    data = bytes(msg.data)
+    if not (2 < len(data) <= MAX_CAMERA_BYTES) or data[:2] != b"\xff\xd8" or int(msg.size) != len(data):
+        return None
+    header = {"t": "camera", "utime": int(msg.utime), "width": int(msg.width), "height": int(msg.height)}
+    return header, data
+
+
 # ---- page -> LCM ---------------------------------------------------------------------------------
 def drive_message(profile: ChannelProfile, utime: int, vx: float, wz: float):
     """The drive command in the profile's own type (twist2D_t for F24, mbot_motor_command_t for W20)."""

@@ -90,6 +90,7 @@ class GuiNode(Node):
         subs[p.apriltags] = self._counted(p.apriltags, self._tags_handler("camera"))
         subs[p.apriltags_world] = self._counted(p.apriltags_world, self._tags_handler("world"))
         subs[self.params.analog_channel] = self._counted(self.params.analog_channel, self.on_board)
+        subs[p.camera_jpeg] = self._counted(p.camera_jpeg, self.on_camera)
         return subs
 
     def _counted(self, channel: str, handler):
@@ -196,6 +197,11 @@ class GuiNode(Node):
             self.hub.publish(f"tags:{frame_name}", convert.apriltags_frame(msg, frame_name))
 
         return on_tags
+
+    def on_camera(self, msg) -> None:
+        frame = convert.camera_frame(msg)
+        if frame is not None:
+            self.hub.publish("camera", *frame)
 
     def on_board(self, msg) -> None:
         self.hub.publish("board", convert.analog_frame(msg))

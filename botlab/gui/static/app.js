@@ -136,6 +136,7 @@
         else $("tags").textContent = "tags in view: " + (h.tags.map((t) => `#${t.id} ${t.z.toFixed(2)} m`).join(", ") || "none");
         break;
       case "event": addEvent(h.text, h.level); break;
+      case "camera": showCamera(h, buf, off); break;
       case "player": showPlayer(h); break;
       default: break;
     }
@@ -304,6 +305,15 @@
   function showRates(rates) {
     const rows = Object.keys(rates).sort().map((ch) => `<tr><td>${esc(ch)}</td><td>${rates[ch].toFixed(1)} Hz</td></tr>`);
     $("rates").innerHTML = rows.join("");
+  }
+  let cameraUrl = null;
+  function showCamera(h, buf, off) {
+    const url = URL.createObjectURL(new Blob([new Uint8Array(buf, off)], { type: "image/jpeg" }));
+    const img = $("camera");
+    img.onload = () => { if (cameraUrl && cameraUrl !== url) URL.revokeObjectURL(cameraUrl); cameraUrl = url; };
+    img.src = url;
+    $("camera-box").hidden = false;
+    S.camera = h;
   }
   function showBoard(h) {
     const v = h.volts && h.volts[0];
