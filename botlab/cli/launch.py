@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "sim: sim (LIDAR straight from the simulator, default) or emulated (an RPLidar on a "
                              "pty read by botlab's driver)")
     parser.add_argument("--lidar-port", default="/dev/rplidar", help="RPLidar serial port (robot, --lidar driver)")
+    parser.add_argument("--gui", action="store_true", help="also serve the web GUI (botlab gui)")
+    parser.add_argument("--gui-host", default=None, help="--gui: address to bind (default 127.0.0.1)")
+    parser.add_argument("--gui-port", type=int, default=None, help="--gui: TCP port (default 8765)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -65,6 +68,12 @@ def run(args: argparse.Namespace) -> int:
                       camera_info=args.camera_info, lidar=args.lidar, lidar_port=args.lidar_port)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
+        if args.gui:
+            from botlab.launch.stack import gui_spec
+
+            gui_args = [*(["--host", args.gui_host] if args.gui_host else []),
+                        *(["--port", str(args.gui_port)] if args.gui_port is not None else [])]
+            specs.append(gui_spec(cfg, gui_args))
         supervisor = Supervisor(specs)
         stop = {"now": False}
 
