@@ -41,8 +41,10 @@ FLOORS: dict[str, set[str]] = {
     "sim": _BASE | {"runtime", "maps", "firmware_bridge", "lidar", "vision"},
     "experiments": _BELOW_TOOLS,
     "demo": _BELOW_TOOLS,
-    "bench": _BELOW_TOOLS | {"experiments"},
-    "cli": _BELOW_TOOLS | {"experiments", "demo"},
+    "gui": _BELOW_TOOLS,
+    "batch": _BELOW_TOOLS | {"experiments", "demo"},
+    "bench": _BELOW_TOOLS | {"experiments", "demo", "gui", "batch"},
+    "cli": _BELOW_TOOLS | {"experiments", "demo", "gui", "batch"},
     "__main__": {"cli"},
 }
 

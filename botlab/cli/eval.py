@@ -1,4 +1,4 @@
-"""Evaluate SLAM estimates: `botlab eval relations|run|best`.
+"""Evaluate SLAM estimates and run sweeps: `botlab eval relations|run|best|kinds`.
 
 Each subcommand lives in its own module, botlab.cli.eval_<name>, with the usual
 add_arguments(parser) / run(args) pair and a docstring whose first line is its help;
@@ -8,6 +8,9 @@ module and its name below, nothing else.
 examples:
   botlab eval relations /tmp/intel_botlab.log ../shared/data/carmen/intel_90subset.relations
   botlab eval relations poses.txt intel.relations --squared
+  botlab eval run sweep.toml                      a parameter sweep over many logs, cached, on all cores
+  botlab eval run sweep.toml --ray local          the same on a Ray cluster
+  botlab eval best sweep_eval/table.csv --metric rms_position_m -o best.toml
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ SUBCOMMANDS = {
     "relations": "eval_relations",  # the Kuemmerle et al. 2009 relations metric (#18)
     "run": "eval_run",  # batch evaluation (#19)
     "best": "eval_best",  # batch evaluation (#19)
+    "kinds": "eval_kinds",  # batch evaluation: the job kinds (#19)
 }
 
 

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import slam_settings
+    from botlab.slam.settings import slam_settings
     from botlab.slam.replay import replay, report_rms
 
     params, node_params, mode, grid = slam_settings(args, offline=True)

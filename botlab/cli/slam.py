@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import slam_settings
+    from botlab.slam.settings import slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
     from botlab.slam.node import SlamNode

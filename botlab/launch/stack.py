@@ -17,7 +17,7 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4, "record": 5}
+RANK = {"explore": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4, "record": 5, "gui": 0}
 # Where LIDAR comes from: botlab's RPLidar driver (robot default), the system's own driver, the
 # simulator straight on LCM (sim default), or the simulator's emulated RPLidar through botlab's driver.
 LIDAR_SOURCES = {"robot": ("driver", "system"), "sim": ("sim", "emulated")}
@@ -101,6 +101,14 @@ def lidar_spec(cfg: StackConfig, port: str) -> ProcessSpec:
     argv = _botlab("lidar", "--port", port, "--profile", cfg.profile, "--lcm-url", cfg.lcm_url,
                    *(["--config", cfg.config] if cfg.config else []))
     return ProcessSpec("lidar", argv + cfg.extra.get("lidar", []), RANK["lidar"])
+
+
+def gui_spec(cfg: StackConfig, gui_args: list[str]) -> ProcessSpec:
+    """`botlab gui` on the stack's URL (stopped first, with the planners: no drive command after the stop)."""
+    argv = _botlab("gui", "--lcm-url", cfg.lcm_url, "--profile", cfg.profile, *gui_args)
+    if cfg.config:
+        argv += ["--config", cfg.config]
+    return ProcessSpec("gui", argv, RANK["gui"])
 
 
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
