@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from botlab.maps.grid import OccupancyGrid
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, heap_kernels, line_kernels
 from botlab.planning.astar import (GOAL_BLOCKED, GOAL_OUTSIDE, START_BLOCKED, START_OUTSIDE, UNREACHABLE, Planner,
                                    cell_path_cost, plan_path)
 from botlab.planning.distances import DistanceGrid, obstacle_distances
@@ -142,13 +142,13 @@ def test_chebyshev_mode_matches_reference_and_pyastar2d():
         weights = rng.integers(1, 9, size=(h, w)).astype(np.float32)
         weights[rng.random((h, w)) < 0.15] = np.inf
         weights[0, 0] = weights[-1, -1] = 1.0
-        padded = kern.pad_grid(weights.astype(np.float64))
+        padded = heap_kernels.pad_grid(weights.astype(np.float64))
         n = len(padded)
         g, keys = np.empty(n), np.empty(n)
         parent, pos, items = (np.empty(n, np.int32) for _ in range(3))
         stamp = np.zeros(n, np.int32)
         goal = h * (w + 2) + w  # padded index of (w-1, h-1)
-        cost, _ = kern.astar(padded, w + 2, (w + 2) + 1, goal, 1.0, 1.0, g, parent, pos, stamp, 1, keys, items)
+        cost, _ = astar_kernels.astar(padded, w + 2, (w + 2) + 1, goal, 1.0, 1.0, g, parent, pos, stamp, 1, keys, items)
         ref = reference_cost(weights.astype(np.float64), (0, 0), (w - 1, h - 1), diag=1.0)
         theirs = pyastar2d.astar_path(weights, (0, 0), (h - 1, w - 1), allow_diagonal=True)
         if math.isinf(ref):
@@ -229,7 +229,7 @@ def test_line_min_distance_matches_dense_sampling():
     for _ in range(200):
         x0, x1 = rng.integers(0, 40, 2)
         y0, y1 = rng.integers(0, 30, 2)
-        got = kern.line_min_distance(flat, 40, x0, y0, x1, y1)
+        got = line_kernels.line_min_distance(flat, 40, x0, y0, x1, y1)
         t = np.linspace(0, 1, 4000)
         px = x0 + 0.5 + t * (x1 - x0)
         py = y0 + 0.5 + t * (y1 - y0)

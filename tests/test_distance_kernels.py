@@ -9,7 +9,7 @@ import pytest
 
 from botlab.maps.grid import OccupancyGrid
 from botlab.planning import distance_kernels as dk
-from botlab.planning import search_kernels as kern
+from botlab.planning import cost_kernels
 from botlab.planning.astar import SAFETY_EPS, Planner, distances_and_costs
 from botlab.planning.distances import obstacle_distances
 from botlab.planning.params import PlannerParams
@@ -51,7 +51,7 @@ def test_bounded_distances_exact_within_the_limit_and_inf_beyond(seed, max_cost)
     assert np.isinf(dg.distances[~within]).all() and (ref[~within] > dg.limit).all()
     assert (~within).any() and (within & (cells < 0)).any()  # both cases occur
     # the costs equal cost_grid() on the exact distances everywhere (beyond the limit is one meter's cost)
-    expected = kern.cost_grid(ref, params.robot_radius + SAFETY_EPS, params.robot_radius, max_cost,
+    expected = cost_kernels.cost_grid(ref, params.robot_radius + SAFETY_EPS, params.robot_radius, max_cost,
                               params.obstacle_cost_weight, params.distance_cost_exponent, 0.05)
     np.testing.assert_array_equal(cost, expected)
     x0, y0, x1, y1 = box

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from botlab.maps.grid import OccupancyGrid
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, bucket_kernels, heap_kernels, line_kernels
 from botlab.planning.astar import SQRT2, Planner
 from botlab.planning.frontiers import FrontierFinder, find_frontiers, frontier_mask
 from botlab.planning.params import FrontierParams, PlannerParams
@@ -110,9 +110,9 @@ def test_sweep_costs_match_reference_dijkstra(seed):
     # the heap Dijkstra kernel agrees
     w = planner._work
     gen = w.next_gen()
-    kern.dijkstra(planner.cost_padded, planner.pw, planner.padded_index(20, 20), SQRT2, w.g, w.parent, w.pos,
+    astar_kernels.dijkstra(planner.cost_padded, planner.pw, planner.padded_index(20, 20), SQRT2, w.g, w.parent, w.pos,
                   w.stamp, gen, w.keys, w.items)
-    heap_costs = kern.swept_costs(w.g, w.stamp, gen, planner.pw, grid.width, grid.height)
+    heap_costs = astar_kernels.swept_costs(w.g, w.stamp, gen, planner.pw, grid.width, grid.height)
     np.testing.assert_allclose(heap_costs[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-9)
 
 
@@ -228,9 +228,9 @@ def sweep_case(seed):
 def test_target_sweep_matches_reference_and_stops_early(seed):
     grid, planner, ref, start = sweep_case(seed)
     g, parent, closed, touched, head, nxt, prv, via = _sweep_work(planner)
-    relax = kern.relax_tables(3.0 * 1.000001, SQRT2)  # cost ratio 1 + weight 2
+    relax = bucket_kernels.relax_tables(3.0 * 1.000001, SQRT2)  # cost ratio 1 + weight 2
     # an unreachable target (the border): the sweep runs to the end, as the full sweep
-    settled, n_touched, done = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
+    settled, n_touched, done = bucket_kernels.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
                                                   np.array([0]), g, parent, closed, touched, head, nxt, prv, via,
                                                   *relax)
     ours = np.where(closed != 0, g, np.inf).reshape(grid.height + 2, grid.width + 2)[1:-1, 1:-1]
@@ -245,12 +245,12 @@ def test_target_sweep_matches_reference_and_stops_early(seed):
     reached = closed != 0
     np.testing.assert_array_equal(parent[reached], w.parent[reached])
     # reset, then stop at two near targets: their costs are exact and far fewer cells settle
-    kern.reset_sweep(g, closed, touched, n_touched)
+    bucket_kernels.reset_sweep(g, closed, touched, n_touched)
     assert np.isinf(g).all() and not closed.any()
     ys, xs = np.nonzero((full > 0.2) & (full < 0.4))
     near = [(int(xs[0]), int(ys[0])), (int(xs[-1]), int(ys[-1]))]
     targets = np.array([planner.padded_index(x, y) for x, y in near])
-    settled2, _, done2 = kern.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
+    settled2, _, done2 = bucket_kernels.sweep_targets(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8,
                                             targets, g, parent, closed, touched, head, nxt, prv, via, *relax)
     assert done2 == 2 and settled2 < settled / 4
     for (x, y), t in zip(near, targets):
@@ -266,13 +266,13 @@ def test_cost_only_sweep_matches_reference_stops_early_and_reports_a_full_bucket
 
     def sweep(targets, cap):
         stack = np.empty(8 * cap, np.int32)
-        return kern.sweep_target_costs(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8, targets,
+        return bucket_kernels.sweep_target_costs(planner.cost_padded, planner.pw, start, SQRT2, planner.min_step, 8, targets,
                                        g, closed, touched, stack, counts, cap)
 
     # buckets of 2 entries overflow: reported, nothing written past them, and the arrays reset cleanly
     settled, n_touched, done = sweep(np.array([0]), 2)
     assert settled == -1 and done == 0 and not counts.any()
-    kern.reset_sweep(g, closed, touched, n_touched)
+    bucket_kernels.reset_sweep(g, closed, touched, n_touched)
     assert np.isinf(g).all() and not closed.any()
     # room enough, an unreachable target (the border): the sweep runs to the end with the reference's costs
     settled, n_touched, done = sweep(np.array([0]), n)
@@ -283,7 +283,7 @@ def test_cost_only_sweep_matches_reference_stops_early_and_reports_a_full_bucket
     planner.sweep((20, 20))
     np.testing.assert_array_equal(ours, planner.swept_costs())  # the same costs as the linked-bucket sweep
     # two near targets: their costs exact, far fewer cells settled
-    kern.reset_sweep(g, closed, touched, n_touched)
+    bucket_kernels.reset_sweep(g, closed, touched, n_touched)
     full = planner.swept_costs()
     ys, xs = np.nonzero((full > 0.2) & (full < 0.4))
     near = [(int(xs[0]), int(ys[0])), (int(xs[-1]), int(ys[-1]))]
@@ -381,7 +381,7 @@ def test_a_newer_search_invalidates_an_older_result():
 
 def reference_relax_keep(d, e, max_ratio):
     """Brute force: does a cell reached by move d need to relax move e, over step costs with ratio <= max_ratio?"""
-    dx, dy = int(kern.DX[d] + kern.DX[e]), int(kern.DY[d] + kern.DY[e])
+    dx, dy = int(heap_kernels.DX[d] + heap_kernels.DX[e]), int(heap_kernels.DY[d] + heap_kernels.DY[e])
     if max(abs(dx), abs(dy)) > 1:
         return True
     if dx == dy == 0:
@@ -392,7 +392,7 @@ def reference_relax_keep(d, e, max_ratio):
             if s_v / s_c > max_ratio or s_c / s_v > max_ratio:
                 continue
             direct = f(dx, dy) * s_v
-            via_c = f(kern.DX[d], kern.DY[d]) * s_c + f(kern.DX[e], kern.DY[e]) * s_v
+            via_c = f(heap_kernels.DX[d], heap_kernels.DY[d]) * s_c + f(heap_kernels.DX[e], heap_kernels.DY[e]) * s_v
             if not direct < via_c:
                 return True
     return False
@@ -400,7 +400,7 @@ def reference_relax_keep(d, e, max_ratio):
 
 @pytest.mark.parametrize("ratio", [1.0, 2.0, 2.4, 3.0])
 def test_relax_tables_skip_only_dominated_moves(ratio):
-    relax_q, relax_n = kern.relax_tables(ratio, SQRT2)
+    relax_q, relax_n = bucket_kernels.relax_tables(ratio, SQRT2)
     assert relax_n[8] == 8 and list(relax_q[8]) == list(range(8))
     for d in range(8):
         kept = list(relax_q[d, :relax_n[d]])
@@ -419,7 +419,7 @@ def test_pruned_sweep_equals_all_eight_moves(seed):
     h, w = 50, 70
     cost = (0.05 * (1.0 + rng.random((h, w)))).astype(np.float32)  # ratio < 2, like the planner's weight 1
     cost[rng.random((h, w)) < 0.15] = np.inf
-    padded = kern.pad_grid(cost)
+    padded = heap_kernels.pad_grid(cost)
     pw = w + 2
     start = (h // 2 + 1) * pw + w // 2 + 1
     padded[start] = np.float32(0.05)
@@ -430,9 +430,9 @@ def test_pruned_sweep_equals_all_eight_moves(seed):
                                                            np.zeros(n, np.uint8), np.empty(n, np.int32),
                                                            np.full(8, -1, np.int64), np.empty(n, np.int32),
                                                            np.empty(n, np.int32), np.empty(n, np.uint8))
-        settled, _, _ = kern.sweep_targets(padded, pw, start, SQRT2, float(np.float32(0.05)), 8, np.array([0]), g,
+        settled, _, _ = bucket_kernels.sweep_targets(padded, pw, start, SQRT2, float(np.float32(0.05)), 8, np.array([0]), g,
                                            parent, closed, touched, head, nxt, prv, via,
-                                           *kern.relax_tables(ratio, SQRT2))
+                                           *bucket_kernels.relax_tables(ratio, SQRT2))
         out.append((settled, closed.copy(), np.where(closed != 0, g, np.inf), np.where(closed != 0, parent, -2)))
     assert out[0][0] == out[1][0] and out[0][0] > 100
     for a, b in zip(out[0][1:], out[1][1:]):
@@ -453,7 +453,7 @@ def test_line_blocked_matches_line_min_distance(seed):
     for _ in range(300):
         x0, x1 = (int(v) for v in rng.integers(0, w, 2))
         y0, y1 = (int(v) for v in rng.integers(0, h, 2))
-        assert kern.line_blocked(blocked, w, x0, y0, x1, y1) == (kern.line_min_distance(clear, w, x0, y0, x1, y1) <= 0)
+        assert line_kernels.line_blocked(blocked, w, x0, y0, x1, y1) == (line_kernels.line_min_distance(clear, w, x0, y0, x1, y1) <= 0)
 
 
 def test_first_in_sight_matches_python_loop():
@@ -513,7 +513,7 @@ def test_coarse_step_costs_match_reference(ds, use_mean):
     h, w = 23, 31  # not multiples of ds: partial blocks on the right and bottom
     cost = (0.05 * (1.0 + rng.random((h, w)))).astype(np.float32)
     cost[rng.random((h, w)) < 0.4] = np.inf
-    padded = kern.pad_grid(cost)
+    padded = heap_kernels.pad_grid(cost)
     ref = reference_coarse_costs(cost, ds, use_mean)
     ch, cw = ref.shape
     out = gk.coarse_step_costs(padded, w + 2, h, w, ds, 0, 0, w, h, use_mean).reshape(ch + 2, cw + 2)
@@ -527,7 +527,7 @@ def test_coarse_step_costs_match_reference(ds, use_mean):
     keep[y0:y1, x0:x1] = True
     boxed[~keep] = np.inf
     ref_box = reference_coarse_costs(boxed, ds, use_mean)
-    out_box = gk.coarse_step_costs(kern.pad_grid(boxed), w + 2, h, w, ds, x0, y0, x1, y1, use_mean)
+    out_box = gk.coarse_step_costs(heap_kernels.pad_grid(boxed), w + 2, h, w, ds, x0, y0, x1, y1, use_mean)
     np.testing.assert_allclose(out_box.reshape(ch + 2, cw + 2)[1:-1, 1:-1], ref_box, rtol=1e-6)
 
 

@@ -57,7 +57,7 @@ def _time(fn, repeats):
 def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
     from botlab.experiments import plan_cases as harness
-    from botlab.planning import search_kernels as kern
+    from botlab.planning import astar_kernels, heap_kernels
     from botlab.planning.astar import Planner, cell_path_cost, warm_up
     from botlab.planning.mapio import load_map
     from botlab.planning.params import PlannerParams
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         planner = Planner(grid, params)
         w = race_weights(planner)
         w_flat = np.ascontiguousarray(w.astype(np.float64))
-        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_padded = heap_kernels.pad_grid(w.reshape(planner.height, planner.width))
         h_scale = float(w[np.isfinite(w)].min())
         w2d = w.reshape(planner.height, planner.width)
         work = planner._work
@@ -103,9 +103,9 @@ def run(args: argparse.Namespace) -> int:
             sp, gp = planner.padded_index(*s), planner.padded_index(*g)
 
             def ours(sp=sp, gp=gp):
-                cost, _ = kern.astar(w_padded, planner.pw, sp, gp, 1.0, h_scale, work.g, work.parent, work.pos,
+                cost, _ = astar_kernels.astar(w_padded, planner.pw, sp, gp, 1.0, h_scale, work.g, work.parent, work.pos,
                                      work.stamp, work.next_gen(), work.keys, work.items)
-                return cost, kern.trace_back(work.parent, gp, planner.pw)
+                return cost, astar_kernels.trace_back(work.parent, gp, planner.pw)
 
             runs = {"plan": lambda c=c: planner.plan(c.start, c.goal), "ours": ours}
             if pyastar is not None:
@@ -160,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _bench_generated(args, pyastar) -> bool:
     """Per case, not per map: the worst A* case (edge gap), the float boundary and the escape starts."""
-    from botlab.planning import search_kernels as kern
+    from botlab.planning import astar_kernels, heap_kernels
     from botlab.planning.astar import Planner, cell_path_cost
     from botlab.planning.landmarks import active_landmarks, place_landmarks
     from botlab.planning.params import PlannerParams
@@ -174,7 +174,7 @@ def _bench_generated(args, pyastar) -> bool:
         planner = Planner(grid, params)
         planner.prepare()  # setting the map: distances, costs and the landmarks' sweeps
         w = race_weights(planner)
-        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_padded = heap_kernels.pad_grid(w.reshape(planner.height, planner.width))
         w_flat = np.ascontiguousarray(w.astype(np.float64))
         h_scale = float(w[np.isfinite(w)].min())
         work = planner._work
@@ -193,10 +193,10 @@ def _bench_generated(args, pyastar) -> bool:
             def ours(sp=sp, gp=gp):
                 active, at_goal = active_landmarks(race_table, sp, gp, params.active_landmarks,
                                                    planner._neighbour_offsets)
-                cost, _ = kern.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
+                cost, _ = astar_kernels.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
                                                work.g, work.parent, work.pos, work.stamp, work.next_gen(), work.keys,
                                                work.items)
-                return cost, kern.trace_back(work.parent, gp, planner.pw)
+                return cost, astar_kernels.trace_back(work.parent, gp, planner.pw)
 
             (race_cost, cells), t_ours = _time(ours, args.repeats)
             diff, t_theirs = math.nan, []

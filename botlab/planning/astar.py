@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, bucket_kernels, cost_kernels, heap_kernels, line_kernels
 from botlab.planning.distances import DistanceGrid
 from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
@@ -103,7 +103,7 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     box = gk.known_bbox(cells)
     if limit_cells > dk.MAX_LIMIT_CELLS:
         dg = DistanceGrid.from_grid(grid)
-        cost = kern.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
+        cost = cost_kernels.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
                               params.obstacle_cost_weight, params.distance_cost_exponent, mpc)
         return dg, cost, box, None
     meters, step = dk.distance_luts(limit_cells, mpc, safe_threshold, params.robot_radius,
@@ -131,7 +131,7 @@ class SearchWork:
 
     def next_gen(self) -> int:
         self.gen += 1
-        if self.gen > kern.MAX_GEN:
+        if self.gen > heap_kernels.MAX_GEN:
             self.stamp[:] = 0
             self.gen = 1
         return self.gen
@@ -149,7 +149,7 @@ class Planner:
         if isinstance(grid_or_distances, DistanceGrid):
             dg = grid_or_distances
             # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
-            cost = kern.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
+            cost = cost_kernels.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
                                   p.robot_radius, p.max_distance_with_cost, p.obstacle_cost_weight,
                                   p.distance_cost_exponent, dg.meters_per_cell)
         else:
@@ -160,7 +160,7 @@ class Planner:
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
         self.pw = self.width + 2
-        self._neighbour_offsets = kern.DY * self.pw + kern.DX
+        self._neighbour_offsets = heap_kernels.DY * self.pw + heap_kernels.DX
         # the cheapest step as stored (float32 of one cell at cost 1 per meter): the heuristic's scale and the
         # sweep's bucket width; exactly the stored value, so f stays constant along straight free runs (ties)
         self.min_step = float(np.float32(self.mpc))
@@ -229,7 +229,7 @@ class Planner:
             if not self.dgrid.in_bounds(cx, cy):
                 return False
         for (ax, ay), (bx, by) in zip(cells[:-1], cells[1:]):
-            if kern.line_min_distance(self.dist_flat, self.width, ax, ay, bx, by) <= self.safe_threshold:
+            if line_kernels.line_min_distance(self.dist_flat, self.width, ax, ay, bx, by) <= self.safe_threshold:
                 return False
         if len(cells) == 1:
             return self.is_safe_cell(*cells[0])
@@ -254,7 +254,7 @@ class Planner:
         delta = self.min_step
         dearest = self.mpc * (1.0 + max(0.0, self.params.obstacle_cost_weight)) * SQRT2
         nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
-        settled = kern.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
+        settled = bucket_kernels.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
                                         w.g, w.parent, w.pos, w.items, w.stamp, gen)
         self._swept_gen = gen
         return settled
@@ -273,7 +273,7 @@ class Planner:
 
     def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
         """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""
-        return kern.trace_back(self._work.parent, self.padded_index(*cell), self.pw)
+        return astar_kernels.trace_back(self._work.parent, self.padded_index(*cell), self.pw)
 
     # --- planning --------------------------------------------------------------------------
     def plan(self, start_xy, goal_xy, goal_theta: float | None = None, prune: bool = True) -> PlanResult:
@@ -308,12 +308,12 @@ class Planner:
         goal = self.padded_index(gcx, gcy)
         start = self.padded_index(scx, scy)
         active, lm_goal = active_landmarks(lm, start, goal, self.params.active_landmarks, self._neighbour_offsets)
-        cost, expanded = kern.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
+        cost, expanded = astar_kernels.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
                                               active, lm_goal, w.g, w.parent, w.pos, w.stamp, w.next_gen(),
                                               w.keys, w.items)
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
-        cells = kern.trace_back(w.parent, goal, self.pw)
+        cells = astar_kernels.trace_back(w.parent, goal, self.pw)
         if escape is None:
             return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
                               float(cost), cells, expanded)
@@ -354,7 +354,7 @@ class Planner:
         the root, as the original planner never tests its start, when a neighbour lies in the goal's region."""
         if not self.start_safe_by_original(cx, cy):
             return False
-        for dx, dy in zip(kern.DX, kern.DY):
+        for dx, dy in zip(heap_kernels.DX, heap_kernels.DY):
             nx, ny = cx + int(dx), cy + int(dy)
             if self.is_safe_cell(nx, ny) and self.region_flat[ny * self.width + nx] == goal_region:
                 return True
@@ -378,7 +378,7 @@ class Planner:
                 break
             if region is not None and self.region_flat[ys[i] * self.width + xs[i]] != region:
                 continue
-            if kern.line_min_distance(self.dist_flat, self.width, cx, cy, int(xs[i]), int(ys[i])) > 0.0:
+            if line_kernels.line_min_distance(self.dist_flat, self.width, cx, cy, int(xs[i]), int(ys[i])) > 0.0:
                 return int(xs[i]), int(ys[i])
         return None
 
@@ -387,7 +387,7 @@ class Planner:
         cx = np.ascontiguousarray(cells[:, 0], dtype=np.int64)
         cy = np.ascontiguousarray(cells[:, 1], dtype=np.int64)
         if prune and len(cells) > 2:
-            keep = kern.prune_path(cx, cy, self.dist_flat, self.width, self.safe_threshold,
+            keep = line_kernels.prune_path(cx, cy, self.dist_flat, self.width, self.safe_threshold,
                                    self.params.prune_clearance_tolerance * self.mpc, self.params.prune_clearance,
                                    self.params.min_waypoint_spacing / self.mpc)
         else:

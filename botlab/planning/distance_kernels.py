@@ -8,7 +8,7 @@ the nearest occupied cell in the same column, clipped), then per row the minimum
 k^2 + column^2 over the 2 limit + 1 columns around each cell, in float32 rows that
 vectorise. The same pass writes the distances in meters and the padded step costs, through
 lookup tables indexed by the squared distance: the distances correctly rounded (OpenCV's
-exact transform is sometimes one float32 step off), the costs as search_kernels.cost_grid()
+exact transform is sometimes one float32 step off), the costs as cost_kernels.cost_grid()
 computes them from those distances.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from botlab.planning.search_kernels import step_cost
+from botlab.planning.cost_kernels import step_cost
 
 MAX_LIMIT_CELLS = 32
 """Widest bound for the brute-force row pass (its cost grows with the bound): on the 400 x 400 bench map it

@@ -30,7 +30,7 @@ import numpy as np
 
 from botlab.planning import frontier_kernels as fk
 from botlab.planning import grid_kernels as gk
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, bucket_kernels
 from botlab.planning.astar import SQRT2, Planner
 from botlab.planning.params import FrontierParams, PlannerParams
 
@@ -70,14 +70,14 @@ class SweepWork:
         self.sweeps = 0  # bumped by every sweep: results of older sweeps refuse to read the arrays
 
     def reset(self) -> None:
-        kern.reset_sweep(self.g, self.closed, self.touched, self.n_touched)
+        bucket_kernels.reset_sweep(self.g, self.closed, self.touched, self.n_touched)
         self.n_touched = 0
         self.sweeps += 1
 
     def relax(self, max_cost_ratio: float) -> tuple[np.ndarray, np.ndarray]:
         tables = self._relax.get(max_cost_ratio)
         if tables is None:
-            tables = self._relax[max_cost_ratio] = kern.relax_tables(max_cost_ratio, SQRT2)
+            tables = self._relax[max_cost_ratio] = bucket_kernels.relax_tables(max_cost_ratio, SQRT2)
         return tables
 
     def buckets(self, nbuckets: int, grow: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
@@ -161,12 +161,12 @@ class FrontierResult:
         goal = planner.padded_index(tx, ty)
         if self.downsample > 1:
             sw = planner._work
-            cost, _ = kern.astar(planner.cost_padded, planner.pw, planner.padded_index(*self.start_cell), goal, SQRT2,
+            cost, _ = astar_kernels.astar(planner.cost_padded, planner.pw, planner.padded_index(*self.start_cell), goal, SQRT2,
                                  planner.min_step, sw.g, sw.parent, sw.pos, sw.stamp, sw.next_gen(), sw.keys, sw.items)
             if not math.isfinite(cost):
                 raise RuntimeError("no fine path to a frontier target of the start's component")
-            return kern.trace_back(sw.parent, goal, planner.pw)
-        return kern.trace_back(work.parent, goal, planner.pw)
+            return astar_kernels.trace_back(sw.parent, goal, planner.pw)
+        return astar_kernels.trace_back(work.parent, goal, planner.pw)
 
 
 def frontier_mask(cells: np.ndarray) -> np.ndarray:
@@ -281,14 +281,14 @@ class FrontierFinder:
                 # dearest / cheapest step cost (cost_grid: 1 to 1 + weight per meter), a little slack for float32
                 if ds == 1:  # the parent tree is kept: path_to() traces the exact path back
                     relax_q, relax_n = work.relax((1.0 + weight) * COST_RATIO_SLACK)
-                    settled, work.n_touched, done = kern.sweep_targets(
+                    settled, work.n_touched, done = bucket_kernels.sweep_targets(
                         step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.parent,
                         work.closed, work.touched, work.head(nbuckets), work.nxt, work.prv, work.via, relax_q, relax_n)
                 else:  # costs only: path_to() plans the chosen target's exact A* path
                     grow = False
                     while True:
                         stack, counts, cap = work.buckets(nbuckets, grow)
-                        settled, work.n_touched, done = kern.sweep_target_costs(
+                        settled, work.n_touched, done = bucket_kernels.sweep_target_costs(
                             step, spw, start_idx, SQRT2, delta, nbuckets, sweep_targets, work.g, work.closed,
                             work.touched, stack, counts, cap)
                         if settled >= 0:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from botlab.planning.search_kernels import line_blocked
+from botlab.planning.line_kernels import line_blocked
 
 
 @njit(cache=True)

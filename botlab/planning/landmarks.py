@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, bucket_kernels
 
 
 def place_landmarks(step_cost: np.ndarray, pw: int, diag_factor: float, seed: int, k: int, work) -> np.ndarray:
@@ -30,17 +30,17 @@ def place_landmarks(step_cost: np.ndarray, pw: int, diag_factor: float, seed: in
 
     def sweep(cell: int) -> int:
         gen = work.next_gen()
-        kern.dijkstra_buckets(step_cost, pw, cell, diag_factor, delta, nbuckets, work.g, work.parent, work.pos,
+        bucket_kernels.dijkstra_buckets(step_cost, pw, cell, diag_factor, delta, nbuckets, work.g, work.parent, work.pos,
                               work.items, work.stamp, gen)
         return gen
 
     gen = sweep(seed)  # the first landmark: farthest from an arbitrary cell of the region
-    nxt = kern.landmark_row(work.g, work.stamp, gen, table, 0, np.full(n, np.inf))
+    nxt = astar_kernels.landmark_row(work.g, work.stamp, gen, table, 0, np.full(n, np.inf))
     nearest = np.full(n, np.inf)
     placed = 0
     while placed < k and nxt >= 0:
         gen = sweep(nxt)
-        nxt = kern.landmark_row(work.g, work.stamp, gen, table, placed, nearest)
+        nxt = astar_kernels.landmark_row(work.g, work.stamp, gen, table, placed, nearest)
         placed += 1
     return table[:placed]
 
@@ -48,7 +48,7 @@ def place_landmarks(step_cost: np.ndarray, pw: int, diag_factor: float, seed: in
 def active_landmarks(table: np.ndarray, start: int, goal: int, count: int,
                      neighbour_offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(rows, their costs at the goal): the `count` landmarks with the best bound at the start, for
-    search_kernels.astar_landmarks (fewer memory streams per expanded cell than all of them). A start no
+    astar_kernels.astar_landmarks (fewer memory streams per expanded cell than all of them). A start no
     sweep entered (a root start inside the robot radius) is judged by its neighbours."""
     if len(table) == 0:
         return np.empty(0, np.int64), np.empty(0, np.float64)
