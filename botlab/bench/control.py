@@ -10,6 +10,19 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
+from botlab.channels import F24
+from botlab.control.kernels import closest_point, lookahead_point
+from botlab.control.node import ControllerNode
+from botlab.control.params import ControllerParams, PurePursuitParams, RTRParams
+from botlab.control.path import Path, to_message
+from botlab.control.pure_pursuit import PurePursuitController
+from botlab.control.rtr import RTRController
+from botlab.errors import BotlabError
+from botlab.msgs.mbot_lcm_msgs import pose2D_t
+from botlab.runtime.node import RecordingBus
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", type=int, default=200, help="path vertices (default 200, an A*-sized path)")
@@ -17,18 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _path(n: int):
-    import numpy as np
-
-    from botlab.control.path import Path
-
     s = np.linspace(0.0, 0.05 * (n - 1), n)  # 5 cm spacing, like an unpruned A* path
     return Path.from_arrays(s, 0.3 * np.sin(2.0 * s), np.zeros(n))
 
 
 def _trajectory(path, calls: int):
     """Poses slightly off the path, advancing along it (what the controller sees while driving)."""
-    import numpy as np
-
     k = np.linspace(0, len(path) - 1.001, calls)
     i = k.astype(int)
     f = k - i
@@ -45,16 +52,6 @@ def _time_us(fn, calls: int) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.channels import F24
-    from botlab.control.kernels import closest_point, lookahead_point
-    from botlab.control.node import ControllerNode
-    from botlab.control.params import ControllerParams, PurePursuitParams, RTRParams
-    from botlab.control.pure_pursuit import PurePursuitController
-    from botlab.control.rtr import RTRController
-    from botlab.errors import BotlabError
-    from botlab.msgs.mbot_lcm_msgs import pose2D_t
-    from botlab.runtime.node import RecordingBus
-
     if args.poses < 3 or args.calls < 10:
         raise BotlabError("--poses must be at least 3 and --calls at least 10")
     path = _path(args.poses)
@@ -96,7 +93,6 @@ def run(args: argparse.Namespace) -> int:
     def node_steps(kind):
         def go():
             node = ControllerNode(RecordingBus(), ControllerParams(controller=kind, use_odometry=False), F24)
-            from botlab.control.path import to_message
 
             node.on_path(to_message(path.xs, path.ys, path.thetas))
             msgs = []

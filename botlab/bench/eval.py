@@ -17,12 +17,14 @@ jobs, and Ray's seconds per job beyond the work).
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
+from botlab.batch import LocalRunner, RayRunner, parse_spec, run_sweep
 from botlab.errors import BotlabError
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
@@ -60,8 +62,6 @@ def _spec(folder: Path, name: str, body: str, key: str, values: list, fixed: str
 
 def _time_kind(kind: str, jobs: int, particles: int, folder: Path) -> tuple[list[float], list[str]]:
     """Seconds per job inside one worker, warm-up job first (dropped); errors of failed jobs."""
-    from botlab.batch import LocalRunner, parse_spec, run_sweep
-
     body, key, values = KIND_JOBS[kind]
     fixed = f"slam.num_particles = {particles}" if kind in ("replay", "relations") else ""
     entry = f'[[jobs]]\nkind = "{kind}"\n{body}'
@@ -75,8 +75,6 @@ def _time_kind(kind: str, jobs: int, particles: int, folder: Path) -> tuple[list
 
 
 def _timing(path: Path) -> list[dict[str, str]]:
-    import csv
-
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
 
@@ -131,8 +129,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _local_vs_ray(args, folder: Path) -> float | None:
     """Wall time of one replay sweep on the local pool and on Ray; the share of the pool's worker time in jobs."""
-    from botlab.batch import LocalRunner, RayRunner, parse_spec, run_sweep
-
     logs = sorted((SHARED / "botlab_logs").glob("*.log"))
     if not logs:
         print("\nlocal vs Ray: skipped, no shared MBot logs")

@@ -14,6 +14,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from botlab.errors import BotlabError
+from botlab.evaluation.trajectory_export import write_tum
+from botlab.logs import lcm_protobuf as lp
+from botlab.logs.mcap_export import export_mcap
+from botlab.logs.reader import read_events
+from botlab.msgs import registry
+
 DEFAULT_LOGS = ("../shared/data/botlab_logs/sweep_drive_square_10mx10m_5cm.log", "logs/demo.log")
 
 
@@ -36,9 +43,6 @@ def _library_writer(log: str, out: str) -> None:
     """The same protobuf messages through mcap.writer.Writer, one add_message each."""
     from mcap.writer import Writer
 
-    from botlab.logs import lcm_protobuf as lp
-    from botlab.logs.reader import read_events
-    from botlab.msgs import registry
 
     events = list(read_events(log))
     with open(out, "wb") as fh:
@@ -63,11 +67,6 @@ def _library_writer(log: str, out: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.errors import BotlabError
-    from botlab.logs.mcap_export import export_mcap
-    from botlab.logs.reader import read_events
-    from botlab.evaluation.trajectory_export import write_tum
-
     if args.repeats < 1:
         raise BotlabError("--repeats must be >= 1")
     logs = args.logs or [p for p in DEFAULT_LOGS if os.path.exists(p)]

@@ -14,9 +14,14 @@ a warm-up it measures, over --seconds:
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
+
+from botlab.bench.gui_harness import StackThread, chromium_context
+from botlab.demo.run import DemoParams
+from botlab.gui.session import GuiSession
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,8 +35,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def thread_cpu_s(native_id: int) -> float:
     """CPU seconds (user + system) one thread of this process has used (Linux /proc)."""
-    import os
-
     with open(f"/proc/self/task/{native_id}/stat") as fh:
         fields = fh.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -61,10 +64,6 @@ class TimedNode:
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.bench.gui_harness import StackThread, chromium_context
-    from botlab.demo.run import DemoParams
-    from botlab.gui.session import GuiSession
-
     timers: list[TimedNode] = []
     original_attach = GuiSession.attach
 

@@ -15,6 +15,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from botlab.demo.run import DemoParams, build_stack
+from botlab.gui.params import GuiParams
+from botlab.gui.session import GuiSession, Pacer
+from botlab.msgs import registry
+from botlab.runtime.inprocess import InProcessRuntime
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
@@ -60,8 +66,6 @@ class StackThread:
 
     def __init__(self, demo_params=None, gui_params=None, speed: float = 1.0, step_s: float = 0.01,
                  particles_published: int | None = None):
-        from botlab.demo.run import DemoParams
-        from botlab.gui.params import GuiParams
 
         self.demo_params = demo_params or DemoParams()
         self.gui_params = gui_params or GuiParams(port=0)
@@ -86,10 +90,6 @@ class StackThread:
         return self.url
 
     def _build(self):
-        from botlab.demo.run import build_stack
-        from botlab.gui.session import GuiSession
-        from botlab.runtime.inprocess import InProcessRuntime
-
         rt = InProcessRuntime()
         self.rt = rt
         (self.world, self.sim, self.slam, self.explorer, self.controller,
@@ -102,7 +102,6 @@ class StackThread:
         self.session = GuiSession(self.gui_params)
         self.gui = self.session.attach(rt)
         self.url = self.session.start()
-        from botlab.msgs import registry
 
         drive_channel = self.session.profile.drive_command
 
@@ -114,8 +113,6 @@ class StackThread:
         rt.lc.subscribe(drive_channel, record)
 
     def _run(self) -> None:
-        from botlab.gui.session import Pacer
-
         try:
             self._build()
         except BaseException as exc:

@@ -13,7 +13,13 @@ import tempfile
 import time
 from pathlib import Path
 
+import lcm
+
 from botlab.experiments.shared_data import DRIVE_SQUARE_LOG
+from botlab.logs import LogWriter, iter_messages, read_events
+from botlab.logs.inventory import inventory
+from botlab.msgs.mbot_lcm_msgs.lidar_t import lidar_t
+from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
 
 SHARED_LOG = DRIVE_SQUARE_LOG
 SHARED_MAP = SHARED_LOG.with_suffix(".map")
@@ -34,10 +40,6 @@ def _best(fn, repeat: int) -> tuple[float, object]:
 
 
 def _synthetic_log(path: Path, megabytes: float = 3.0) -> None:
-    from botlab.logs import LogWriter
-    from botlab.msgs.mbot_lcm_msgs.lidar_t import lidar_t
-    from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
-
     scan = lidar_t()
     scan.num_ranges = 200
     scan.ranges, scan.thetas, scan.times, scan.intensities = [1.0] * 200, [0.0] * 200, [0] * 200, [0.0] * 200
@@ -57,11 +59,6 @@ def _synthetic_log(path: Path, megabytes: float = 3.0) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import lcm
-
-    from botlab.logs import iter_messages, read_events
-    from botlab.logs.inventory import inventory
-
     with tempfile.TemporaryDirectory() as tmp:
         if args.log:
             path = Path(args.log)

@@ -23,12 +23,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+from botlab.errors import BotlabError
+from botlab.experiments import plan_cases as harness
+from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
+from botlab.maps.grid import OccupancyGrid
+from botlab.planning import astar_kernels, heap_kernels
+from botlab.planning.astar import Planner, cell_path_cost, warm_up
+from botlab.planning.frontiers import FrontierFinder
+from botlab.planning.landmarks import active_landmarks, place_landmarks
+from botlab.planning.mapio import load_map
+from botlab.planning.params import FrontierParams, PlannerParams
+
 WEIGHT_SCALE = 10.0  # integer weights: sums are exact in pyastar2d's float32
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
-
     parser.add_argument("dir", nargs="?", default=str(DEFAULT_CASES), help="folder of <map>.map and <map>_poses.txt")
     parser.add_argument("--repeats", type=int, default=30, help="plans per case and planner (default 30)")
     parser.add_argument("--no-pyastar", action="store_true", help="skip the pyastar2d comparison")
@@ -55,13 +64,6 @@ def _time(fn, repeats):
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.errors import BotlabError
-    from botlab.experiments import plan_cases as harness
-    from botlab.planning import astar_kernels, heap_kernels
-    from botlab.planning.astar import Planner, cell_path_cost, warm_up
-    from botlab.planning.mapio import load_map
-    from botlab.planning.params import PlannerParams
-
     pyastar = None
     if not args.no_pyastar:
         try:
@@ -160,11 +162,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _bench_generated(args, pyastar) -> bool:
     """Per case, not per map: the worst A* case (edge gap), the float boundary and the escape starts."""
-    from botlab.planning import astar_kernels, heap_kernels
-    from botlab.planning.astar import Planner, cell_path_cost
-    from botlab.planning.landmarks import active_landmarks, place_landmarks
-    from botlab.planning.params import PlannerParams
-
     params = PlannerParams()
     print("\nGenerated cases (bench.edge_gap_map, bench.fine_boundary_map), each case on its own, microseconds per "
           "plan: mean (median) / max")
@@ -237,7 +234,6 @@ def edge_gap_map(size: int = 300, gap_cells: int = 12):
     the wall for the boundary and escape starts. Cases: start and goal on either side of the wall, far from
     the gap; a start exactly 2 cells (0.100 m) from the pillar, which the original harness passes; a start
     1 cell from it, inside the robot radius, which escapes."""
-    from botlab.maps.grid import OccupancyGrid
 
     cells = np.full((size, size), -127, np.int8)
     mid = size // 2
@@ -259,7 +255,6 @@ def edge_gap_map(size: int = 300, gap_cells: int = 12):
 def fine_boundary_map(size: int = 150):
     """The other side of the float boundary: 0.02 m cells, where 5 * 0.02f = 0.0999999978 <= 0.1, so an
     obstacle exactly 5 cells (0.100 m) away is counted: that start is inside the radius and escapes."""
-    from botlab.maps.grid import OccupancyGrid
 
     cells = np.full((size, size), -127, np.int8)
     pillar = (size // 2, size // 2)
@@ -273,7 +268,6 @@ def fine_boundary_map(size: int = 150):
 def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: float = 0.35):
     """A size x size grid at 0.05 m that looks mid-exploration: a grid of 4 m rooms with doors, known within a
     disc around the centre of radius known_fraction * size (the rest unknown)."""
-    from botlab.maps.grid import OccupancyGrid
 
     rng = np.random.default_rng(seed)
     cells = np.zeros((size, size), np.int8)
@@ -296,10 +290,6 @@ def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: f
 
 
 def _bench_frontiers(args) -> None:
-    from botlab.planning.astar import Planner
-    from botlab.planning.frontiers import FrontierFinder
-    from botlab.planning.params import FrontierParams, PlannerParams
-
     default = FrontierParams()
     exact = FrontierParams(ranking_downsample=1)
     print("\nFrontier detection + ranking (one Dijkstra sweep) on a 400 x 400 grid at 0.05 m, microseconds: "

@@ -8,6 +8,15 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
+from botlab.runtime.node import RecordingBus
+from botlab.sim.node import SimulatorNode
+from botlab.sim.params import SimParams
+from botlab.sim.world import load_world
+from firmware_bridge import payloads, topics
+from firmware_bridge.framing import encode_frame
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="arena", help="world to simulate (default arena)")
@@ -16,14 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    import numpy as np
 
-    from botlab.runtime.node import RecordingBus
-    from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
-    from botlab.sim.world import load_world
-    from firmware_bridge import payloads, topics
-    from firmware_bridge.framing import encode_frame
 
     world = load_world(args.world)
     world.raycast(0.0, 0.0, np.zeros(4), 1.0)

@@ -8,13 +8,24 @@ so the figures are the cost of a complete update (action + sensor + resample + m
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from botlab.channels import detect_profile
+from botlab.errors import BotlabError
 from botlab.experiments.shared_data import DRIVE_SQUARE_LOG
+from botlab.logs import iter_messages, log_channels
+from botlab.slam.core import SlamCore
+from botlab.slam.odometry_buffer import PoseBuffer
+from botlab.slam.params import SlamParams, offline
+from botlab.slam.scan import Scan, ScanError
 
 DEFAULT_LOG = DRIVE_SQUARE_LOG
 PARTICLES = (100, 500, 1000, 5000, 20000, 100000)
@@ -31,10 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_log(path: Path):
-    from botlab.channels import detect_profile
-    from botlab.logs import iter_messages, log_channels
-    from botlab.slam.scan import Scan, ScanError
-
     profile = detect_profile(log_channels(path))
     clockwise = profile.lidar_clockwise
     odo, scans = [], []
@@ -54,10 +61,6 @@ def _load_log(path: Path):
 
 def _synthetic():
     """A 4 m x 3 m room seen from a robot driving a slow circle, with its odometry."""
-    import numpy as np
-
-    from botlab.slam.scan import Scan
-
     angles = np.linspace(0, 2 * np.pi, 210, endpoint=False)
     odo, scans = [], []
     for k in range(200):
@@ -73,10 +76,6 @@ def _synthetic():
 
 
 def _time_updates(n, odo, scans, n_scans, stride):
-    from botlab.slam.core import SlamCore
-    from botlab.slam.odometry_buffer import PoseBuffer
-    from botlab.slam.params import SlamParams
-
     params = SlamParams(num_particles=n, min_translation=0.0, min_rotation=0.0, ray_stride=stride)
     core = SlamCore(params, seed=0)
     buf = PoseBuffer()
@@ -101,13 +100,6 @@ def _time_updates(n, odo, scans, n_scans, stride):
 
 def _replay_speed(path, duration, num_particles):
     """Seconds of log per second of processing: decode + SLAM over every LIDAR/odometry event."""
-    from botlab.channels import detect_profile
-    from botlab.logs import iter_messages, log_channels
-    from botlab.slam.core import SlamCore
-    from botlab.slam.odometry_buffer import PoseBuffer
-    from botlab.slam.params import SlamParams
-    from botlab.slam.scan import Scan
-
     profile = detect_profile(log_channels(path))
     t0 = time.perf_counter()
     core = SlamCore(SlamParams(num_particles=num_particles))
@@ -128,14 +120,10 @@ def _replay_speed(path, duration, num_particles):
 
 def _node_replay_speed(path, num_particles):
     """`botlab replay`'s own loop (SlamNode, output log written), when botlab.slam.replay exists."""
-    import dataclasses
-    import tempfile
-
     try:
         from botlab.slam.replay import replay
     except ImportError:
         return None
-    from botlab.slam.params import SlamParams, offline
 
     params = offline(dataclasses.replace(SlamParams(), num_particles=num_particles))  # as `botlab replay` runs
     with tempfile.TemporaryDirectory() as tmp:
@@ -175,10 +163,6 @@ def _startup_latency():
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from botlab.errors import BotlabError
-
     path = args.log if args.log is not None else (DEFAULT_LOG if DEFAULT_LOG.exists() else None)
     if path is not None and not Path(path).exists():
         raise BotlabError(f"log {path} not found; give --log PATH or omit it for the shared log / a synthetic scan")

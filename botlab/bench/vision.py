@@ -15,12 +15,14 @@ pupil-apriltags as the reference; every detector is timed in the same run, singl
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from pathlib import Path
 
 import numpy as np
 
 from botlab.experiments.shared_data import APRILTAG_PICTURES
+from botlab.vision.detector import DetectorParams, TagDetector
 
 DATA = APRILTAG_PICTURES
 MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner distance is under this
@@ -65,8 +67,6 @@ def run(args: argparse.Namespace) -> int:
 # ---- detection on the shared photographs -----------------------------------------------------
 def read_reference(path: Path) -> list[np.ndarray]:
     """The reference detections of a `<name>.txt`: `id, (x1 y1), (x2 y2), (x3 y3), (x4 y4)` per line."""
-    import re
-
     out = []
     for line in path.read_text().splitlines():
         nums = [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?", line)]
@@ -100,7 +100,6 @@ def score(found: list[np.ndarray], reference: list[np.ndarray]) -> tuple[int, in
 def _detectors():
     import cv2
 
-    from botlab.vision.detector import DetectorParams, TagDetector
 
     ref_corners = TagDetector(DetectorParams(refine_corners=False))
     refined = TagDetector(DetectorParams())

@@ -16,7 +16,10 @@ import sys
 import tempfile
 import time
 
+import lcm
 import numpy as np
+
+from botlab.msgs.mbot_lcm_msgs import mbot_apriltag_array_t, pose2D_t
 
 STARTED = re.compile(r"(?:started|restarted) (\w+) \(pid (\d+)")
 NETNS_SETUP = "ip link set lo up && ip route add 224.0.0.0/4 dev lo"
@@ -32,10 +35,6 @@ def _cpu_seconds(pid: int) -> float | None:
 
 
 def launch_report(seconds: float, world: str = "maze", url: str = "udpm://239.255.76.67:7667?ttl=0") -> None:
-    import lcm
-
-    from botlab.msgs.mbot_lcm_msgs import mbot_apriltag_array_t, pose2D_t
-
     lc = lcm.LCM(url)
     state = {"true_utime": None, "arrays": [], "seen": set()}
 

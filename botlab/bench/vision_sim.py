@@ -13,11 +13,26 @@ import math
 
 import numpy as np
 
+from botlab.geometry import Pose2D
+from botlab.msgs.mbot_lcm_msgs import twist2D_t
+from botlab.runtime.inprocess import InProcessRuntime
+from botlab.runtime.node import Node
 from botlab.sim.camera import SimCamera, TagPlacement, world_from_camera
+from botlab.sim.camera_views import render_board_views
+from botlab.sim.node import SimulatorNode
+from botlab.sim.params import SimParams
+from botlab.sim.physics import SlipParams
+from botlab.sim.vision_feed import SimVisionNode
+from botlab.sim.world import World, WorldTag
+from botlab.vision.boards import BoardSpec
+from botlab.vision.calibration import calibrate_images
+from botlab.vision.camera_model import CameraModel, report_camera
 from botlab.vision.detector import TagDetector
 from botlab.vision.mount import CameraMount
+from botlab.vision.node import VisionParams
 from botlab.vision.pose import estimate_pose
 from botlab.vision.transforms import rotation_angle
+from firmware_bridge.node import BridgeNode
 
 POSE_DISTANCES = (0.3, 0.5, 0.75, 1.0, 1.25, 1.5)
 TAG_SIZE = 0.04  # m, the vision node's default tag size
@@ -68,23 +83,10 @@ def pose_table(trials: int = 12) -> None:
 def backing_up_run(seed: int, speed: float = 0.1, distance: float = 0.8, samples: int = 5,
                    start_gap: float = 0.25, fps: float = 5.0):
     """One backwards drive; rows (t, odometry x, y, tag distance from the robot centre, true distance, sum)."""
-    from firmware_bridge.node import BridgeNode
-
-    from botlab.geometry import Pose2D
-    from botlab.msgs.mbot_lcm_msgs import twist2D_t
-    from botlab.runtime.inprocess import InProcessRuntime
-    from botlab.runtime.node import Node
-    from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
-    from botlab.sim.world import World, WorldTag
-    from botlab.vision.node import VisionParams
-    from botlab.sim.vision_feed import SimVisionNode
-
     mount = CameraMount()
     tag_x = mount.x + start_gap + 0.0
     world = World(np.array([[-3.0, -2, 3, -2], [3, -2, 3, 2], [3, 2, -3, 2], [-3, 2, -3, -2]]), Pose2D(0, 0, 0),
                   "table4", tags=(WorldTag(7, tag_x, 0.0, mount.z, math.pi, TAG_SIZE),))
-    from botlab.sim.physics import SlipParams
 
     rt = InProcessRuntime()
     physics = dataclasses.replace(SimParams().physics, slip=SlipParams(rate_hz=SLIP_RATE_HZ))
@@ -172,11 +174,6 @@ def table_iv(runs: int = 5) -> None:
 # ---- calibration ---------------------------------------------------------------------------
 def calibration_table(views: int = 24, seed: int = 3) -> None:
     """Calibrate each pattern from simulated views of a camera with a known K and distortion."""
-    from botlab.sim.camera_views import render_board_views
-    from botlab.vision.boards import BoardSpec
-    from botlab.vision.calibration import calibrate_images
-    from botlab.vision.camera_model import CameraModel, report_camera
-
     truth = CameraModel(report_camera().K, [-0.12, 0.04, 0.0008, -0.0005, 0.0], 1280, 720, "truth")
     boards = [BoardSpec("chessboard", 9, 6, 0.03), BoardSpec("circles", 7, 6, 0.035),
               BoardSpec("acircles", 4, 11, 0.02), BoardSpec("charuco", 8, 6, 0.035, 0.026)]

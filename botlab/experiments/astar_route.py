@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from botlab.errors import BotlabError
-
+from botlab.planning import PlannerParams, plan_path
 
 # Inflation for the route: the robot's radius (0.1 m) plus 0.1 m for following error and
 # for pruned shortcuts, which may pass a wall end closer than the cells they replace.
@@ -15,10 +17,6 @@ ROUTE_PRUNE_CLEARANCE = 0.25  # m, PlannerParams.prune_clearance
 
 def plan_route(world, start_xy, goal_xy, meters_per_cell: float = 0.05) -> np.ndarray:
     """(n, 3) poses of the A* path from start to goal on `world` rasterized at `meters_per_cell`."""
-    import dataclasses
-
-    from botlab.planning import PlannerParams, plan_path
-
     params = dataclasses.replace(PlannerParams(), robot_radius=ROUTE_INFLATION, prune_clearance=ROUTE_PRUNE_CLEARANCE)
     result = plan_path(world.rasterize(meters_per_cell), tuple(start_xy), tuple(goal_xy), params)
     if not result.ok:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path as FsPath
 from collections.abc import Sequence
+from pathlib import Path as FsPath
+
+import numpy as np
 
 from botlab.experiments.simrun import RunResult
 
@@ -34,7 +36,6 @@ def _draw_xy(ax, r: RunResult, color: str, label: str) -> None:
     ax.plot(r.ref[:, 0], r.ref[:, 1], ".", color="tab:green", ms=4)
     ax.plot(r.poses[:, 0], r.poses[:, 1], color=color, lw=1.0, label=label)
     ax.plot(r.poses[-1, 0], r.poses[-1, 1], "o", color=color, ms=4)
-    import numpy as np
 
     pts = np.vstack([r.ref[:, :2], r.poses[:, :2]])
     lo, hi = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3  # the run, not the whole world

@@ -19,6 +19,8 @@ from typing import NamedTuple
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.planning.astar import Planner, warm_up
+from botlab.planning.mapio import load_map
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset
 
@@ -123,9 +125,6 @@ def judge(grid, case: Case, poses: np.ndarray, robot_radius: float = TEST_ROBOT_
 
 def run_map(map_path, poses_path, params: PlannerParams, repeats: int = 1) -> list[CaseOutcome]:
     """Run every case of one map `repeats` times; judge the last plan of each case."""
-    from botlab.planning.astar import Planner, warm_up
-    from botlab.planning.mapio import load_map
-
     grid = load_map(map_path)
     cases = read_cases(poses_path)
     warm_up()  # JIT compile / cache load is not part of a plan's time

@@ -21,13 +21,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from botlab.channels import F24
+from botlab.control.node import ControllerNode
+from botlab.control.params import ControllerParams
+from botlab.control.path import to_message
+from botlab.experiments.routes import maze_tour, with_headings
+from botlab.geometry import angle_diff, compose, interpolate_poses, relative
+from botlab.msgs.mbot_lcm_msgs import pose2D_t
+from botlab.runtime.inprocess import InProcessRuntime
+from botlab.runtime.node import Node
+from botlab.sim.node import SimulatorNode
+from botlab.sim.world import load_world
+from botlab.slam.node import SlamNode
+from botlab.slam.params import SlamParams
+
 ROUTES = ("maze", "arena")
 
 
 def arena_loop() -> np.ndarray:
     """A loop in the arena's open middle (every waypoint >= 0.4 m from the walls), (n, 3) poses."""
-    from botlab.experiments.routes import with_headings
-
     xy = ((0.0, 0.0), (2.2, 0.0), (2.2, 2.0), (-0.5, 2.0), (-0.5, -0.6), (0.0, -1.6), (-1.0, -1.8), (-1.2, -0.7),
           (0.0, 0.0))
     return with_headings(xy, final_heading=0.0)
@@ -35,8 +47,6 @@ def arena_loop() -> np.ndarray:
 
 def route_for(world: str, laps: int) -> np.ndarray:
     """The route driven in `world`: the maze tour there and back (maze), a loop (arena), `laps` times."""
-    from botlab.experiments.routes import maze_tour, with_headings
-
     if world == "maze":
         xy = np.asarray(maze_tour())[:, :2]
         lap = np.concatenate([xy, xy[::-1][1:]])
@@ -107,18 +117,6 @@ def run_check(world_name: str = "maze", seed: int = 0, duration_s: float = 180.0
     odometry_scale / turn_scale != 1: SLAM gets the odometry with every increment's translation /
     rotation scaled (the reported odometry error is then that of the distorted copy).
     """
-    from botlab.channels import F24
-    from botlab.control.node import ControllerNode
-    from botlab.control.params import ControllerParams
-    from botlab.control.path import to_message
-    from botlab.geometry import angle_diff, compose, interpolate_poses, relative
-    from botlab.runtime.inprocess import InProcessRuntime
-    from botlab.runtime.node import Node
-    from botlab.sim.node import SimulatorNode
-    from botlab.sim.world import load_world
-    from botlab.slam.node import SlamNode
-    from botlab.slam.params import SlamParams
-
     class Recorder(Node):
         name = "simcheck-recorder"
 
@@ -157,7 +155,6 @@ def run_check(world_name: str = "maze", seed: int = 0, duration_s: float = 180.0
             out.utime, (out.x, out.y, out.theta) = m.utime, self.pose
             self.bus.publish(self.out, out)
 
-    from botlab.msgs.mbot_lcm_msgs import pose2D_t
 
     distort = odometry_scale != 1.0 or turn_scale != 1.0
     slam_profile = dataclasses.replace(F24, odometry="SIMCHECK_ODOMETRY") if distort else F24
@@ -226,8 +223,6 @@ def _parse_set(items) -> dict:
 
 def slam_params_from(overrides: dict):
     """SlamParams with NAME=VALUE overrides (types from the defaults)."""
-    from botlab.slam.params import SlamParams
-
     base = SlamParams()
     kw = {}
     for key, value in overrides.items():

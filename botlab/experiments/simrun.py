@@ -21,9 +21,11 @@ from botlab.control.node import ControllerNode
 from botlab.control.params import ControllerParams
 from botlab.control.path import to_message
 from botlab.errors import BotlabError
-from botlab.geometry import angle_diff
+from botlab.geometry import Pose2D, angle_diff
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
+from botlab.sim.node import SimulatorNode
+from botlab.sim.params import SimParams
 
 BACKENDS = ("kinematic", "direct", "bridge")
 
@@ -117,9 +119,6 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
 
         rt.add(UnicycleSimNode(rt.bus, start=start, profile=profile))
         return
-    from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
-    from botlab.geometry import Pose2D
 
     if world is None:
         from botlab.sim import load_world
