@@ -89,7 +89,7 @@ class PlanKind(JobKind):
         import numpy as np
 
         from botlab.config import from_dict
-        from botlab.planning import harness
+        from botlab.experiments import plan_cases as harness
         from botlab.planning.params import PlannerParams
 
         params = from_dict(PlannerParams, config.get("planner", {}), "[planner] ")

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.evaluation.trajectory import read_tracks
 from botlab.logs.reader import SYNC_WORD
 
 DEFAULT_MAX_TIME_GAP_S = 0.05
@@ -169,8 +170,6 @@ def _laser_pose(reading) -> tuple[float, float, float]:
 
 def read_estimate_log(path: str | os.PathLike, channel: str = "SLAM_POSE") -> Estimate:
     """Poses of one channel of an LCM log, by message utime."""
-    from botlab.evaluation.trajectory import read_tracks
-
     notes: list[str] = []
     tracks, _ = read_tracks(path, {channel}, notes=notes)
     track = tracks.get(channel)

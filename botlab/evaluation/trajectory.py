@@ -8,11 +8,13 @@ not the reader's.
 from __future__ import annotations
 
 import os
-from typing import NamedTuple
 from collections.abc import Iterable
+from typing import NamedTuple
 
 import numpy as np
 
+from botlab.evaluation.metrics import sorted_unique
+from botlab.geometry import interpolate_poses
 from botlab.logs import LogFormatError, read_events
 from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import lidar_t, pose2D_t
@@ -147,9 +149,6 @@ def at_scans(track: PoseTrack, scans: ScanTimes, name: str | None = None) -> Pos
     like a per-scan SLAM pose ("odometry the same way"). Scans outside the track's time
     span are left out.
     """
-    from botlab.evaluation.metrics import sorted_unique
-    from botlab.geometry import interpolate_poses
-
     t, p = sorted_unique(track.utimes, track.poses)
     if t.size == 0:
         return PoseTrack.from_lists(name or track.channel, [], [], np.empty((0, 3)))

@@ -12,9 +12,10 @@ from __future__ import annotations
 import mmap
 import os
 import struct
-from typing import NamedTuple
 from collections.abc import Iterator
+from typing import NamedTuple
 
+from botlab.errors import BotlabError
 from botlab.logs.errors import LogFormatError
 
 SYNC_WORD = 0xEDA1DA01
@@ -47,8 +48,6 @@ def read_events(path: str | os.PathLike) -> Iterator[LogEvent]:
     when the file is truncated or a header is corrupt; FileNotFoundError is turned
     into a BotlabError too, so that CLI users get a message, not a traceback.
     """
-    from botlab.errors import BotlabError
-
     try:
         buf, size = _open_buffer(path)
     except FileNotFoundError:

@@ -7,6 +7,9 @@ from pathlib import Path
 
 from botlab.maps.errors import MapFormatError
 from botlab.maps.grid import OccupancyGrid
+from botlab.maps.images import read_image_map, save_png
+from botlab.maps.mapfile import read_map, write_map
+from botlab.maps.ros_map import read_ros_map, write_ros_map
 
 READABLE = (".map", ".yaml", ".yml", ".pgm", ".png")
 WRITABLE = (".map", ".png", ".pgm", ".yaml", ".yml")
@@ -16,9 +19,6 @@ def load_grid(path: str | os.PathLike, meters_per_cell: float | None = None,
               origin: tuple[float, float] | None = None) -> OccupancyGrid:
     """Read any supported map file. An image with a ROS .yaml of the same name uses it for the
     geometry; a bare image takes meters_per_cell (default 0.05) and origin (default: centred)."""
-    from botlab.maps.images import read_image_map
-    from botlab.maps.ros_map import read_ros_map
-    from botlab.maps.mapfile import read_map
 
     path = Path(path)
     ext = path.suffix.lower()
@@ -37,10 +37,6 @@ def load_grid(path: str | os.PathLike, meters_per_cell: float | None = None,
 
 def save_grid(grid: OccupancyGrid, path: str | os.PathLike) -> list[Path]:
     """Write the grid in the format its extension names; returns the files written (.pgm writes its .yaml)."""
-    from botlab.maps.images import save_png
-    from botlab.maps.ros_map import write_ros_map
-    from botlab.maps.mapfile import write_map
-
     path = Path(path)
     ext = path.suffix.lower()
     if ext == ".map":

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from botlab.maps.errors import MapFormatError
 from botlab.maps.grid import OccupancyGrid
@@ -71,8 +72,6 @@ def write_ros_map(grid: OccupancyGrid, pgm_path: str | os.PathLike, yaml_path: s
 
 def read_ros_yaml(path: str) -> dict[str, Any]:
     """The map YAML's fields, checked: image, resolution, origin (x, y, yaw), negate, thresholds, mode."""
-    import yaml
-
     try:
         text = Path(path).read_text()
     except FileNotFoundError:

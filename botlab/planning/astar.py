@@ -14,12 +14,17 @@ path they replace, so way-points do not cluster; each pose heads along the path.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
 from botlab.planning import astar_kernels, bucket_kernels, cost_kernels, heap_kernels, line_kernels
+from botlab.planning import distance_kernels as dk
+from botlab.planning import grid_kernels as gk
 from botlab.planning.distances import DistanceGrid
+from botlab.planning.distances import DistanceGrid as _DG
 from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
@@ -65,7 +70,6 @@ class PlanResult:
         """path2D_t (or `msg_type`, e.g. the W20 robot_path_t); a failed plan sends its start pose only."""
         if msg_type is None:
             from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as msg_type
-        from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
 
         msg = msg_type()
         msg.utime = int(utime)
@@ -93,8 +97,6 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None)
     of a map: one bounded pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact
     transform then cost_grid() when the limit is too wide for it."""
-    from botlab.planning import distance_kernels as dk
-    from botlab.planning import grid_kernels as gk
 
     cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
     h, w = cells.shape
@@ -436,10 +438,6 @@ def cell_path_cost(cost_flat: np.ndarray, width: int, cells, diag_factor: float)
 
 def warm_up() -> float:
     """Compile (or load from the numba cache) the search kernels on a tiny map; returns the seconds it took."""
-    import time
-
-    from botlab.planning.distances import DistanceGrid as _DG
-
     t0 = time.perf_counter()
     d = np.full((8, 8), 1.0, np.float32)
     d[0, :] = 0.0

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from botlab.maps.grid import world_to_cell_index
+from botlab.planning import grid_kernels as gk
 
 
 def obstacle_distances(grid) -> np.ndarray:
@@ -23,8 +24,6 @@ def obstacle_distances(grid) -> np.ndarray:
     Only the bounding box of the known cells is transformed: every free cell and every
     occupied cell lies inside it, so the result is the same as over the whole grid.
     """
-    from botlab.planning import grid_kernels as gk
-
     cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
     out = np.zeros(cells.shape, np.float32)
     x0, y0, x1, y1 = gk.known_bbox(cells)

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from botlab.channels import F24, ChannelProfile
+from botlab.maps.grid import OccupancyGrid
+from botlab.planning import frontier_kernels as fk
 from botlab.planning.astar import Planner, PlanResult, with_headings
 from botlab.planning.frontiers import find_frontiers
 from botlab.planning.params import ExplorerParams
@@ -110,8 +112,6 @@ class ExplorerNode(Node):
         return subs
 
     def on_map(self, msg) -> None:
-        from botlab.maps.grid import OccupancyGrid
-
         try:
             grid = OccupancyGrid.from_message(msg)
         except ValueError as exc:
@@ -307,8 +307,6 @@ class ExplorerNode(Node):
 
     def _frontier_near(self, goal: Goal) -> bool:
         """Whether frontier cells remain within frontier_keep_radius of the goal (it is still worth going)."""
-        from botlab.planning import frontier_kernels as fk
-
         g = self.grid
         r = int(math.ceil(self.params.frontier_keep_radius / g.meters_per_cell))
         cx, cy = g.world_to_cell(goal.x, goal.y)

@@ -5,19 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.maps import grid_to_image, read_map
 
 
 def load_map(path):
     """An OccupancyGrid from a .map file (botlab.maps.read_map: a malformed file names the file and line)."""
-    from botlab.maps import read_map
-
     return read_map(path)
 
 
 def grid_image(grid) -> np.ndarray:
     """BGR uint8 image of the grid with y up (botlab.maps.grid_to_image)."""
-    from botlab.maps import grid_to_image
-
     return grid_to_image(grid)
 
 

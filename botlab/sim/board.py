@@ -16,12 +16,13 @@ botlab.sim.pty_board puts it behind a pseudo-terminal.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import serial
 
+from botlab.errors import BotlabError
 from botlab.geometry import Pose2D
 from botlab.msgs.mbot_lcm_msgs import mbot_encoders_t
 from botlab.sim.imu import ImuModel, ImuParams
@@ -253,8 +254,6 @@ class VirtualBoard:
 
 
 def _check_board_params(p: BoardParams) -> None:
-    from botlab.errors import BotlabError
-
     if not (p.encoder_hz > 0 and p.imu_hz > 0):
         raise BotlabError(f"board rates must be positive: encoder_hz={p.encoder_hz}, imu_hz={p.imu_hz}")
     for name in ("motor_polarity", "encoder_polarity"):

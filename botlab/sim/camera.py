@@ -15,13 +15,14 @@ blurred, and given Gaussian noise.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
-from collections.abc import Sequence
 
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.sim import raycast_kernels
 from botlab.vision.camera_model import CameraModel, report_camera
 from botlab.vision.tag36h11 import BLACK_CELLS, TOTAL_CELLS, check_id, tag_image
 from botlab.vision.transforms import invert, make_transform, rot_z, upright_pose
@@ -142,7 +143,6 @@ class SimCamera:
         """Whether a wall stands between the camera and any corner of the tag (walls are floor-to-top)."""
         if segments is None or not len(segments):
             return False
-        from botlab.sim import raycast_kernels
 
         pts = tag.corners_world()
         cam = T_wc[:3, 3]

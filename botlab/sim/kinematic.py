@@ -11,6 +11,7 @@ import math
 
 from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
+from botlab.msgs.mbot_lcm_msgs import pose2D_t
 from botlab.runtime.node import Bus, Node
 
 
@@ -52,7 +53,6 @@ class UnicycleSimNode(Node):
             self.x, self.y, self.theta = integrate_unicycle(self.x, self.y, self.theta, self.v, self.w,
                                                             (utime - self._last) * 1e-6)
         self._last = utime
-        from botlab.msgs.mbot_lcm_msgs import pose2D_t
 
         msg = pose2D_t()
         msg.utime, msg.x, msg.y, msg.theta = int(utime), self.x, self.y, self.theta

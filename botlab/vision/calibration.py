@@ -16,6 +16,7 @@ import numpy as np
 from botlab.errors import BotlabError
 from botlab.vision.boards import BoardSpec
 from botlab.vision.camera_model import CameraModel
+from botlab.vision.detector import as_gray
 
 
 class CalibrationRefused(BotlabError):
@@ -55,8 +56,6 @@ class Calibration(NamedTuple):
 
 def find_views(board: BoardSpec, images: list[tuple[str, np.ndarray]]) -> tuple[list[View], tuple[int, int]]:
     """The views in which the board is found, and the common image size (BotlabError if sizes differ)."""
-    from botlab.vision.detector import as_gray
-
     views, size = [], None
     for name, image in images:
         gray = as_gray(image)

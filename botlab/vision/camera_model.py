@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from botlab.errors import BotlabError
 
@@ -123,8 +124,6 @@ def camera_info_dict(model: CameraModel) -> dict[str, Any]:
 
 def save_camera_info(model: CameraModel, path: str | Path, extra: dict[str, Any] | None = None) -> Path:
     """Write the camera_info YAML (plus `extra` keys, e.g. the calibration's reprojection error)."""
-    import yaml
-
     path = Path(path)
     data = camera_info_dict(model)
     if extra:
@@ -173,8 +172,6 @@ def parse_camera_info(data: Any, where: str = "camera_info") -> CameraModel:
 
 def load_camera_info(path: str | Path) -> CameraModel:
     """Read a ROS camera_info YAML file; CameraInfoError (exit 2) on anything malformed."""
-    import yaml
-
     path = Path(path)
     try:
         text = path.read_text()

@@ -22,12 +22,15 @@ point order of cv2.SOLVEPNP_IPPE_SQUARE).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from botlab.errors import BotlabError
+from botlab.vision.candidate_filter import looks_like_tag
+from botlab.vision.corner_refine import refine_quads
 
 # pupil-apriltags returns the tag's corners as (x+, y+), (x-, y+), (x-, y-), (x+, y-) of the
 # printed tag (y up): this reorders them to TL, TR, BR, BL.
@@ -89,8 +92,6 @@ def apriltag_decoder(**settings):
     Destroying one can crash the process (it frees the tag family before the detector:
     pupil-labs/apriltags issues #34 and #46), so every decoder lives as long as the process.
     """
-    import threading
-
     key = (threading.get_ident(), tuple(sorted(settings.items())))
     decoder = _DECODERS.get(key)
     if decoder is None:
@@ -141,7 +142,6 @@ class TagDetector:
                 continue
             corners = np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)]
             found.append(Detection(int(r.tag_id), corners, int(r.hamming), float(r.decision_margin)))
-        from botlab.vision.corner_refine import refine_quads
 
         if self.params.refine_corners and found:
             refined = refine_quads(src, np.array([d.corners for d in found]))
@@ -166,7 +166,6 @@ class TagDetector:
         """Small candidates no tag explains, that look like a tag: decoded again, sharper, on their crop."""
         import cv2
 
-        from botlab.vision.candidate_filter import looks_like_tag
 
         p = self.params
         taken = [(d.corners.mean(axis=0), _side(d.corners)) for d in found]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from botlab.errors import BotlabError
 from botlab.robot import MBOT
@@ -58,8 +59,6 @@ def extrinsics_path(camera_info: str | Path) -> Path:
 
 def save_mount(mount: CameraMount, path: str | Path, extra: dict | None = None) -> Path:
     """Write the mount as YAML: the position/tilt and the 3x4 [R|t] robot-from-camera matrix."""
-    import yaml
-
     path = Path(path)
     T = mount.robot_from_camera()
     data = {"frame": "robot_from_camera",
@@ -76,8 +75,6 @@ def save_mount(mount: CameraMount, path: str | Path, extra: dict | None = None) 
 
 def load_mount(path: str | Path) -> CameraMount:
     """A mount written by save_mount; BotlabError (exit 2) when the file is malformed."""
-    import yaml
-
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())

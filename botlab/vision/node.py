@@ -22,6 +22,7 @@ from botlab.runtime.node import Bus, Node
 from botlab.vision.calibration import CalibrationParams
 from botlab.vision.camera_model import CameraModel, report_camera
 from botlab.vision.detector import DetectorParams, TagDetector
+from botlab.vision.jpeg import jpeg_frame_msg
 from botlab.vision.messages import apriltag_array_msg
 from botlab.vision.mount import CameraMount
 from botlab.vision.pose import check_tag_size, estimate_pose, world_from_tag
@@ -143,7 +144,6 @@ class VisionNode(Node):
         p = self.params
         if p.jpeg_hz <= 0 or (self._next_jpeg is not None and utime < self._next_jpeg):
             return
-        from botlab.vision.jpeg import jpeg_frame_msg
 
         period = int(1e6 / p.jpeg_hz)
         self._next_jpeg = utime + period if self._next_jpeg is None or utime - self._next_jpeg > period \

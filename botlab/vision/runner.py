@@ -10,11 +10,11 @@ import time
 from collections.abc import Callable
 
 import lcm
+import numpy as np
 
 from botlab.msgs import registry
 from botlab.runtime.process import LcmBus, lcm_url
 from botlab.vision.node import VisionNode
-
 
 STOP = object()  # what next_frame returns when the source has ended (a video file)
 
@@ -30,8 +30,6 @@ class FrameStats:
         self.latencies_ms.append(ms)
 
     def summary(self) -> str:
-        import numpy as np
-
         n = len(self.latencies_ms)
         wall = time.monotonic() - self.started
         if not n:

@@ -11,6 +11,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from botlab.errors import BotlabError
+
 NUM_TAGS = 587
 DATA_BITS = 6          # the 6x6 code inside the black border
 BLACK_CELLS = 8        # black border + code: the edge the size is measured on
@@ -25,8 +27,6 @@ def dictionary():
 
 
 def check_id(tag_id: int) -> int:
-    from botlab.errors import BotlabError
-
     if not (0 <= int(tag_id) < NUM_TAGS):
         raise BotlabError(f"tag36h11 id {tag_id} out of range 0..{NUM_TAGS - 1}")
     return int(tag_id)

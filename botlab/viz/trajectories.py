@@ -8,11 +8,12 @@ end cross, and a legend. Poses outside the map are clipped by the drawing, not d
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from botlab.errors import BotlabError
 from botlab.maps import OccupancyGrid, grid_to_image
 
 # BGR colours, distinguishable on grey maps
@@ -121,7 +122,6 @@ def save_trajectories_png(grid: OccupancyGrid, path: str | os.PathLike, trajecto
     """Draw (draw_trajectories) and write a PNG; returns the image. BotlabError when it cannot be written."""
     import cv2
 
-    from botlab.errors import BotlabError
 
     image = draw_trajectories(grid, trajectories, title, crop)
     try:
