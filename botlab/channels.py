@@ -22,6 +22,7 @@ class ChannelProfile:
     timesync: str = "MBOT_TIMESYNC"
     slam_pose: str = "SLAM_POSE"
     slam_map: str = "SLAM_MAP"
+    slam_map_delta: str = "SLAM_MAP_DELTA"  # botlab: the changed part of SLAM_MAP between snapshots
     slam_particles: str = "SLAM_PARTICLES"
     slam_status: str = "SLAM_STATUS"
     controller_path: str = "CONTROLLER_PATH"

@@ -30,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
     parser.add_argument("--pose-channel", metavar="CHANNEL",
                         help="poses for --mode mapping (default TRUE_POSE; SLAM_POSE means the log's own SLAM)")
+    parser.add_argument("--backend", choices=["pf", "graph"],
+                        help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
     parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
@@ -53,10 +55,11 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import slam_settings
+    from botlab.cli.slam_settings import backend_settings, map_configured, slam_settings
     from botlab.slam.replay import replay, report_rms
 
     params, node_params, mode, grid = slam_settings(args, offline=True)
+    sensor, graph_params = backend_settings(args)
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))
     result = replay(
@@ -64,20 +67,22 @@ def run(args: argparse.Namespace) -> int:
         map_path=args.map or "", pose_channel=args.pose_channel,
         profile=get_profile(args.profile) if args.profile else None, seed=args.seed,
         progress=not args.quiet, write_png=not args.no_png, overwrite=args.force,
+        sensor=sensor, graph_params=graph_params, size_map_from_data=not map_configured(args),
     )
     c = result.counters
     direction = {True: "clockwise (W20/2017: ray angle = theta - thetas[i])",
                  False: "counter-clockwise (F24)", None: "unknown (no scan)"}[result.lidar_clockwise]
     print(f"input: {result.input_log} ({result.events_in} events, {result.log_seconds:.1f} s of log); "
           f"conventions {result.profile.name}, lidar {direction}")
-    print(f"mode: {result.mode.name.lower()}, {params.num_particles} particles; scans: {c['scans_received']} received, "
+    what = "pose graph" if node_params.backend == "graph" else f"{params.num_particles} particles"
+    print(f"mode: {result.mode.name.lower()}, {what}; scans: {c['scans_received']} received, "
           f"{c['scans_processed']} processed, {c['scans_malformed']} malformed, {c['scans_out_of_order']} out of order, "
           f"{c['core_scans_skipped_few_rays']} with too few rays, {c['scans_forced_without_cover']} without odometry cover")
     print(f"odometry: {c['odometry_received']} received, {c['odometry_duplicates']} duplicates, "
           f"{c['odometry_out_of_order']} out of order, {c['odometry_invalid']} invalid, "
           f"{c['odometry_jumps']} jumps re-based ({c['odometry_resets_received']} resets announced)")
     print(f"published: {c['poses_published']} per-scan poses, {c['odometry_poses_published']} odometry-rate poses, "
-          f"{c['maps_published']} maps, {c['particles_published']} particle sets, {c['status_published']} status")
+          f"{c['maps_published']} maps + {c['map_deltas_published']} deltas, {c['particles_published']} particle sets, {c['status_published']} status")
     print(f"trajectory: {result.trajectory_summary()}")
     print(f"speed: {result.log_seconds:.1f} s of log in {result.wall_seconds:.2f} s = {result.speed:.1f}x real time "
           f"(JIT warm-up {result.warm_up_seconds:.2f} s excluded)")
@@ -86,8 +91,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote: {result.output_log}")
     if result.map_path:
         print(f"wrote: {result.map_path}")
+    if result.poses_path:
+        print(f"wrote: {result.poses_path}")
     if result.png_path:
         print(f"wrote: {result.png_path}")
+    if node_params.backend == "graph":
+        g = {k[len("core_"):]: v for k, v in c.items() if k.startswith("core_")}
+        print(f"graph: {g.get('nodes', 0)} nodes, {g.get('loop_closures', 0)} loop closures "
+              f"({g.get('loop_tries', 0)} tried), {g.get('front_failed', 0)} scans matched by odometry alone, "
+              f"{g.get('map_rerenders', 0)} map re-renders")
     compare = args.compare_map
     if compare is None:
         sibling = Path(args.log).with_suffix(".map")

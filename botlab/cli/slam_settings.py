@@ -28,7 +28,9 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
         params = slam_params.offline(params, set(table))  # unless the config set parallel_min_work itself
     node_table = config.get("slam_node", {})
     node_params = override(from_dict(SlamNodeParams, node_table if isinstance(node_table, dict) else {}, "[slam_node] "),
-                           lidar_direction=args.lidar_direction)
+                           lidar_direction=args.lidar_direction, backend=getattr(args, "backend", None))
+    if node_params.backend not in ("pf", "graph"):
+        raise BotlabError(f"[slam_node] backend must be pf or graph, not {node_params.backend!r}")
     if args.global_localization:
         node_params = dataclasses.replace(node_params, global_localization=True)
     try:
@@ -44,3 +46,24 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
     elif mode == SlamMode.LOCALIZATION_ONLY:
         raise BotlabError("--mode localization needs --map FILE.map")
     return params, node_params, mode, grid
+
+
+def backend_settings(args: argparse.Namespace):
+    """(LidarSensor or None, GraphParams) from --config's [sensor] and [slam_graph] tables; None when no
+    [sensor] table (replay then reads a converted log's LOG.sensor.toml, else the MBot's)."""
+    from botlab.sensors import sensor_from_table
+    from botlab.slam.graph.params import GraphParams
+
+    config = load_toml(args.config) if args.config else {}
+    sensor = sensor_from_table(config["sensor"]) if isinstance(config.get("sensor"), dict) else None
+    table = config.get("slam_graph", {})
+    graph = from_dict(GraphParams, table if isinstance(table, dict) else {}, "[slam_graph] ")
+    graph.validate()
+    return sensor, graph
+
+
+def map_configured(args: argparse.Namespace) -> bool:
+    """True when --config's [slam] table sets the map's size or origin (then replay does not size it from the data)."""
+    config = load_toml(args.config) if args.config else {}
+    table = config.get("slam", {})
+    return isinstance(table, dict) and any(k.startswith("map_") for k in table)

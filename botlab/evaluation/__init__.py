@@ -2,6 +2,7 @@
 
 from botlab.evaluation.clocks import ClockChoice, estimate_offset, place_on_scans
 from botlab.evaluation.maps import MapComparison, compare_maps
+from botlab.evaluation.relations import RelationsResult, read_estimate, read_relations, relations_error
 from botlab.evaluation.metrics import PoseErrors, align_first_pose, pose_errors
 from botlab.evaluation.rms import RmsReport, evaluate_log, evaluate_tracks
 from botlab.evaluation.trajectory import PoseTrack, ScanTimes, at_scans, read_tracks
@@ -11,6 +12,7 @@ __all__ = [
     "MapComparison",
     "PoseErrors",
     "PoseTrack",
+    "RelationsResult",
     "RmsReport",
     "ScanTimes",
     "align_first_pose",
@@ -21,5 +23,8 @@ __all__ = [
     "evaluate_tracks",
     "place_on_scans",
     "pose_errors",
+    "read_estimate",
+    "read_relations",
     "read_tracks",
+    "relations_error",
 ]

@@ -18,6 +18,7 @@ import numpy as np
 
 from botlab.geometry import compose, relative
 from botlab.maps import OccupancyGrid
+from botlab.sensors import LidarSensor
 from botlab.slam.action_model import ActionModel
 from botlab.slam.mapping import Mapper
 from botlab.slam.odometry_buffer import PoseBuffer
@@ -36,9 +37,14 @@ _STAT_KEYS = (
 
 class SlamCore:
     def __init__(self, params: SlamParams | None = None, mode: SlamMode = SlamMode.FULL_SLAM,
-                 map_grid: OccupancyGrid | None = None, initial_pose=(0.0, 0.0, 0.0), seed: int = 0):
+                 map_grid: OccupancyGrid | None = None, initial_pose=(0.0, 0.0, 0.0), seed: int = 0,
+                 sensor: LidarSensor | None = None):
         self.params = params if params is not None else SlamParams()
         self.params.validate()
+        self.sensor = sensor if sensor is not None else LidarSensor()
+        self.sensor.validate()
+        # rays at or beyond this are not used: the configured cap, else the scanner's SLAM range
+        self.max_range = self.params.max_laser_distance or self.sensor.ray_cap
         self.rng = np.random.default_rng(seed)
         self.field = LikelihoodField(self.params)
         self.mapper = Mapper(self.params)
@@ -155,7 +161,12 @@ class SlamCore:
             rx = c * dx + s * dy
             ry = -s * dx + c * dy
             rt = rays[:, 2] - ref[2]
-        a = rt + scan.angles
+        mx, my, myaw = self.sensor.mount
+        if mx or my:
+            # the lidar sits at (mx, my) on the robot: each ray starts there, at the robot's pose at its time
+            c, s = np.cos(rt), np.sin(rt)
+            rx, ry = rx + c * mx - s * my, ry + s * mx + c * my
+        a = rt + myaw + scan.angles
         ex = rx + scan.ranges * np.cos(a)
         ey = ry + scan.ranges * np.sin(a)
         return rx, ry, ex, ey
@@ -170,7 +181,7 @@ class SlamCore:
             # clear up to max_laser_distance along rays that reached it, without a hit
             far = ~hit
             if far.any():
-                scale = p.max_laser_distance / np.maximum(np.hypot(ex[far] - rx[far], ey[far] - ry[far]), 1e-9)
+                scale = self.max_range / np.maximum(np.hypot(ex[far] - rx[far], ey[far] - ry[far]), 1e-9)
                 ex = ex.copy(); ey = ey.copy()
                 ex[far] = rx[far] + (ex[far] - rx[far]) * scale
                 ey[far] = ry[far] + (ey[far] - ry[far]) * scale
@@ -255,7 +266,7 @@ class SlamCore:
         t0 = time.perf_counter()
         odom_ref = odometry.pose_at(scan.utime) if have_odom else None
         rx, ry, ex, ey = self._scan_geometry(scan, times, odometry if have_odom else None, odom_ref)
-        hit = scan.ranges < self.params.max_laser_distance
+        hit = scan.ranges < self.max_range
         self.timings["prep"] += time.perf_counter() - t0
         mode = self.mode
 

@@ -31,7 +31,10 @@ from botlab.geometry import compose, inverse, relative
 from botlab.maps import OccupancyGrid
 from botlab.msgs.mbot_lcm_msgs import particles_t, pose2D_t, slam_status_t
 from botlab.runtime.node import Bus, Handler, Node
+from botlab.sensors import LidarSensor
 from botlab.slam.core import SlamCore
+from botlab.slam.graph.params import GraphParams
+from botlab.slam.map_output import MapPublisher
 from botlab.slam.odometry_buffer import PoseBuffer
 from botlab.slam.params import SlamMode, SlamParams
 from botlab.slam.scan import Scan, ScanError
@@ -61,7 +64,13 @@ class SlamNodeParams:
     """How the node talks to the bus (TOML section [slam_node]); the algorithm's are SlamParams."""
 
     map_period_us: int = 1_000_000
-    """SLAM_MAP (and SLAM_STATUS) at most this often, in message time."""
+    """SLAM_MAP (and SLAM_STATUS) at most this often, in message time; SLAM_MAP_DELTA between snapshots."""
+    map_bytes_per_second: float = 50_000.0
+    """Full SLAM_MAP snapshots stay under this many bytes per second of message time (a 10 m MBot map,
+    40 kB, still goes every second; an 80 m one every 51 s), deltas in between: a 45-minute dataset's
+    output log stays small (botlab.slam.map_output)."""
+    backend: str = "pf"
+    """pf: the particle filter (SlamCore); graph: the pose graph (botlab.slam.graph), full SLAM only."""
     particles_published: int = 200
     """Size of the SLAM_PARTICLES subsample (every k-th particle); 0 publishes none."""
     publish_odometry_poses: bool = True
@@ -159,12 +168,15 @@ def _pose_msg(utime: int, pose) -> pose2D_t:
 
 MAX_SCAN_POSES_KEPT = 1_000_000
 
+ODOMETRY_GAPS_KEPT = 25
+"""The jump check takes the median of this many recent gaps between odometry samples as the usual one."""
+
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid", "odometry_jumps",
     "odometry_resets_received",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
-    "poses_published", "odometry_poses_published", "maps_published", "particles_published", "status_published",
+    "poses_published", "odometry_poses_published", "maps_published", "map_deltas_published", "particles_published", "status_published",
 )
 
 
@@ -182,6 +194,8 @@ class SlamNode(Node):
         map_grid: OccupancyGrid | None = None,
         *,
         node_params: SlamNodeParams | None = None,
+        sensor: LidarSensor | None = None,
+        graph_params: GraphParams | None = None,
         reference_channel: str | None = None,
         map_path: str = "",
         initial_pose=(0.0, 0.0, 0.0),
@@ -200,7 +214,16 @@ class SlamNode(Node):
         outputs = {profile.slam_pose, profile.slam_map, profile.slam_particles, profile.slam_status}
         if self.reference_channel in outputs:
             raise BotlabError(f"the reference pose channel cannot be {self.reference_channel}: this node publishes it")
-        self.core = SlamCore(self.params, mode, map_grid, initial_pose, seed)
+        self.sensor = sensor if sensor is not None else LidarSensor()
+        if self.node_params.backend == "graph":
+            from botlab.slam.graph.core import GraphCore
+
+            self.core = GraphCore(self.params, graph_params, self.sensor, mode)
+        elif self.node_params.backend == "pf":
+            self.core = SlamCore(self.params, mode, map_grid, initial_pose, seed, sensor=self.sensor)
+        else:
+            raise BotlabError(f"backend must be pf or graph, not {self.node_params.backend!r}")
+        self._maps = MapPublisher(self.node_params.map_period_us, self.node_params.map_bytes_per_second)
         if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
             self.core.global_localization()
         self.map_path = map_path
@@ -208,6 +231,7 @@ class SlamNode(Node):
         self._odometry_offset = None  # pose composed onto raw odometry since the last jump (None: identity)
         self._last_raw_odometry: tuple[int, tuple] | None = None
         self._pending_odometry_reset: tuple[int, tuple] | None = None  # (utime seen, reset pose)
+        self._odometry_gaps: deque[int] = deque(maxlen=ODOMETRY_GAPS_KEPT)
         self.reference = PoseBuffer()
         self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
         self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
@@ -297,6 +321,8 @@ class SlamNode(Node):
             self._odometry_offset = compose(held, inverse(raw))
             self.stats["odometry_jumps"] += 1
             _log.warning("odometry jumped at utime %d (reset or board restart): re-based onto the last pose", utime)
+        if self._last_raw_odometry is not None:
+            self._odometry_gaps.append(utime - self._last_raw_odometry[0])
         self._last_raw_odometry = (utime, raw)
         if self._odometry_offset is not None:
             x, y, theta = (float(v) for v in compose(self._odometry_offset, raw))
@@ -336,9 +362,16 @@ class SlamNode(Node):
                 if to_reset < step or (to_reset <= step and turn_to_reset < turn):
                     self._pending_odometry_reset = None
                     return step > 0.0 or turn > 0.0
-        dt = max(0, utime - t0) / 1e6
+        # the time between samples, but never less than the usual one: a sample with a bad (too close)
+        # timestamp is not a jump (the Intel dataset has a few); a reset moves farther than any gap allows
+        dt = max(max(0, utime - t0) / 1e6, self._typical_odometry_gap_s())
         p = self.node_params
         return step > p.odometry_jump_speed * dt + 0.1 or turn > p.odometry_jump_turn_rate * dt + 0.3
+
+    def _typical_odometry_gap_s(self) -> float:
+        """The median time between the last raw odometry samples (s), 0 before there are a few."""
+        gaps = self._odometry_gaps
+        return float(np.median(gaps)) / 1e6 if len(gaps) >= 3 else 0.0
 
     def on_reference(self, msg: Any) -> None:
         self.stats["reference_received"] += 1
@@ -432,12 +465,19 @@ class SlamNode(Node):
         self.stats["poses_published"] += 1
         self._publish_particles(scan.utime)
         if self._last_map_utime is None or scan.utime - self._last_map_utime >= self.node_params.map_period_us:
-            self._last_map_utime = scan.utime
-            self.bus.publish(self.profile.slam_map, GridMessage(core.grid, scan.utime))
-            self.stats["maps_published"] += 1
-            self._status_due = True
+            self._publish_map(scan.utime, force_snapshot=self._last_map_utime is None)
         if self._status_due:
             self._publish_status(scan.utime)
+
+    def _publish_map(self, utime: int, force_snapshot: bool = False) -> None:
+        self._last_map_utime = utime
+        out = self._maps.publish(utime, self.core.grid, force_snapshot)
+        if out is not None:
+            kind, grid = out
+            channel = self.profile.slam_map if kind == "snapshot" else self.profile.slam_map_delta
+            self.bus.publish(channel, GridMessage(grid, utime))
+            self.stats["maps_published" if kind == "snapshot" else "map_deltas_published"] += 1
+        self._status_due = True
 
     def _publish_odometry_pose(self, utime: int, odom) -> None:
         if not self.node_params.publish_odometry_poses or self._correction is None:
@@ -467,5 +507,22 @@ class SlamNode(Node):
         self.stats["status_published"] += 1
         self._status_due = False
 
-    def shutdown(self) -> None:
+    def finish(self) -> None:
+        """End of the input (a replay's last event, shutdown): process what waits, let the back end finish
+        (the graph optimises to convergence and re-renders), and publish the final map as a snapshot."""
         self.flush()
+        finish = getattr(self.core, "finish", None)
+        if finish is not None and self.stats["scans_processed"]:
+            finish()
+        if self._correction is not None:
+            self._publish_map(self._correction[0], force_snapshot=True)
+
+    def final_trajectory(self) -> np.ndarray:
+        """(n, 4) utime, x, y, theta per processed scan: the graph's optimised poses, the filter's per-scan ones."""
+        trajectory = getattr(self.core, "trajectory", None)
+        if trajectory is not None:
+            return trajectory()
+        return np.asarray(self.scan_poses, dtype=np.float64).reshape(-1, 4)
+
+    def shutdown(self) -> None:
+        self.finish()

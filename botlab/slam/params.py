@@ -103,8 +103,9 @@ class SlamParams:
     """Log-odds added to a ray's end cell."""
     miss_odds: int = 1
     """Log-odds removed from each cell a ray passes through."""
-    max_laser_distance: float = 5.0
-    """Rays at or beyond this are not used for mapping or scoring (the original skips them too)."""
+    max_laser_distance: float = 0.0
+    """Rays at or beyond this (m) are not used for mapping or scoring (the original skips them too);
+    0 = the scanner's SLAM range from [sensor] (botlab.sensors: the MBot's 5 m, the original's cap)."""
     mark_free_on_max_range: bool = False
     """If True, rays beyond max_laser_distance clear cells up to it (no hit); the original skips them."""
     min_ray_range: float = 0.1
@@ -137,6 +138,8 @@ class SlamParams:
             problems.append(f"estimate_top_fraction must be in (0, 1] (got {self.estimate_top_fraction})")
         if self.meters_per_cell <= 0 or self.map_width_m <= 0 or self.map_height_m <= 0:
             problems.append("map_width_m, map_height_m and meters_per_cell must be positive")
+        if self.max_laser_distance < 0:
+            problems.append("max_laser_distance must be >= 0 (0: from the [sensor] description)")
         if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
             problems.append("sensor_sigma and sensor_max_distance must be positive")
         if self.k1 < 0 or self.k2 < 0 or self.min_translation < 0 or self.min_rotation < 0:

@@ -27,6 +27,8 @@ from botlab.logs import LogFormatError, LogWriter, read_events
 from botlab.maps import OccupancyGrid
 from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import lidar_t
+from botlab.sensors import LidarSensor, read_sidecar, sidecar_path
+from botlab.slam.graph.params import GraphParams
 from botlab.slam.node import SlamNode, SlamNodeParams, parse_mode
 from botlab.slam.params import SlamMode, SlamParams
 
@@ -182,6 +184,7 @@ class ReplayResult:
     grid: OccupancyGrid | None = None
     scan_poses: np.ndarray | None = None
     reference_offset_us: int = 0  # shift applied to the mapping pose channel's utimes
+    poses_path: Path | None = None  # the per-scan trajectory as text (t x y theta)
 
     def trajectory_summary(self) -> str:
         """Path length and largest distance from the first per-scan pose (drift, for a robot standing still)."""
@@ -225,8 +228,10 @@ def _reference_offset(survey: LogSurvey, reference: str, lidar: str) -> tuple[in
     )
 
 
-def warm_up(params: SlamParams | None) -> float:
+def warm_up(params: SlamParams | None, backend: str = "pf") -> float:
     """Run every SLAM kernel once on a tiny synthetic problem (JIT load or compile); returns the seconds."""
+    if backend == "graph":
+        return _warm_up_graph()
     import dataclasses
 
     from botlab.slam.core import SlamCore
@@ -251,6 +256,23 @@ def warm_up(params: SlamParams | None) -> float:
     return time.perf_counter() - start
 
 
+def _warm_up_graph() -> float:
+    from botlab.slam.graph.core import GraphCore
+    from botlab.slam.odometry_buffer import PoseBuffer
+    from botlab.slam.scan import Scan
+
+    start = time.perf_counter()
+    core = GraphCore()
+    odometry = PoseBuffer()
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    ranges = 2.0 + 0.5 * np.cos(3 * angles)
+    for k in range(3):
+        odometry.append(k * 200_000, 0.05 * k, 0.0, 0.02 * k)
+        core.update(Scan.from_arrays(k * 200_000, ranges, angles), odometry)
+    core.finish()
+    return time.perf_counter() - start
+
+
 def replay(
     log_path: str | os.PathLike,
     output: str | os.PathLike | None = None,
@@ -268,6 +290,9 @@ def replay(
     write_png: bool = True,
     overwrite: bool = False,
     say: Callable[[str], None] | None = None,
+    sensor: LidarSensor | None = None,
+    graph_params: GraphParams | None = None,
+    size_map_from_data: bool = True,
 ) -> ReplayResult:
     """Replay `log_path` through a SlamNode; see the module docstring for what is written."""
     say = say or (lambda s: print(s, file=sys.stderr))
@@ -301,7 +326,8 @@ def replay(
     if profile.lidar not in survey.channels:
         notes.append(f"the log has no {profile.lidar}: nothing to do but copy events")
 
-    slam_outputs = (profile.slam_pose, profile.slam_map, profile.slam_particles, profile.slam_status)
+    slam_outputs = (profile.slam_pose, profile.slam_map, profile.slam_map_delta, profile.slam_particles,
+                    profile.slam_status)
     rename = reference_names(slam_outputs, set(survey.channels))
     if any(not v.endswith(REFERENCE_SUFFIX) for v in rename.values()):
         say("the log already holds *_REFERENCE channels (a replay output?): its SLAM channels are kept as "
@@ -318,12 +344,25 @@ def replay(
                 say(f"mapping poses: {why}")
             node_params = SlamNodeParams(**{**node_params.__dict__, "reference_offset_us": offset})
 
+    if sensor is None:
+        sensor = read_sidecar(src)
+        if sensor is not None:
+            say(f"sensor: {sidecar_path(src).name} (lidar at x {sensor.x:+.3f} m, y {sensor.y:+.3f} m, yaw "
+                f"{sensor.yaw:+.3f} rad; {sensor.beams} beams, SLAM rays up to {sensor.ray_cap:g} m)")
+    sensor = sensor if sensor is not None else LidarSensor()
+    params = params if params is not None else SlamParams()
+    if (size_map_from_data and map_grid is None and node_params.backend == "pf"
+            and profile.odometry in survey.channels):
+        params, why = size_map(src, profile.odometry, params, sensor)
+        if why:
+            say(f"map: {why}")
     tmp_log = out_log.with_name(out_log.name + ".part")
     writer = LogWriter(tmp_log)
     bus = _StampingBus(writer)
     try:
         node = SlamNode(bus, params, profile, mode, map_grid, node_params=node_params,
-                        reference_channel=reference_channel, map_path=map_path, seed=seed)
+                        reference_channel=reference_channel, map_path=map_path, seed=seed,
+                        sensor=sensor, graph_params=graph_params)
     except BaseException:
         writer.close()
         tmp_log.unlink(missing_ok=True)
@@ -333,7 +372,7 @@ def replay(
         # no mapping mode now nor later (no MBOT_SYSTEM_RESET in the log): do not decode 100 Hz ground truth
         handlers.pop(node.reference_channel, None)
     decode = registry.decode
-    warm_up_s = warm_up(node.params)
+    warm_up_s = warm_up(node.params, node_params.backend)
     bar = Progress(survey.duration_s, enabled=progress)
     t0 = survey.first_timestamp
     events_in = 0
@@ -364,7 +403,7 @@ def replay(
         except LogFormatError as exc:
             notes.append(f"the input log is broken: {exc}; replayed the {exc.events_read} good events before it")
         bus.timestamp = timestamp
-        node.flush()
+        node.finish()
         wall = time.perf_counter() - start
         bar.close((timestamp - t0) / 1e6)
         writer.close()
@@ -384,13 +423,58 @@ def replay(
         png_path=None, profile=profile, mode=mode, lidar_clockwise=node.lidar_clockwise,
         events_in=events_in, events_out=writer.events_written, log_seconds=(timestamp - t0) / 1e6,
         wall_seconds=wall, warm_up_seconds=warm_up_s, counters=node.counters(), notes=notes,
-        grid=grid, scan_poses=np.asarray(node.scan_poses, dtype=np.float64).reshape(-1, 4),
+        grid=grid, scan_poses=node.final_trajectory(),
         reference_offset_us=int(node.node_params.reference_offset_us),
     )
+    result.poses_path = write_poses(result.scan_poses, out_log.with_suffix(POSES_SUFFIX))
     if write_png:
         draw_replay_png(result, out_png)
         result.png_path = out_png
     return result
+
+
+POSES_SUFFIX = ".poses"
+
+
+def write_poses(scan_poses: np.ndarray, path: Path) -> Path:
+    """The per-scan trajectory as `t x y theta` lines (t in s): what `botlab eval relations` and most
+    SLAM evaluation tools read. For the graph back end these are the optimised poses."""
+    with open(path, "w") as fh:
+        fh.write("# botlab per-scan trajectory: utime_s x y theta\n")
+        for ut, x, y, th in scan_poses:
+            fh.write(f"{ut / 1e6:.6f} {x:.6f} {y:.6f} {th:.6f}\n")
+    return path
+
+
+MAP_SIZE_MARGIN_M = 2.0
+"""A map sized from the data reaches this far beyond the odometry's extent plus the ray cap."""
+
+
+def size_map(path: Path, odometry_channel: str, params: SlamParams, sensor: LidarSensor) -> tuple[SlamParams, str]:
+    """params with a map that holds the whole run: the odometry's extent plus the ray cap, joined to the
+    configured map (so a small run keeps it). Odometry drifts, so a margin is added too."""
+    import dataclasses
+
+    from botlab.evaluation import read_tracks
+
+    tracks, _ = read_tracks(path, {odometry_channel}, notes=[])
+    track = tracks.get(odometry_channel)
+    if track is None or track.size == 0:
+        return params, ""
+    cap = params.max_laser_distance or sensor.ray_cap
+    reach = cap + MAP_SIZE_MARGIN_M
+    x0 = min(params.map_origin_x, float(track.poses[:, 0].min()) - reach)
+    y0 = min(params.map_origin_y, float(track.poses[:, 1].min()) - reach)
+    x1 = max(params.map_origin_x + params.map_width_m, float(track.poses[:, 0].max()) + reach)
+    y1 = max(params.map_origin_y + params.map_height_m, float(track.poses[:, 1].max()) + reach)
+    res = params.meters_per_cell
+    x0, y0 = np.floor(x0 / res) * res, np.floor(y0 / res) * res
+    w, h = float(np.ceil((x1 - x0) / res) * res), float(np.ceil((y1 - y0) / res) * res)
+    if (x0, y0, w, h) == (params.map_origin_x, params.map_origin_y, params.map_width_m, params.map_height_m):
+        return params, ""
+    sized = dataclasses.replace(params, map_origin_x=float(x0), map_origin_y=float(y0), map_width_m=w, map_height_m=h)
+    return sized, (f"sized from the data: {w:.1f} m x {h:.1f} m from ({x0:.1f}, {y0:.1f}) (odometry extent plus "
+                   f"{reach:.1f} m; [slam] map_* in --config to choose)")
 
 
 def draw_replay_png(result: ReplayResult, path: Path) -> None:
