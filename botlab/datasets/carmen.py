@@ -31,6 +31,9 @@ from botlab.geometry import relative
 from botlab.sensors import LidarSensor
 
 MAX_NAMED_PROBLEMS = 10
+MAX_BEAM_GAP_M = 0.5
+"""A converted scanner's SLAM range: where neighbouring beams land this far apart (a 1-degree scanner:
+28.6 m), so the walls it maps are still walls; beyond, rays are too sparse to map or match."""
 
 
 class CarmenError(BotlabError):
@@ -291,7 +294,8 @@ def sensor_from_log(log: CarmenLog, offset: tuple[float, float, float] | None = 
     n = int(first.ranges.size)
     return LidarSensor(x=offset[0], y=offset[1], yaw=offset[2], max_range=float(first.max_range),
                        beams=n, field_of_view=float(first.resolution * n), start_angle=float(first.start_angle),
-                       min_range=LidarSensor().min_range, slam_range=0.0)
+                       min_range=LidarSensor().min_range,
+                       slam_range=float(min(first.max_range, MAX_BEAM_GAP_M / max(first.resolution, 1e-6))))
 
 
 def convert_carmen(path_in: str | os.PathLike, path_out: str | os.PathLike, *, laser_offset=None,

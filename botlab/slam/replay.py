@@ -451,8 +451,9 @@ MAP_SIZE_MARGIN_M = 2.0
 
 
 def size_map(path: Path, odometry_channel: str, params: SlamParams, sensor: LidarSensor) -> tuple[SlamParams, str]:
-    """params with a map that holds the whole run: the odometry's extent plus the ray cap, joined to the
-    configured map (so a small run keeps it). Odometry drifts, so a margin is added too."""
+    """params with a map that holds the whole run when the odometry leaves the configured one: the
+    odometry's extent plus the ray cap and a margin (odometry drifts), joined to the configured map.
+    A run that stays inside the configured map keeps it."""
     import dataclasses
 
     from botlab.evaluation import read_tracks
@@ -463,6 +464,12 @@ def size_map(path: Path, odometry_channel: str, params: SlamParams, sensor: Lida
         return params, ""
     cap = params.max_laser_distance or sensor.ray_cap
     reach = cap + MAP_SIZE_MARGIN_M
+    lo, hi = track.poses[:, :2].min(axis=0), track.poses[:, :2].max(axis=0)
+    inside = (lo[0] - MAP_SIZE_MARGIN_M >= params.map_origin_x and lo[1] - MAP_SIZE_MARGIN_M >= params.map_origin_y
+              and hi[0] + MAP_SIZE_MARGIN_M <= params.map_origin_x + params.map_width_m
+              and hi[1] + MAP_SIZE_MARGIN_M <= params.map_origin_y + params.map_height_m)
+    if inside:
+        return params, ""  # the robot stays well inside the configured map: keep it (comparable with others)
     x0 = min(params.map_origin_x, float(track.poses[:, 0].min()) - reach)
     y0 = min(params.map_origin_y, float(track.poses[:, 1].min()) - reach)
     x1 = max(params.map_origin_x + params.map_width_m, float(track.poses[:, 0].max()) + reach)

@@ -38,7 +38,12 @@ class GraphSlam:
         self.odometry: list[tuple[float, float, float]] = []
         self._map_points: list[tuple[np.ndarray, np.ndarray]] = []  # lidar-frame ray end points, for the map
         self._reach: list[float] = []  # each node's longest map ray
-        self._flat = None
+        self._flat_x = np.zeros(0)
+        self._flat_y = np.zeros(0)
+        self._flat_starts: list[int] = []
+        self._flat_counts: list[int] = []
+        self._flat_used = 0
+        self._flat_nodes = 0
         self.travelled: list[float] = []
         self.stats = {k: 0 for k in _STATS}
         self.timings = {"match": 0.0, "loop": 0.0, "optimize": 0.0, "render": 0.0}
@@ -188,14 +193,26 @@ class GraphSlam:
         self.timings["optimize"] += time.perf_counter() - t0
 
     def _map_arrays(self):
-        """All nodes' map rays as flat lidar-frame end points, with each node's start and count (cached)."""
-        if self._flat is None or self._flat[2].size != len(self._map_points):
-            counts = np.fromiter((p[0].size for p in self._map_points), np.int64, len(self._map_points))
-            starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64) if counts.size else counts
-            px = np.concatenate([p[0] for p in self._map_points]) if counts.size else np.zeros(0)
-            py = np.concatenate([p[1] for p in self._map_points]) if counts.size else np.zeros(0)
-            self._flat = (px, py, counts, starts)
-        return self._flat
+        """All nodes' map rays as flat lidar-frame end points, with each node's start and count: arrays that
+        grow by doubling, so appending a node costs its own rays only."""
+        done = self._flat_nodes
+        new = self._map_points[done:]
+        if new:
+            need = self._flat_used + sum(p[0].size for p in new)
+            if need > self._flat_x.size:
+                cap = max(need, 2 * self._flat_x.size)
+                self._flat_x = np.concatenate((self._flat_x[:self._flat_used], np.zeros(cap - self._flat_used)))
+                self._flat_y = np.concatenate((self._flat_y[:self._flat_used], np.zeros(cap - self._flat_used)))
+            for px, py in new:
+                k = px.size
+                self._flat_x[self._flat_used:self._flat_used + k] = px
+                self._flat_y[self._flat_used:self._flat_used + k] = py
+                self._flat_starts.append(self._flat_used)
+                self._flat_counts.append(k)
+                self._flat_used += k
+            self._flat_nodes = len(self._map_points)
+        return (self._flat_x, self._flat_y, np.asarray(self._flat_counts, dtype=np.int64),
+                np.asarray(self._flat_starts, dtype=np.int64))
 
     def extent(self, nodes) -> tuple[float, float, float, float]:
         """(xmin, xmax, ymin, ymax) that the given nodes' map rays can reach (their poses +- their longest ray)."""

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from botlab.slam.graph.matching_kernels import block_max, bnb_search, refine_pose, splat_segments
+from botlab.slam.graph.matching_kernels import bnb_search, pyramid, refine_pose, splat_segments
 from botlab.slam.graph.params import GraphParams
 
-BLOCK = 8  # cells per side of a branch-and-bound block
+LEVELS = 4  # branch and bound from blocks of 2**LEVELS cells (16: 0.48 m at 3 cm)
 
 
 @dataclass
@@ -76,8 +76,9 @@ def world_points(points: ScanPoints, pose) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class MatchGrid:
-    grid: np.ndarray  # float32 (h, w)
-    pooled: np.ndarray
+    """A submap's matching grid and its max pyramid, with the grid's frame."""
+
+    pyramid: np.ndarray  # float32 (LEVELS + 1, h, w): [0] the grid, [h] its maxima over 2**h blocks
     origin_x: float
     origin_y: float
     resolution: float
@@ -109,7 +110,7 @@ def build_grid(scans: list[ScanPoints], poses, params: GraphParams, margin: floa
     h = int(np.ceil((hi_y - oy) / res)) + 1
     grid = np.zeros((h, w), dtype=np.float32)
     splat_segments(grid, ox, oy, res, x, y, j, params.sigma, 3.0 * params.sigma)
-    return MatchGrid(grid, block_max(grid, BLOCK), ox, oy, res)
+    return MatchGrid(pyramid(grid, LEVELS), ox, oy, res)
 
 
 @dataclass
@@ -129,10 +130,10 @@ def match(mg: MatchGrid, points: ScanPoints, guess, window_xy: float, window_the
     w = int(math.ceil(window_xy / res))
     na = int(math.ceil(window_theta / params.angle_step))
     angles = params.angle_step * np.arange(-na, na + 1, dtype=np.float64)
-    best, dx, dy, da, scored = bnb_search(mg.grid, mg.pooled, BLOCK, mg.origin_x, mg.origin_y, res,
+    best, dx, dy, da, scored = bnb_search(mg.pyramid, mg.origin_x, mg.origin_y, res,
                                           points.x, points.y, float(guess[0]), float(guess[1]), float(guess[2]),
                                           angles, w, w)
-    x, y, th, score = refine_pose(mg.grid, mg.origin_x, mg.origin_y, res, points.x, points.y,
+    x, y, th, score = refine_pose(mg.pyramid[0], mg.origin_x, mg.origin_y, res, points.x, points.y,
                                   float(guess[0]) + dx, float(guess[1]) + dy, float(guess[2]) + da,
                                   params.refine_iterations)
     return Match((float(x), float(y), float(math.remainder(th, math.tau))), float(score),

@@ -98,16 +98,45 @@ def _sum_at(grid, cx, cy, dx, dy):
 
 
 @njit(cache=True)
-def bnb_search(grid, pooled, k, ox, oy, res, px, py, x, y, th, angles, wx, wy):
+def pyramid(grid, levels):
+    """pooled[h] = block_max(grid, 2**h) for h = 0..levels (pooled[0] is the grid), as one (levels+1, h, w) array."""
+    h, w = grid.shape
+    out = np.empty((levels + 1, h, w), dtype=grid.dtype)
+    out[0] = grid
+    for lv in range(1, levels + 1):
+        span = 1 << (lv - 1)
+        prev = out[lv - 1]
+        cur = out[lv]
+        for y in range(h):
+            for x in range(w):
+                m = prev[y, x]
+                if x + span < w and prev[y, x + span] > m:
+                    m = prev[y, x + span]
+                cur[y, x] = m
+        for y in range(h - span):
+            for x in range(w):
+                if cur[y + span, x] > cur[y, x]:
+                    cur[y, x] = cur[y + span, x]
+    return out
+
+
+@njit(cache=True)
+def bnb_search(levels_grid, ox, oy, res, px, py, x, y, th, angles, wx, wy):
     """Best pose in the window: x + dx*res, y + dy*res for |dx| <= wx, |dy| <= wy cells, th + angles[a].
-    pooled = block_max(grid, k). Returns (score, dx*res, dy*res, angle, candidates scored exactly)."""
+
+    Depth-first branch and bound over the pyramid (levels_grid[h] bounds every offset of a 2**h block):
+    the top level's blocks sorted by bound, each split in four until cells, a branch cut as soon as its
+    bound cannot beat the best pose found. Exact: the same optimum as scoring every pose.
+    Returns (score, dx*res, dy*res, angle, blocks scored)."""
     inv = 1.0 / res
+    top = levels_grid.shape[0] - 1
     na = angles.size
     n = px.size
     cxs = np.empty((na, n), dtype=np.int64)
     cys = np.empty((na, n), dtype=np.int64)
     for a in range(na):
         _cells(px, py, x, y, th + angles[a], ox, oy, inv, cxs[a], cys[a])
+    k = 1 << top
     nbx = (2 * wx) // k + 1
     nby = (2 * wy) // k + 1
     total = na * nbx * nby
@@ -121,7 +150,7 @@ def bnb_search(grid, pooled, k, ox, oy, res, px, py, x, y, th, angles, wx, wy):
             for by in range(nby):
                 dx0 = -wx + bx * k
                 dy0 = -wy + by * k
-                bounds[m] = _sum_at(pooled, cxs[a], cys[a], dx0, dy0)
+                bounds[m] = _sum_at(levels_grid[top], cxs[a], cys[a], dx0, dy0)
                 ia[m] = a
                 ibx[m] = dx0
                 iby[m] = dy0
@@ -131,21 +160,58 @@ def bnb_search(grid, pooled, k, ox, oy, res, px, py, x, y, th, angles, wx, wy):
     bdx = 0
     bdy = 0
     ba = 0
-    scored = 0
+    scored = total
+    # explicit stack of (level, angle, dx, dy, bound)
+    cap = 4 * (top + 1) + 8
+    st_l = np.empty(cap, dtype=np.int64)
+    st_a = np.empty(cap, dtype=np.int64)
+    st_x = np.empty(cap, dtype=np.int64)
+    st_y = np.empty(cap, dtype=np.int64)
+    st_b = np.empty(cap)
+    cb = np.empty(4)
+    cx4 = np.empty(4, dtype=np.int64)
+    cy4 = np.empty(4, dtype=np.int64)
     for q in range(total):
         j = order[q]
         if bounds[j] <= best:
             break
-        a = ia[j]
-        for dx in range(ibx[j], min(ibx[j] + k, wx + 1)):
-            for dy in range(iby[j], min(iby[j] + k, wy + 1)):
-                s = _sum_at(grid, cxs[a], cys[a], dx, dy)
-                scored += 1
-                if s > best:
-                    best = s
-                    bdx = dx
-                    bdy = dy
-                    ba = a
+        sp = 0
+        st_l[0] = top; st_a[0] = ia[j]; st_x[0] = ibx[j]; st_y[0] = iby[j]; st_b[0] = bounds[j]
+        sp = 1
+        while sp > 0:
+            sp -= 1
+            lv = st_l[sp]; a = st_a[sp]; dx0 = st_x[sp]; dy0 = st_y[sp]; b = st_b[sp]
+            if b <= best:
+                continue
+            if lv == 0:
+                best = b
+                bdx = dx0
+                bdy = dy0
+                ba = a
+                continue
+            half = 1 << (lv - 1)
+            nc = 0
+            for ox2 in range(2):
+                for oy2 in range(2):
+                    ddx = dx0 + ox2 * half
+                    ddy = dy0 + oy2 * half
+                    if ddx > wx or ddy > wy:
+                        continue
+                    cb[nc] = _sum_at(levels_grid[lv - 1], cxs[a], cys[a], ddx, ddy)
+                    cx4[nc] = ddx
+                    cy4[nc] = ddy
+                    nc += 1
+                    scored += 1
+            # push in ascending bound order so that the best child is popped first
+            for _ in range(nc):
+                lo = -1
+                for c in range(nc):
+                    if cb[c] > -1e300 and (lo < 0 or cb[c] < cb[lo]):
+                        lo = c
+                if cb[lo] > best:
+                    st_l[sp] = lv - 1; st_a[sp] = a; st_x[sp] = cx4[lo]; st_y[sp] = cy4[lo]; st_b[sp] = cb[lo]
+                    sp += 1
+                cb[lo] = -1e301
     return best, bdx * res, bdy * res, angles[ba], scored
 
 
