@@ -77,7 +77,7 @@ def test_output_log_keeps_input_events_renames_slam_channels_and_stamps_ours(tmp
     out = list(read_events(result.output_log))
     # lcm's own reader (what lcm-logplayer uses) reads it all too
     assert sum(1 for _ in lcm.EventLog(str(result.output_log), "r")) == len(out)
-    ours = {"SLAM_POSE", "SLAM_MAP", "SLAM_PARTICLES", "SLAM_STATUS"}
+    ours = {"SLAM_POSE", "SLAM_MAP", "SLAM_MAP_DELTA", "SLAM_PARTICLES", "SLAM_STATUS"}
     copied = [e for e in out if e.channel not in ours]
     assert len(copied) == len(inp)
     for a, b in zip(inp, copied):

@@ -28,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     carmen.add_argument("--rear", action="store_true", help="also the rear laser (RLASER, ROBOTLASER2, RAWLASER2..4)")
     carmen.add_argument("--max-range", type=float, default=81.83,
                         help="FLASER/RLASER maximum range: readings at or past it are no return (default 81.83)")
+    carmen.add_argument("--scan-time-ms", type=float, default=6.7,
+                        help="how long one scan's rays take; they end at the line's timestamp (default 6.7: SICK LMS)")
     carmen.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
 
 
@@ -49,7 +51,10 @@ def run(args: argparse.Namespace) -> int:
     if args.laser_offset is not None:
         x, y, yaw = args.laser_offset
         offset = (x, y, math.radians(yaw))
-    result = convert_carmen(args.input, out, laser_offset=offset, rear=args.rear, flaser_max_range=args.max_range)
+    if not 0 <= args.scan_time_ms < 1000:
+        raise BotlabError("--scan-time-ms must be in [0, 1000)")
+    result = convert_carmen(args.input, out, laser_offset=offset, rear=args.rear, flaser_max_range=args.max_range,
+                            scan_time_s=args.scan_time_ms / 1000)
     print(result.describe())
     print(f"wrote: {result.output}")
     print(f"wrote: {write_sidecar(result.output, result.sensor)}")

@@ -31,6 +31,8 @@ from botlab.geometry import relative
 from botlab.sensors import LidarSensor
 
 MAX_NAMED_PROBLEMS = 10
+SICK_SCAN_TIME_S = 0.0067
+"""How long a scan's rays take (s): a SICK LMS 2xx turns at 75 Hz, so its 180 degrees take 6.7 ms."""
 MAX_BEAM_GAP_M = 0.5
 """A converted scanner's SLAM range: where neighbouring beams land this far apart (a 1-degree scanner:
 28.6 m), so the walls it maps are still walls; beyond, rays are too sparse to map or match."""
@@ -300,7 +302,7 @@ def sensor_from_log(log: CarmenLog, offset: tuple[float, float, float] | None = 
 
 def convert_carmen(path_in: str | os.PathLike, path_out: str | os.PathLike, *, laser_offset=None,
                    rear: bool = False, profile: ChannelProfile = F24,
-                   flaser_max_range: float = 81.83) -> ConversionResult:
+                   flaser_max_range: float = 81.83, scan_time_s: float = SICK_SCAN_TIME_S) -> ConversionResult:
     """Convert a CARMEN log into an LCM log (see the module docstring); returns what was written."""
     from botlab.logs import LogWriter
     from botlab.msgs.mbot_lcm_msgs import lidar_t, pose2D_t
@@ -326,7 +328,11 @@ def convert_carmen(path_in: str | os.PathLike, path_out: str | os.PathLike, *, l
         msg.num_ranges = int(r.ranges.size)
         msg.ranges = r.ranges.tolist()
         msg.thetas = (r.start_angle + r.resolution * np.arange(r.ranges.size)).tolist()
-        msg.times = [msg.utime] * msg.num_ranges
+        # the scan ends at its timestamp, its rays swept over scan_time (so SLAM does not spread them
+        # over the 100 ms it assumes for the 2017 logs' one-stamp scans)
+        n = msg.num_ranges
+        sweep = (np.arange(n) - (n - 1)) / max(1, n - 1) * scan_time_s * 1e6
+        msg.times = (msg.utime + np.round(sweep)).astype(np.int64).tolist()
         msg.intensities = [0.0] * msg.num_ranges
         events.append((int(round(r.logger_timestamp * 1e6)), 1, profile.lidar, msg))
     for t, lt, pose in odometry:

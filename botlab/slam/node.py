@@ -218,7 +218,7 @@ class SlamNode(Node):
         if self.node_params.backend == "graph":
             from botlab.slam.graph.core import GraphCore
 
-            self.core = GraphCore(self.params, graph_params, self.sensor, mode)
+            self.core = GraphCore(self.params, graph_params, self.sensor, mode, initial_pose)
         elif self.node_params.backend == "pf":
             self.core = SlamCore(self.params, mode, map_grid, initial_pose, seed, sensor=self.sensor)
         else:

@@ -52,6 +52,8 @@ class SlamParams:
     """Rotation noise: r1/r2 std = sqrt(k1 * |r|)."""
     k2: float = 0.025
     """Translation noise: tr std = sqrt(k2 * |tr|)."""
+    k3: float = 0.0
+    """Heading noise from translation: r1/r2 variance += k3 * |tr| (rad^2 per m)."""
     min_translation: float = 0.0025
     """Odometry translation (m) since the last filter update below which the filter does not update."""
     min_rotation: float = 0.005
@@ -142,8 +144,8 @@ class SlamParams:
             problems.append("max_laser_distance must be >= 0 (0: from the [sensor] description)")
         if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
             problems.append("sensor_sigma and sensor_max_distance must be positive")
-        if self.k1 < 0 or self.k2 < 0 or self.min_translation < 0 or self.min_rotation < 0:
-            problems.append("k1, k2, min_translation and min_rotation must be >= 0")
+        if self.k1 < 0 or self.k2 < 0 or self.k3 < 0 or self.min_translation < 0 or self.min_rotation < 0:
+            problems.append("k1, k2, k3, min_translation and min_rotation must be >= 0")
         if not (0 <= self.hit_odds <= 127 and 0 <= self.miss_odds <= 127):
             problems.append("hit_odds and miss_odds must be in 0..127")
         if not 0.0 <= self.max_injection_fraction <= 1.0:

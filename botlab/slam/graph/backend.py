@@ -28,11 +28,13 @@ _STATS = ("scans", "nodes", "front_matches", "front_wide", "front_failed", "loop
 
 
 class GraphSlam:
-    def __init__(self, params: GraphParams | None = None, sensor: LidarSensor | None = None):
+    def __init__(self, params: GraphParams | None = None, sensor: LidarSensor | None = None,
+                 initial_pose=(0.0, 0.0, 0.0)):
         self.params = params if params is not None else GraphParams()
         self.params.validate()
         self.sensor = sensor if sensor is not None else LidarSensor()
         self.graph = PoseGraph(self.params.cauchy_scale)
+        self.initial_pose = tuple(float(v) for v in initial_pose)  # the first scan's pose (the filter's too)
         self.scans: list[ScanPoints] = []
         self.utimes: list[int] = []
         self.odometry: list[tuple[float, float, float]] = []
@@ -74,7 +76,7 @@ class GraphSlam:
         points = self._points(ranges, angles)
         n = len(self.graph)
         if n == 0:
-            self._append(utime, odom, points, ranges, angles, odom, None, 0.0)
+            self._append(utime, odom, points, ranges, angles, self.initial_pose, None, 0.0)
             return tuple(self.graph.poses[0])
         last = tuple(self.graph.poses[-1])
         delta = relative(self.odometry[-1], odom)

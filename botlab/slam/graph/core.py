@@ -30,13 +30,14 @@ last re-render (or at the end): a re-render traces every scan again."""
 
 class GraphCore:
     def __init__(self, params: SlamParams | None = None, graph_params: GraphParams | None = None,
-                 sensor: LidarSensor | None = None, mode: SlamMode = SlamMode.FULL_SLAM):
+                 sensor: LidarSensor | None = None, mode: SlamMode = SlamMode.FULL_SLAM,
+                 initial_pose=(0.0, 0.0, 0.0)):
         self.params = params if params is not None else SlamParams()
         if SlamMode(mode) != SlamMode.FULL_SLAM:
             raise BotlabError("the graph back end does full SLAM only (--mode full); use --backend pf for the others")
         self.mode = SlamMode.FULL_SLAM
         self.sensor = sensor if sensor is not None else LidarSensor()
-        self.slam = GraphSlam(graph_params, self.sensor)
+        self.slam = GraphSlam(graph_params, self.sensor, initial_pose)
         self._counts: dict[str, int] = {"scans_received": 0, "scans_processed": 0, "scans_skipped_few_rays": 0,
                                       "scans_out_of_order": 0, "scans_without_odometry": 0, "map_rerenders": 0}
         self._grid: OccupancyGrid | None = None
