@@ -33,13 +33,15 @@ class LidarParams:
 class Lidar:
     """Collects rays as physics steps go by; `observe` returns each finished scan."""
 
-    def __init__(self, world: World, params: LidarParams, rng: np.random.Generator, start_utime: int = 0):
+    def __init__(self, world: World, params: LidarParams, rng: np.random.Generator, start_utime: int = 0,
+                 mount=(0.0, 0.0, 0.0)):
         if params.num_rays < 1 or not params.scan_hz > 0:
             from botlab.errors import BotlabError
 
             raise BotlabError("lidar needs num_rays >= 1 and scan_hz > 0")
         self.world = world
         self.params = params
+        self.mount = tuple(float(v) for v in mount)  # the lidar's pose on the robot (botlab.sensors.LidarSensor)
         self.rng = rng
         self.period_us = int(round(1e6 / params.scan_hz))
         n = params.num_rays
@@ -85,7 +87,11 @@ class Lidar:
         xs = np.interp(at, ht, self._hist_x)
         ys = np.interp(at, ht, self._hist_y)
         th = np.interp(at, ht, self._hist_th)
-        true_ranges = self.world.raycast(xs, ys, th + self.thetas, p.max_range)
+        mx, my, myaw = self.mount
+        if mx or my:
+            c, s = np.cos(th), np.sin(th)
+            xs, ys = xs + c * mx - s * my, ys + s * mx + c * my
+        true_ranges = self.world.raycast(xs, ys, th + myaw + self.thetas, p.max_range)
         ranges = true_ranges + self.rng.normal(0.0, p.range_noise_std, size=n)
         valid = (true_ranges < p.max_range) & (ranges >= p.min_range) & (self.rng.random(n) >= p.dropout_prob)
         ranges = np.where(valid, ranges, 0.0)

@@ -52,7 +52,8 @@ class SimulatorNode(Node):
         self.board.direct = direct_drive
         self.physics = self.board.physics
         self.tick_us = self.board.dt_us
-        self.lidar = Lidar(world, self.params.lidar, np.random.default_rng(lidar_seq), start_utime)
+        self.lidar = Lidar(world, self.params.lidar, np.random.default_rng(lidar_seq), start_utime,
+                           mount=self.params.sensor.mount)
         self._scans: list = []
         if self.params.lidar_enabled:
             self.board.add_step_listener(lambda t0, p0, t1, p1: self._scans.extend(self.lidar.observe(t0, p0, t1, p1)))

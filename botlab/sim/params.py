@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from botlab.sensors import LidarSensor
 from botlab.sim.board import BoardParams
 from botlab.sim.lidar import LidarParams
 from botlab.sim.physics import PhysicsParams
@@ -14,6 +15,8 @@ class SimParams:
     physics: PhysicsParams = field(default_factory=PhysicsParams)
     board: BoardParams = field(default_factory=BoardParams)
     lidar: LidarParams = field(default_factory=LidarParams)
+    sensor: LidarSensor = field(default_factory=LidarSensor)
+    """Where the lidar sits on the robot ([sim.sensor], as [sensor] for SLAM): rays are cast from there."""
     lidar_enabled: bool = True
     true_pose_hz: float = 50.0            # TRUE_POSE rate
     odometry_hz: float = 50.0             # direct drive only: perfect MBOT_ODOMETRY rate

@@ -1,0 +1,1 @@
+"""Benchmarks and experiments that span several parts (`botlab bench NAME`), kept out of the algorithm packages."""
