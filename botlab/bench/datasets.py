@@ -24,6 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backends", default="graph,pf", help="comma-separated: graph, pf (default both)")
     parser.add_argument("--relations", default="intel_90subset.relations", help="relations file in --data")
     parser.add_argument("--keep", metavar="DIR", help="keep the converted and replayed logs in DIR")
+    parser.add_argument("--png", metavar="DIR", help="write each back end's map as DIR/intel_BACKEND.png (small)")
 
 
 def _find_data(given: str | None) -> Path:
@@ -69,6 +70,12 @@ def run(args: argparse.Namespace) -> int:
                  f"{result.log_seconds / cpu:.0f}x per CPU second ({cpu:.1f} s, warm-up included); "
                  f"output log {os.path.getsize(result.output_log) / 1e6:.1f} MB")
         rows.append(("graph back end" if backend == "graph" else "particle filter", err, speed))
+        if args.png:
+            from botlab.viz.preview import save_map_preview
+
+            Path(args.png).mkdir(parents=True, exist_ok=True)
+            save_map_preview(result.grid, Path(args.png) / f"intel_{backend}.png", max_side=600)
+            print(f"wrote: {Path(args.png) / f'intel_{backend}.png'}")
     print(f"relations: {data / args.relations} ({len(relations)} relations), botlab defaults, no config")
     print(f"| {'estimator':<24} | translation error (m) | rotation error (deg) |")
     print(f"|{'-' * 26}|{'-' * 23}|{'-' * 22}|")

@@ -31,7 +31,7 @@ _STAT_KEYS = (
     "scans_received", "scans_processed", "scans_skipped_few_rays", "scans_out_of_order",
     "scans_without_odometry", "scans_without_reference", "scans_odometry_extrapolated",
     "rays_dropped", "rays_used_mapping", "rays_used_sensor", "filter_updates", "resamples",
-    "particles_injected", "map_updates",
+    "particles_injected", "map_updates", "scans_motion_implausible",
 )
 
 
@@ -153,14 +153,22 @@ class SlamCore:
         rx = np.zeros(n)
         ry = np.zeros(n)
         rt = np.zeros(n)
-        if odometry is not None and ref is not None and float(times.max() - times.min()) > 0.0:
+        span_s = float(times.max() - times.min()) / 1e6
+        if odometry is not None and ref is not None and span_s > 0.0:
             rays = odometry.pose_at(times)
             c, s = math.cos(ref[2]), math.sin(ref[2])
             dx = rays[:, 0] - ref[0]
             dy = rays[:, 1] - ref[1]
-            rx = c * dx + s * dy
-            ry = -s * dx + c * dy
             rt = rays[:, 2] - ref[2]
+            turn = float(np.max(np.abs(np.arctan2(np.sin(rt), np.cos(rt)))))
+            if turn > self.params.max_scan_turn_rate * span_s:
+                # odometry turning faster than a robot can: a bad timestamp, not motion during the scan
+                # (the Intel log has a few scans 10 ms apart and 30 degrees apart): take the scan as instantaneous
+                self.stats["scans_motion_implausible"] += 1
+                rt = np.zeros(n)
+            else:
+                rx = c * dx + s * dy
+                ry = -s * dx + c * dy
         mx, my, myaw = self.sensor.mount
         if mx or my:
             # the lidar sits at (mx, my) on the robot: each ray starts there, at the robot's pose at its time

@@ -126,6 +126,9 @@ class SlamParams:
     """When > 0 and a scan's ray times span under 1 ms (the 2017 logs stamp every ray alike),
     spread its rays evenly over this duration for the moving-laser correction. F23+ scans
     (RPLidar, the simulator) carry real per-ray times spanning the scan and are never spread."""
+    max_scan_turn_rate: float = 6.0
+    """Odometry that turns faster than this (rad/s) across one scan's ray times is a bad timestamp, not
+    motion: the scan is taken as instantaneous (counted scans_motion_implausible)."""
     synthetic_scan_ends_at_utime: bool = True
     """With synthetic ray times: the scan's utime is its last ray (True) or its first (False)."""
 
