@@ -1,1 +1,1 @@
-"""Benchmarks and experiments that span several parts (`botlab bench NAME`), kept out of the algorithm packages."""
+"""Benchmarks and experiments (`botlab bench NAME`): they import the algorithm packages, never the reverse."""

@@ -80,7 +80,8 @@ class SlamNodeParams:
     reference_offset_us: int = 0
     """Added to the reference channel's utimes (mapping-only): puts TRUE_POSE (laptop clock) on the robot's."""
     lidar_direction: str = "auto"
-    """auto: from each scan's thetas order, else the profile (W20 clockwise, F24 counter-clockwise); cw; ccw."""
+    """auto: the profile's convention (W20 clockwise, F24 counter-clockwise), whatever order the thetas come in
+    (some W20 drivers write them ascending); thetas ordered against it are reported once; cw; ccw."""
     global_localization: bool = False
     """In localization mode, start with the particles spread over the map's free space."""
     max_ray_time_offset_us: int = 1_000_000
@@ -96,7 +97,8 @@ class SlamNodeParams:
 
 
 def thetas_clockwise(thetas) -> bool | None:
-    """True when the thetas mostly decrease (W20/2017 Sweep), False when they increase, None when unclear."""
+    """True when the thetas mostly decrease (the 2017 Sweep logs), False when they increase, None when unclear.
+    Only a hint: the order does not say the direction (a W20 log with ascending thetas is still clockwise)."""
     t = np.asarray(thetas, dtype=np.float64)
     if t.size < 3:
         return None
@@ -173,8 +175,9 @@ ODOMETRY_GAPS_KEPT = 25
 
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
+    "scans_thetas_against_profile",
     "odometry_received", "odometry_duplicates", "odometry_out_of_order", "odometry_invalid", "odometry_jumps",
-    "odometry_resets_received",
+    "odometry_resets_received", "odometry_resets_invalid",
     "reference_received", "reference_dropped", "resets_received", "resets_invalid", "map_load_errors",
     "poses_published", "odometry_poses_published", "maps_published", "map_deltas_published", "particles_published", "status_published",
 )
@@ -253,6 +256,19 @@ class SlamNode(Node):
             self.reference_channel: self.on_reference,
         }
 
+    def count_undecodable(self, channel: str) -> None:
+        """A message on one of this node's channels that did not decode: counted under its own input's name
+        (a ground-truth or reset message is not odometry)."""
+        counter = {
+            self.profile.lidar: "scans_malformed",
+            self.profile.odometry: "odometry_invalid",
+            self.profile.odometry_reset: "odometry_resets_invalid",
+            self.profile.system_reset: "resets_invalid",
+            self.reference_channel: "reference_dropped",
+        }.get(channel)
+        if counter is not None:
+            self.stats[counter] += 1
+
     @property
     def mode(self) -> SlamMode:
         return self.core.mode
@@ -268,13 +284,21 @@ class SlamNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _clockwise(self, msg) -> bool:
+        """An explicit lidar_direction, else the profile's convention; thetas ordered against it (a W20 driver
+        writing them ascending, as the F24 drivers do) are counted and reported once, the profile kept."""
         choice = self.node_params.lidar_direction
         if choice != "auto":
             return choice == "cw"
-        seen = thetas_clockwise(msg.thetas)
-        if seen is None:
-            seen = self.lidar_clockwise if self.lidar_clockwise is not None else self.profile.name == "W20"
-        return seen
+        clockwise = self.profile.lidar_clockwise
+        if thetas_clockwise(msg.thetas) == (not clockwise):
+            self.stats["scans_thetas_against_profile"] += 1
+            if self.stats["scans_thetas_against_profile"] == 1:
+                _log.warning("lidar thetas %s, but %s scans are %s by convention: reading them %s "
+                             "(give lidar_direction cw or ccw to override)",
+                             "descend" if clockwise is False else "ascend", self.profile.name,
+                             "clockwise" if clockwise else "counter-clockwise",
+                             "clockwise" if clockwise else "counter-clockwise")
+        return clockwise
 
     def on_lidar(self, msg: Any) -> None:
         self.stats["scans_received"] += 1
@@ -339,6 +363,7 @@ class SlamNode(Node):
         try:
             pose = (float(msg.x), float(msg.y), float(msg.theta))
         except (AttributeError, TypeError, ValueError):
+            self.stats["odometry_resets_invalid"] += 1
             return
         seen = self._last_raw_odometry[0] if self._last_raw_odometry is not None else 0
         self._pending_odometry_reset = (seen, pose)
