@@ -52,8 +52,10 @@ class SlamParams:
     """Rotation noise: r1/r2 std = sqrt(k1 * |r|)."""
     k2: float = 0.025
     """Translation noise: tr std = sqrt(k2 * |tr|)."""
-    k3: float = 0.0
-    """Heading noise from translation: r1/r2 variance += k3 * |tr| (rad^2 per m)."""
+    k3: float = 0.0064
+    """Heading noise from translation: r1/r2 variance += k3 * |tr| (rad^2 per m): odometry drifts in heading
+    on straight runs too (0.08 rad after 1 m). Without it the filter is worse than odometry on the Intel
+    dataset; on the 2017 drive-square log it measured 0.0785 m / 0.1656 rad against 0.0794 / 0.1667."""
     min_translation: float = 0.0025
     """Odometry translation (m) since the last filter update below which the filter does not update."""
     min_rotation: float = 0.005
