@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="SLAM mode to start in (default full)")
     parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
     parser.add_argument("--pose-channel", metavar="CHANNEL", help="poses for --mode mapping (default TRUE_POSE)")
+    parser.add_argument("--backend", choices=["pf", "graph"],
+                        help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
     parser.add_argument("--particles", type=int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
@@ -35,19 +37,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import slam_settings
+    from botlab.cli.slam_settings import backend_settings, slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
     from botlab.slam.node import SlamNode
     from botlab.slam.replay import warm_up
 
     params, node_params, mode, grid = slam_settings(args)
+    sensor, graph_params = backend_settings(args)
     profile = get_profile(args.profile)
     if lcm_url(args.url).startswith("memq"):
         raise BotlabError("memq:// reaches only nodes inside one process; run botlab slam on udpm:// "
                           "(or use botlab replay / the in-process runtime)")
-    seconds = warm_up(params)
-    print(f"botlab slam: {mode.name.lower()}, {params.num_particles} particles, {profile.name} channels "
+    seconds = warm_up(params, node_params.backend)
+    what = "pose graph" if node_params.backend == "graph" else f"{params.num_particles} particles"
+    print(f"botlab slam: {mode.name.lower()}, {what}, {profile.name} channels "
           f"({profile.lidar} + {profile.odometry} in), kernels ready in {seconds:.2f} s, LCM {lcm_url(args.url)}",
           file=sys.stderr)
 
@@ -55,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
 
     def make(bus):
         made.append(SlamNode(bus, params, profile, mode, grid, node_params=node_params,
-                             reference_channel=args.pose_channel, map_path=args.map or "", seed=args.seed))
+                             reference_channel=args.pose_channel, map_path=args.map or "", seed=args.seed,
+                             sensor=sensor, graph_params=graph_params))
         return made[0]
 
     try:

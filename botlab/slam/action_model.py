@@ -38,10 +38,12 @@ def rtr_motion(prev, now, params: SlamParams) -> Motion:
         r1 = 0.0
     r2 = angle_diff(dtheta, r1)
     # heading noise from the rotations (k1) and from the translation (k3: odometry drifts in heading on
-    # straight runs too, the alpha2 term of the usual odometry model), never below the floor
-    r1_std = max(math.sqrt(params.k1 * abs(r1) + params.k3 * tr), params.min_std_theta)
+    # straight runs too, the alpha2 term of the usual odometry model) past k3_min_translation, never below
+    # the floor
+    far = max(0.0, tr - params.k3_min_translation)
+    r1_std = max(math.sqrt(params.k1 * abs(r1) + params.k3 * far), params.min_std_theta)
     tr_std = max(math.sqrt(params.k2 * tr), params.min_std_xy)
-    r2_std = max(math.sqrt(params.k1 * abs(r2) + params.k3 * tr), params.min_std_theta)
+    r2_std = max(math.sqrt(params.k1 * abs(r2) + params.k3 * far), params.min_std_theta)
     return Motion(r1, tr * direction, r2, r1_std, tr_std, r2_std)
 
 

@@ -53,9 +53,13 @@ class SlamParams:
     k2: float = 0.025
     """Translation noise: tr std = sqrt(k2 * |tr|)."""
     k3: float = 0.0064
-    """Heading noise from translation: r1/r2 variance += k3 * |tr| (rad^2 per m): odometry drifts in heading
-    on straight runs too (0.08 rad after 1 m). Without it the filter is worse than odometry on the Intel
-    dataset; on the 2017 drive-square log it measured 0.0785 m / 0.1656 rad against 0.0794 / 0.1667."""
+    """Heading noise from translation: r1/r2 variance += k3 * (|tr| - k3_min_translation) (rad^2 per m) when
+    positive: odometry drifts in heading on straight runs too (0.08 rad after 1 m). Without it the filter is
+    worse than odometry on the Intel dataset (a scan every 0.5-1 m)."""
+    k3_min_translation: float = 0.05
+    """Translation per update (m) below which k3 adds nothing: with a scan every few cm (the MBot) the k1
+    noise and the next scan already cover it (k3 on every step: demo SLAM RMS 1.2 cm instead of 0.9).
+    drive_square: 0.0791 m / 0.1667 rad (0.0794 / 0.1667 without k3)."""
     min_translation: float = 0.0025
     """Odometry translation (m) since the last filter update below which the filter does not update."""
     min_rotation: float = 0.005
@@ -149,7 +153,7 @@ class SlamParams:
             problems.append("max_laser_distance must be >= 0 (0: from the [sensor] description)")
         if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
             problems.append("sensor_sigma and sensor_max_distance must be positive")
-        if self.k1 < 0 or self.k2 < 0 or self.k3 < 0 or self.min_translation < 0 or self.min_rotation < 0:
+        if self.k1 < 0 or self.k2 < 0 or self.k3 < 0 or self.k3_min_translation < 0 or self.min_translation < 0 or self.min_rotation < 0:
             problems.append("k1, k2, k3, min_translation and min_rotation must be >= 0")
         if not (0 <= self.hit_odds <= 127 and 0 <= self.miss_odds <= 127):
             problems.append("hit_odds and miss_odds must be in 0..127")
