@@ -136,13 +136,24 @@ def test_action_model_spread_matches_analytic_variance():
     rng = np.random.default_rng(0)
     x, y, t = np.zeros(n), np.zeros(n), np.zeros(n)
     am.apply(x, y, t, rng)
-    # distance travelled is |sampled tr|: variance k2 * tr; heading = r1 + r2 + both noises
+    # distance travelled is |sampled tr|: variance k2 * tr; heading = r1 + r2 + both noises, each with the
+    # translation's share k3 * (tr - k3_min_translation)
+    from_tr = p.k3 * max(0.0, abs(m.tr) - p.k3_min_translation)
+    assert from_tr > 0
     assert np.var(np.hypot(x, y)) == pytest.approx(p.k2 * abs(m.tr), rel=0.03)
     assert np.mean(np.hypot(x, y)) == pytest.approx(math.hypot(0.6, 0.3), rel=0.01)
-    assert np.var(t) == pytest.approx(p.k1 * (abs(m.r1) + abs(m.r2)), rel=0.03)
+    assert np.var(t) == pytest.approx(p.k1 * (abs(m.r1) + abs(m.r2)) + 2 * from_tr, rel=0.03)
     assert np.mean(t) == pytest.approx(0.9, abs=0.002)
     # the direction of travel spreads by r1's noise alone
-    assert np.var(np.arctan2(y, x)) == pytest.approx(p.k1 * abs(m.r1), rel=0.03)
+    assert np.var(np.arctan2(y, x)) == pytest.approx(p.k1 * abs(m.r1) + from_tr, rel=0.03)
+
+
+def test_heading_noise_from_translation_only_past_its_threshold():
+    p = SlamParams()
+    short = rtr_motion((0.0, 0.0, 0.0), (0.04, 0.0, 0.0), p)  # an MBot step: no k3 share
+    assert short.r1_std == pytest.approx(0.0) and short.r2_std == pytest.approx(0.0)
+    long = rtr_motion((0.0, 0.0, 0.0), (1.05, 0.0, 0.0), p)  # a sparse dataset's step
+    assert long.r1_std == pytest.approx(math.sqrt(p.k3 * 1.0))
 
 
 def test_action_model_backwards_and_thresholds():

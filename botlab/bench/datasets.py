@@ -15,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+STRAIGHT_MIN_M = 10.0  # wall segments at least this long, within a cell of a straight line, are counted
 GMAPPING_90SUBSET = (0.036, 0.027, 0.42, 0.46)  # the data's README: GMapping's corrected poses on the subset
 
 
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.datasets import convert_carmen
     from botlab.errors import BotlabError
     from botlab.evaluation.relations import read_estimate, read_relations, relations_error
+    from botlab.evaluation.straightness import straight_walls
     from botlab.sensors import write_sidecar
     from botlab.slam.node import SlamNodeParams
     from botlab.slam.params import offline, SlamParams
@@ -57,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     converted = convert_carmen(data / "intel_raw_odometry.clf", work / "intel.log")
     write_sidecar(converted.output, converted.sensor)
     print(f"convert: {converted.scans} scans, {converted.seconds:.1f} s of log in {time.perf_counter() - t0:.2f} s")
+    walls: list[tuple[str, str]] = []
     rows = [("raw odometry", relations_error(read_estimate(data / "intel_raw_odometry.clf"), relations), None)]
     for backend in backends:
         out = work / f"intel_{backend}_botlab.log"
@@ -69,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
         speed = (f"{result.speed:.0f}x real time wall ({result.wall_seconds:.1f} s, JIT warm-up excluded), "
                  f"{result.log_seconds / cpu:.0f}x per CPU second ({cpu:.1f} s, warm-up included); "
                  f"output log {os.path.getsize(result.output_log) / 1e6:.1f} MB")
-        rows.append(("graph back end" if backend == "graph" else "particle filter", err, speed))
+        label = "graph back end" if backend == "graph" else "particle filter"
+        rows.append((label, err, speed))
+        walls.append((label, straight_walls(result.grid, STRAIGHT_MIN_M).describe(STRAIGHT_MIN_M)))
         if args.png:
             from botlab.viz.preview import save_map_preview
 
@@ -87,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     for label, _, speed in rows:
         if speed:
             print(f"speed, {label}: {speed}")
+    for label, text in walls:
+        print(f"walls, {label}: {text}")
     if not args.keep:
         for p in work.iterdir():
             p.unlink()

@@ -24,7 +24,7 @@ from botlab.slam.mapping import Mapper
 from botlab.slam.odometry_buffer import PoseBuffer
 from botlab.slam.params import SlamMode, SlamParams
 from botlab.slam.particles import Particles
-from botlab.slam.scan import Scan
+from botlab.slam.scan import Scan, admit
 from botlab.slam.sensor_model import LikelihoodField
 
 _STAT_KEYS = (
@@ -258,11 +258,7 @@ class SlamCore:
         st = self.stats
         st["scans_received"] += 1
         st["rays_dropped"] += scan.num_dropped
-        if scan.num_rays < max(1, self.params.min_rays_per_scan):
-            st["scans_skipped_few_rays"] += 1
-            return self._pose
-        if self._last_utime is not None and scan.utime <= self._last_utime:
-            st["scans_out_of_order"] += 1
+        if not admit(scan, self._last_utime, self.params.min_rays_per_scan, st):
             return self._pose
         self._last_utime = scan.utime
         have_odom = odometry is not None and len(odometry) > 0

@@ -87,3 +87,15 @@ class Scan:
         return cls.from_arrays(
             msg.utime, msg.ranges, msg.thetas, msg.times, clockwise=clockwise, min_range=min_range, max_range=max_range
         )
+
+
+def admit(scan: Scan, last_utime: int | None, min_rays: int, stats: dict[str, int]) -> bool:
+    """Whether a SLAM back end takes this scan: enough rays, and newer than the last one taken (else the
+    reason is counted in stats: scans_skipped_few_rays, scans_out_of_order)."""
+    if scan.num_rays < max(1, min_rays):
+        stats["scans_skipped_few_rays"] += 1
+        return False
+    if last_utime is not None and scan.utime <= last_utime:
+        stats["scans_out_of_order"] += 1
+        return False
+    return True

@@ -21,7 +21,7 @@ from botlab.slam.graph.backend import GraphSlam
 from botlab.slam.graph.params import GraphParams
 from botlab.slam.params import SlamMode, SlamParams
 from botlab.slam.particles import Particles
-from botlab.slam.scan import Scan
+from botlab.slam.scan import Scan, admit
 
 RERENDER_MIN_NODES = 25
 """After an optimisation, the map is re-rendered from every scan once this many nodes were added since the
@@ -78,11 +78,7 @@ class GraphCore:
     def update(self, scan: Scan, odometry, reference=None):
         st = self._counts
         st["scans_received"] += 1
-        if scan.num_rays < max(1, self.params.min_rays_per_scan):
-            st["scans_skipped_few_rays"] += 1
-            return self._pose
-        if self._last_utime is not None and scan.utime <= self._last_utime:
-            st["scans_out_of_order"] += 1
+        if not admit(scan, self._last_utime, self.params.min_rays_per_scan, st):
             return self._pose
         if odometry is None or not len(odometry):
             st["scans_without_odometry"] += 1
