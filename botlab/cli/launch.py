@@ -9,6 +9,10 @@ examples:
   botlab launch robot --port /dev/mbot_lcm --record logs/run.log
   botlab launch robot --nodes bridge,slam
   botlab launch sim --world maze --speed 2 --duration 60
+  botlab launch sim --camera sim            (plus the vision node on the simulated camera)
+  botlab launch robot --camera 0 --camera-info camera.yaml
+  botlab launch robot --lidar system            (keep the MBot image's own lidar driver)
+  botlab launch sim --lidar emulated            (LIDAR through botlab's driver and an emulated RPLidar)
 """
 
 from __future__ import annotations
@@ -34,6 +38,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--camera", default=None,
+                        help="start the vision node on this camera: an index, device or GStreamer pipeline "
+                             "(robot), or 'sim' for the simulated camera")
+    parser.add_argument("--camera-info", default=None, help="camera_info YAML for the vision node")
+    parser.add_argument("--lidar", default=None, choices=["driver", "system", "sim", "emulated"],
+                        help="robot: driver (botlab's RPLidar driver, default) or system (the robot's own); "
+                             "sim: sim (LIDAR straight from the simulator, default) or emulated (an RPLidar on a "
+                             "pty read by botlab's driver)")
+    parser.add_argument("--lidar-port", default="/dev/rplidar", help="RPLidar serial port (robot, --lidar driver)")
+    parser.add_argument("--gui", action="store_true", help="also serve the web GUI (botlab gui)")
+    parser.add_argument("--gui-host", default=None, help="--gui: address to bind (default 127.0.0.1)")
+    parser.add_argument("--gui-port", type=int, default=None, help="--gui: TCP port (default 8765)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,9 +64,16 @@ def run(args: argparse.Namespace) -> int:
         record = Path(args.record)
     cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
                       port=args.port, profile=args.profile, config=args.config, record=record,
-                      world=args.world, speed=args.speed, seed=args.seed)
+                      world=args.world, speed=args.speed, seed=args.seed, camera=args.camera,
+                      camera_info=args.camera_info, lidar=args.lidar, lidar_port=args.lidar_port)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
+        if args.gui:
+            from botlab.launch.stack import gui_spec
+
+            gui_args = [*(["--host", args.gui_host] if args.gui_host else []),
+                        *(["--port", str(args.gui_port)] if args.gui_port is not None else [])]
+            specs.append(gui_spec(cfg, gui_args))
         supervisor = Supervisor(specs)
         stop = {"now": False}
 
