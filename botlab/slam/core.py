@@ -18,27 +18,33 @@ import numpy as np
 
 from botlab.geometry import compose, relative
 from botlab.maps import OccupancyGrid
+from botlab.sensors import LidarSensor
 from botlab.slam.action_model import ActionModel
 from botlab.slam.mapping import Mapper
 from botlab.slam.odometry_buffer import PoseBuffer
 from botlab.slam.params import SlamMode, SlamParams
 from botlab.slam.particles import Particles
-from botlab.slam.scan import Scan
+from botlab.slam.scan import Scan, admit
 from botlab.slam.sensor_model import LikelihoodField
 
 _STAT_KEYS = (
     "scans_received", "scans_processed", "scans_skipped_few_rays", "scans_out_of_order",
     "scans_without_odometry", "scans_without_reference", "scans_odometry_extrapolated",
     "rays_dropped", "rays_used_mapping", "rays_used_sensor", "filter_updates", "resamples",
-    "particles_injected", "map_updates",
+    "particles_injected", "map_updates", "scans_motion_implausible",
 )
 
 
 class SlamCore:
     def __init__(self, params: SlamParams | None = None, mode: SlamMode = SlamMode.FULL_SLAM,
-                 map_grid: OccupancyGrid | None = None, initial_pose=(0.0, 0.0, 0.0), seed: int = 0):
+                 map_grid: OccupancyGrid | None = None, initial_pose=(0.0, 0.0, 0.0), seed: int = 0,
+                 sensor: LidarSensor | None = None):
         self.params = params if params is not None else SlamParams()
         self.params.validate()
+        self.sensor = sensor if sensor is not None else LidarSensor()
+        self.sensor.validate()
+        # rays at or beyond this are not used: the configured cap, else the scanner's SLAM range
+        self.max_range = self.params.max_laser_distance or self.sensor.ray_cap
         self.rng = np.random.default_rng(seed)
         self.field = LikelihoodField(self.params)
         self.mapper = Mapper(self.params)
@@ -147,15 +153,28 @@ class SlamCore:
         rx = np.zeros(n)
         ry = np.zeros(n)
         rt = np.zeros(n)
-        if odometry is not None and ref is not None and float(times.max() - times.min()) > 0.0:
+        span_s = float(times.max() - times.min()) / 1e6
+        if odometry is not None and ref is not None and span_s > 0.0:
             rays = odometry.pose_at(times)
             c, s = math.cos(ref[2]), math.sin(ref[2])
             dx = rays[:, 0] - ref[0]
             dy = rays[:, 1] - ref[1]
-            rx = c * dx + s * dy
-            ry = -s * dx + c * dy
             rt = rays[:, 2] - ref[2]
-        a = rt + scan.angles
+            turn = float(np.max(np.abs(np.arctan2(np.sin(rt), np.cos(rt)))))
+            if turn > self.params.max_scan_turn_rate * span_s:
+                # odometry turning faster than a robot can: a bad timestamp, not motion during the scan
+                # (the Intel log has a few scans 10 ms apart and 30 degrees apart): take the scan as instantaneous
+                self.stats["scans_motion_implausible"] += 1
+                rt = np.zeros(n)
+            else:
+                rx = c * dx + s * dy
+                ry = -s * dx + c * dy
+        mx, my, myaw = self.sensor.mount
+        if mx or my:
+            # the lidar sits at (mx, my) on the robot: each ray starts there, at the robot's pose at its time
+            c, s = np.cos(rt), np.sin(rt)
+            rx, ry = rx + c * mx - s * my, ry + s * mx + c * my
+        a = rt + myaw + scan.angles
         ex = rx + scan.ranges * np.cos(a)
         ey = ry + scan.ranges * np.sin(a)
         return rx, ry, ex, ey
@@ -170,7 +189,7 @@ class SlamCore:
             # clear up to max_laser_distance along rays that reached it, without a hit
             far = ~hit
             if far.any():
-                scale = p.max_laser_distance / np.maximum(np.hypot(ex[far] - rx[far], ey[far] - ry[far]), 1e-9)
+                scale = self.max_range / np.maximum(np.hypot(ex[far] - rx[far], ey[far] - ry[far]), 1e-9)
                 ex = ex.copy(); ey = ey.copy()
                 ex[far] = rx[far] + (ex[far] - rx[far]) * scale
                 ey[far] = ry[far] + (ey[far] - ry[far]) * scale
@@ -239,11 +258,7 @@ class SlamCore:
         st = self.stats
         st["scans_received"] += 1
         st["rays_dropped"] += scan.num_dropped
-        if scan.num_rays < max(1, self.params.min_rays_per_scan):
-            st["scans_skipped_few_rays"] += 1
-            return self._pose
-        if self._last_utime is not None and scan.utime <= self._last_utime:
-            st["scans_out_of_order"] += 1
+        if not admit(scan, self._last_utime, self.params.min_rays_per_scan, st):
             return self._pose
         self._last_utime = scan.utime
         have_odom = odometry is not None and len(odometry) > 0
@@ -255,7 +270,7 @@ class SlamCore:
         t0 = time.perf_counter()
         odom_ref = odometry.pose_at(scan.utime) if have_odom else None
         rx, ry, ex, ey = self._scan_geometry(scan, times, odometry if have_odom else None, odom_ref)
-        hit = scan.ranges < self.params.max_laser_distance
+        hit = scan.ranges < self.max_range
         self.timings["prep"] += time.perf_counter() - t0
         mode = self.mode
 

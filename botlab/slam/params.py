@@ -52,6 +52,14 @@ class SlamParams:
     """Rotation noise: r1/r2 std = sqrt(k1 * |r|)."""
     k2: float = 0.025
     """Translation noise: tr std = sqrt(k2 * |tr|)."""
+    k3: float = 0.0064
+    """Heading noise from translation: r1/r2 variance += k3 * (|tr| - k3_min_translation) (rad^2 per m) when
+    positive: odometry drifts in heading on straight runs too (0.08 rad after 1 m). Without it the filter is
+    worse than odometry on the Intel dataset (a scan every 0.5-1 m)."""
+    k3_min_translation: float = 0.05
+    """Translation per update (m) below which k3 adds nothing: with a scan every few cm (the MBot) the k1
+    noise and the next scan already cover it (k3 on every step: demo SLAM RMS 1.2 cm instead of 0.9).
+    drive_square: 0.0791 m / 0.1667 rad (0.0794 / 0.1667 without k3)."""
     min_translation: float = 0.0025
     """Odometry translation (m) since the last filter update below which the filter does not update."""
     min_rotation: float = 0.005
@@ -103,8 +111,9 @@ class SlamParams:
     """Log-odds added to a ray's end cell."""
     miss_odds: int = 1
     """Log-odds removed from each cell a ray passes through."""
-    max_laser_distance: float = 5.0
-    """Rays at or beyond this are not used for mapping or scoring (the original skips them too)."""
+    max_laser_distance: float = 0.0
+    """Rays at or beyond this (m) are not used for mapping or scoring (the original skips them too);
+    0 = the scanner's SLAM range from [sensor] (botlab.sensors: the MBot's 5 m, the original's cap)."""
     mark_free_on_max_range: bool = False
     """If True, rays beyond max_laser_distance clear cells up to it (no hit); the original skips them."""
     min_ray_range: float = 0.1
@@ -123,6 +132,9 @@ class SlamParams:
     """When > 0 and a scan's ray times span under 1 ms (the 2017 logs stamp every ray alike),
     spread its rays evenly over this duration for the moving-laser correction. F23+ scans
     (RPLidar, the simulator) carry real per-ray times spanning the scan and are never spread."""
+    max_scan_turn_rate: float = 6.0
+    """Odometry that turns faster than this (rad/s) across one scan's ray times is a bad timestamp, not
+    motion: the scan is taken as instantaneous (counted scans_motion_implausible)."""
     synthetic_scan_ends_at_utime: bool = True
     """With synthetic ray times: the scan's utime is its last ray (True) or its first (False)."""
 
@@ -137,10 +149,12 @@ class SlamParams:
             problems.append(f"estimate_top_fraction must be in (0, 1] (got {self.estimate_top_fraction})")
         if self.meters_per_cell <= 0 or self.map_width_m <= 0 or self.map_height_m <= 0:
             problems.append("map_width_m, map_height_m and meters_per_cell must be positive")
+        if self.max_laser_distance < 0:
+            problems.append("max_laser_distance must be >= 0 (0: from the [sensor] description)")
         if self.sensor_sigma <= 0 or self.sensor_max_distance <= 0:
             problems.append("sensor_sigma and sensor_max_distance must be positive")
-        if self.k1 < 0 or self.k2 < 0 or self.min_translation < 0 or self.min_rotation < 0:
-            problems.append("k1, k2, min_translation and min_rotation must be >= 0")
+        if self.k1 < 0 or self.k2 < 0 or self.k3 < 0 or self.k3_min_translation < 0 or self.min_translation < 0 or self.min_rotation < 0:
+            problems.append("k1, k2, k3, min_translation and min_rotation must be >= 0")
         if not (0 <= self.hit_odds <= 127 and 0 <= self.miss_odds <= 127):
             problems.append("hit_odds and miss_odds must be in 0..127")
         if not 0.0 <= self.max_injection_fraction <= 1.0:

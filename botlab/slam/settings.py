@@ -22,12 +22,12 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
     config = load_toml(args.config) if args.config else {}
     return settings_from_config(config, particles=args.particles, lidar_direction=args.lidar_direction,
                                 global_localization=args.global_localization, mode=args.mode,
-                                map_path=args.map, offline=offline)
+                                map_path=args.map, offline=offline, backend=getattr(args, "backend", None))
 
 
 def settings_from_config(config: dict[str, Any], *, particles: int | None = None, lidar_direction: str | None = None,
                          global_localization: bool = False, mode: str = "full", map_path: str | None = None,
-                         offline: bool = False):
+                         offline: bool = False, backend: str | None = None):
     """slam_settings on a config dict ([slam] and [slam_node] tables; other tables are left alone)."""
     from botlab.slam import params as slam_params
     from botlab.slam.node import SlamNodeParams, parse_mode
@@ -40,7 +40,9 @@ def settings_from_config(config: dict[str, Any], *, particles: int | None = None
         params = slam_params.offline(params, set(table))  # unless the config set parallel_min_work itself
     node_table = config.get("slam_node", {})
     node_params = override(from_dict(SlamNodeParams, node_table if isinstance(node_table, dict) else {}, "[slam_node] "),
-                           lidar_direction=lidar_direction)
+                           lidar_direction=lidar_direction, backend=backend)
+    if node_params.backend not in ("pf", "graph"):
+        raise BotlabError(f"[slam_node] backend must be pf or graph, not {node_params.backend!r}")
     if global_localization:
         node_params = dataclasses.replace(node_params, global_localization=True)
     try:
@@ -56,3 +58,24 @@ def settings_from_config(config: dict[str, Any], *, particles: int | None = None
     elif mode == SlamMode.LOCALIZATION_ONLY:
         raise BotlabError("--mode localization needs --map FILE.map")
     return params, node_params, mode, grid
+
+
+def backend_settings(args: argparse.Namespace):
+    """(LidarSensor or None, GraphParams) from --config's [sensor] and [slam_graph] tables; None when no
+    [sensor] table (replay then reads a converted log's LOG.sensor.toml, else the MBot's)."""
+    from botlab.sensors import sensor_from_table
+    from botlab.slam.graph.params import GraphParams
+
+    config = load_toml(args.config) if args.config else {}
+    sensor = sensor_from_table(config["sensor"]) if isinstance(config.get("sensor"), dict) else None
+    table = config.get("slam_graph", {})
+    graph = from_dict(GraphParams, table if isinstance(table, dict) else {}, "[slam_graph] ")
+    graph.validate()
+    return sensor, graph
+
+
+def map_configured(args: argparse.Namespace) -> bool:
+    """True when --config's [slam] table sets the map's size or origin (then replay does not size it from the data)."""
+    config = load_toml(args.config) if args.config else {}
+    table = config.get("slam", {})
+    return isinstance(table, dict) and any(k.startswith("map_") for k in table)
