@@ -19,7 +19,9 @@ from typing import Any
 from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
 from botlab.runtime.node import Node
+from botlab.safety import clamp_finite
 from firmware_bridge import payloads, topics as T
+from firmware_bridge.encoder_check import EncoderTracker
 from firmware_bridge.framing import FrameDecoder, encode_frame
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams
@@ -42,6 +44,11 @@ class BridgeStats:
     bad_steps: int = 0  # encoder steps with an unusable delta_time (controller not run)
     payload_errors: int = 0
     reconnects: int = 0
+    commands_rejected: int = 0  # drive / PWM / odometry-reset commands with non-finite values
+    encoder_frames_rejected: int = 0  # checksum-passing frames faster than a wheel can turn, or out of time
+    encoder_resyncs: int = 0  # the board's ticks or clock jumped and the bridge followed
+    imu_frames_rejected: int = 0  # non-finite or beyond the gyro's range
+    stale_bytes_flushed: int = 0  # serial input waiting when the port (re)connected
 
 
 class BridgeNode(Node):
@@ -58,6 +65,7 @@ class BridgeNode(Node):
         cal = self.params.calibration
         self.controller = WheelController(self.params.control, self.params.geometry, cal)
         self.odometry = Odometry(self.params.geometry, self.params.odometry)
+        self.encoder_check = EncoderTracker(self.params.encoder_check, self.params.geometry.ticks_per_rev)
         self.stats = BridgeStats()
         self.now = 0  # runtime clock, us
         self.mode = MODE_STOP
@@ -86,6 +94,7 @@ class BridgeNode(Node):
 
     def _set_command(self, mode: str, a: float, b: float) -> None:
         if not (math.isfinite(a) and math.isfinite(b)):
+            self.stats.commands_rejected += 1
             return  # a NaN command is dropped, the watchdog keeps counting
         if mode != self.mode:
             self.controller.reset()
@@ -103,11 +112,18 @@ class BridgeNode(Node):
         self._set_command(MODE_WHEELS, msg.velocity[0], msg.velocity[1])
 
     def _on_pwm(self, msg) -> None:
+        left, right = float(msg.pwm[0]), float(msg.pwm[1])
+        if not (math.isfinite(left) and math.isfinite(right)):
+            self.stats.commands_rejected += 1
+            return  # clamping NaN used to give full duty; a non-finite duty is no command
         lim = self.params.control.max_duty
-        self._set_command(MODE_RAW, max(-lim, min(lim, msg.pwm[0])), max(-lim, min(lim, msg.pwm[1])))
+        self._set_command(MODE_RAW, clamp_finite(left, lim), clamp_finite(right, lim))
         self._write_pwm(self.command)  # raw mode: pass through at once, and again every encoder frame
 
     def _on_odometry_reset(self, msg) -> None:
+        if not all(math.isfinite(float(v)) for v in (msg.x, msg.y, msg.theta)):
+            self.stats.commands_rejected += 1
+            return  # a NaN pose would make odometry NaN for good
         self.odometry.reset(msg.x, msg.y, msg.theta)
         pose = payloads.pose2D_t()
         pose.utime, pose.x, pose.y, pose.theta = self.now, float(msg.x), float(msg.y), float(msg.theta)
@@ -158,6 +174,10 @@ class BridgeNode(Node):
         self._was_connected = self._ever_connected = True
         self.decoder = FrameDecoder()
         self._last_encoder_utime = None
+        self.encoder_check.reset()
+        # what the board sent while nobody listened is stale: replayed, it would run the controller
+        # through seconds of old frames at once
+        self.stats.stale_bytes_flushed += self.link.flush_input()
         self.controller.reset()
         self._write_pwm((0.0, 0.0))
         self._write(T.MBOT_TIMESYNC, payloads.timesync(self.now))
@@ -196,7 +216,9 @@ class BridgeNode(Node):
 
     def _write_pwm(self, duties: tuple[float, float]) -> None:
         pol = self.params.calibration.motor_polarity
-        self.duties = (float(duties[0]), float(duties[1]))
+        lim = self.params.control.max_duty
+        self.duties = (clamp_finite(duties[0], lim), clamp_finite(duties[1], lim))  # the last gate to the motors
+        duties = self.duties
         if self._write(T.MBOT_MOTOR_PWM_CMD, payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1])):
             self.stats.pwm_frames_sent += 1
 
@@ -219,7 +241,17 @@ class BridgeNode(Node):
         else:
             self.stats.other_frames += 1
 
+    def _imu_plausible(self, msg) -> bool:
+        gz, yaw = float(msg.gyro[2]), float(msg.angles_rpy[2])
+        if not (math.isfinite(gz) and math.isfinite(yaw)) or abs(gz) > self.params.max_gyro_rad_s:
+            return False
+        last = self._last_encoder_utime
+        return last is None or abs(int(msg.utime) - last) <= self.params.encoder_check.max_gap_s * 1e6
+
     def _on_imu(self, msg) -> None:
+        if not self._imu_plausible(msg):
+            self.stats.imu_frames_rejected += 1
+            return
         self._imu.append((int(msg.utime), float(msg.gyro[2]), float(msg.angles_rpy[2])))
         self._last_imu_utime = int(msg.utime)
         if self.w20:
@@ -251,11 +283,19 @@ class BridgeNode(Node):
         if self._pending is not None:
             self._finish_step()
         p = self.params
+        check = self.encoder_check
+        resyncs = check.resyncs
+        step = check.accept(msg)
+        self.stats.encoder_frames_rejected, self.stats.encoder_resyncs = check.rejected, check.resyncs
+        if check.resyncs != resyncs:
+            self._last_encoder_utime = None  # the board's clock may have jumped: no gyro window across it
+        if step is None:
+            if self.mode != MODE_STOP and not self.command_fresh():
+                self._stop()
+            return
         epol = p.calibration.encoder_polarity
-        dl, dr = epol[0] * msg.delta_ticks[T.LEFT], epol[1] * msg.delta_ticks[T.RIGHT]
-        dt = msg.delta_time * 1e-6
-        if not 0.0 < dt <= p.max_step_s and self._last_encoder_utime is not None:
-            dt = (msg.utime - self._last_encoder_utime) * 1e-6
+        dl, dr = epol[0] * step.dticks_left, epol[1] * step.dticks_right
+        dt = step.dt_s
         t_prev, self._last_encoder_utime = self._last_encoder_utime, int(msg.utime)
         good = 0.0 < dt <= p.max_step_s
         rad = p.geometry.radians_per_tick

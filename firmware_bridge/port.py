@@ -72,6 +72,21 @@ class PortLink:
             self._lost(exc)
             return None
 
+    def flush_input(self) -> int:
+        """Discard every byte waiting to be read (stale frames from before a (re)connect); returns how many."""
+        if not self.connected:
+            return 0
+        try:
+            n = int(self.port.in_waiting)
+            if hasattr(self.port, "reset_input_buffer"):
+                self.port.reset_input_buffer()
+            elif n:
+                self.port.read(n)
+            return n
+        except Exception as exc:  # noqa: BLE001 - a port that fails here is lost like on a read
+            self._lost(exc)
+            return 0
+
     def write(self, data: bytes) -> bool:
         if not self.connected:
             return False

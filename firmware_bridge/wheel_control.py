@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from botlab.safety import clamp_finite
 from firmware_bridge.calibration import Calibration
 from firmware_bridge.params import RobotGeometry, WheelControlParams
 from firmware_bridge.pid import LowPass, Pid
@@ -40,7 +41,7 @@ def wheels_to_body(w_left: float, w_right: float, geometry: RobotGeometry) -> tu
 
 
 def _clamp(x: float, lim: float) -> float:
-    return max(-lim, min(lim, x))
+    return clamp_finite(x, lim)
 
 
 class WheelController:

@@ -201,8 +201,9 @@ def test_w20_profile_names_and_types():
 def test_garbage_on_the_port_is_counted_not_fatal():
     board = FakeBoard()
     node = BridgeNode(RecordingBus(), board)
+    _run(node, board, 0, 20_000)  # connected: from here on bytes are live, not a stale backlog
     board._out += os.urandom(5000)
-    _run(node, board, 0, 500_000)
+    _run(node, board, 20_000, 500_000)
     assert node.stats.encoder_frames >= 20
     assert node.decoder.counters.bytes_skipped >= 4000
 
@@ -221,7 +222,8 @@ def test_lost_port_stops_and_reconnects():
     _run(node, board, 400_000, 1_500_000)
     assert node.link.connected and node.stats.reconnects == 1
     assert board.pwm_log[n_before][1:] == (0.0, 0.0)  # first thing after reconnect: motors to zero
-    assert node.stats.encoder_frames > 60
+    assert node.stats.stale_bytes_flushed > 0  # what queued up while unplugged is dropped, not replayed
+    assert node.stats.encoder_frames > 40
 
 
 def test_reconnect_by_name_over_a_pty():
@@ -270,7 +272,7 @@ def test_a_stalled_encoder_step_does_not_swallow_the_heading():
     """An encoder frame after a long gap (> max_step_s) must not book a zero gyro turn as the heading."""
     node = BridgeNode(RecordingBus(), SinkPort())
     node._on_frame(T.MBOT_ENCODERS, payloads.encoders(0, (0, 0, 0), (0, 0, 0), 20_000))
-    node._on_frame(T.MBOT_ENCODERS, payloads.encoders(1_000_000, (0, 0, 0), (-100, 100, 0), 1_000_000))
+    node._on_frame(T.MBOT_ENCODERS, payloads.encoders(1_000_000, (-100, 100, 0), (-100, 100, 0), 1_000_000))
     assert node.stats.bad_steps >= 1
     assert node.odometry.theta == pytest.approx(200 * node.params.geometry.meters_per_tick
                                                 / node.params.geometry.wheel_base)

@@ -33,6 +33,7 @@ from botlab.geometry import Pose2D, compose, interpolate_poses, inverse, wrap_an
 from botlab.msgs.mbot_classic.mbot_motor_command_t import mbot_motor_command_t
 from botlab.msgs.mbot_lcm_msgs.twist2D_t import twist2D_t
 from botlab.runtime.node import Bus, Node
+from botlab.safety import clamp_finite
 
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
 CONTROLLERS = ("auto", "pp", "rtr")
@@ -254,11 +255,16 @@ class ControllerNode(Node):
                 self.completed.append(utime)
         self.v = rate_limit(self.v, v_target, self.params.max_linear_accel, dt)
         self.w = rate_limit(self.w, w_target, self.params.max_angular_accel, dt)
+        if not (np.isfinite(self.v) and np.isfinite(self.w)):
+            self.v = self.w = 0.0  # a fault upstream: stop, and ramp from rest at the next step
         self._publish(utime, self.v, self.w)
         if self.mode == STOPPING and self.v == 0.0 and self.w == 0.0:
             self.mode = IDLE
 
     def _publish(self, utime: int, v: float, w: float) -> None:
+        # the last gate before the motors: a NaN from any controller state is a stop, not full speed
+        v = clamp_finite(v, self.params.max_linear_speed)
+        w = clamp_finite(w, self.params.max_angular_speed)
         if self.w20:
             msg = mbot_motor_command_t()
             msg.utime, msg.trans_v, msg.angular_v = int(utime), float(v), float(w)

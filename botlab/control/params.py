@@ -65,5 +65,9 @@ class ControllerParams:
     max_linear_accel: float = 1.0  # m/s^2, limit on the change of commanded v (both ways)
     max_angular_accel: float = 8.0  # rad/s^2, limit on the change of commanded w (both ways)
     max_step: float = 0.1  # s, longest time step credited to the acceleration limits (after a gap)
+    # the last clamp on every published command (NaN-safe: a non-finite command is zero); above both
+    # controllers' own caps, so it only ever acts on a fault
+    max_linear_speed: float = 0.5  # m/s
+    max_angular_speed: float = 3.0  # rad/s
     rtr: RTRParams = field(default_factory=RTRParams)
     pure_pursuit: PurePursuitParams = field(default_factory=PurePursuitParams)
