@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
                 self.next_status = utime + int(args.status * 1e6)
 
     try:
-        node = run_node(lambda bus: StatusBridge(bus, link, params, profile), url)
+        node = run_node(lambda bus: StatusBridge(bus, link, params, profile), url, config=args.config)
     except RuntimeError as exc:  # lcm raises RuntimeError on a bad URL / no multicast route
         link.close()
         raise BotlabError(f"cannot open LCM at {url}: {exc}") from None

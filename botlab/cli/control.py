@@ -262,5 +262,5 @@ def _run_node(args) -> int:
     print(f"controller ({params.controller}) following {profile.controller_path}, pose from "
           f"{params.pose_channel or profile.slam_pose} + {profile.odometry}, commands on "
           f"{profile.drive_command} ({url}); Ctrl-C stops", file=sys.stderr)
-    run_node(lambda bus: ControllerNode(bus, params, profile), url)
+    run_node(lambda bus: ControllerNode(bus, params, profile), url, config=getattr(args, "config", None))
     return 0

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         printed["n"] = len(node.events)
         return args.exit and node.state in (COMPLETED, FAILED)
 
-    node = run_node(make, url, until=until)
+    node = run_node(make, url, until=until, config=args.config)
     until()
     if node.state == FAILED:
         print(f"botlab explore: failed: {node.reason}", file=sys.stderr)

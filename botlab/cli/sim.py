@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,20 +48,20 @@ def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
     from botlab.config import load_section
     from botlab.errors import BotlabError
-    from botlab.msgs import registry
     from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
     from botlab.sim.params import SimParams
     from botlab.sim.pty_board import PtyBoard, run_simulator
     from botlab.sim.world import load_world
+    from botlab.wire import TimeWindow, WireGuard, WireParams
 
     if args.speed < 0:
         raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
+    params = load_section(SimParams, args.config, "sim")  # checked first, also for --write-map
     world = load_world(args.world)
     if args.write_map:
         return _write_map(world, args.write_map, args.resolution)
     profile = get_profile(args.profile)
-    params = load_section(SimParams, args.config, "sim")
     if args.slip_rate is not None:
         slip = dataclasses.replace(params.physics.slip, rate_hz=args.slip_rate)
         params = dataclasses.replace(params, physics=dataclasses.replace(params.physics, slip=slip))
@@ -92,15 +93,12 @@ def run(args: argparse.Namespace) -> int:
     start_utime = wall_utime() // 1000 * 1000
     node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive,
                          start_utime=start_utime)
+    # the simulator's own clock is the time window's: it stamps time, nothing it hears moves it
+    wire_params = load_section(WireParams, args.config, "wire")
+    node.wire = WireGuard(wire_params, window=TimeWindow(wire_params, lambda: node.board.utime),
+                          rate_clock=lambda: time.monotonic_ns() // 1000, node_name=node.name)
     for channel, handler in node.subscriptions().items():
-        def dispatch(_ch, data, handler=handler):
-            try:
-                msg = registry.decode(data)
-            except ValueError:
-                return
-            if msg is not None:
-                handler(msg)
-        lc.subscribe(channel, dispatch)
+        lc.subscribe(channel, node.wire.subscriber(handler))
 
     pty = None if args.direct_drive else PtyBoard(node.board, link=args.link)
     if pty is not None:

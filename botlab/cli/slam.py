@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         return made[0]
 
     try:
-        node = run_node(make, args.url)
+        node = run_node(make, args.url, config=args.config)
     except OSError as exc:
         # lcm's handle_timeout reports a signal (Ctrl-C, SIGTERM) arriving inside it as an error;
         # run_node has already shut the node down by then

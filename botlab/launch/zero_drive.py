@@ -24,9 +24,9 @@ def zero_drive_message(profile_name: str, utime: int):
 
 
 def publish_zero_drive(url: str, profile_name: str, repeats: int = 3) -> None:
-    import time
-
     profile = get_profile(profile_name)
     lc = lcm.LCM(url)
+    # unstamped (utime 0): the nodes' wire layer never drops it as out of their time window, whatever clock
+    # the stack runs on (a simulator at 4x is minutes ahead of this wall clock)
     for _ in range(repeats):
-        lc.publish(profile.drive_command, zero_drive_message(profile_name, time.time_ns() // 1000).encode())
+        lc.publish(profile.drive_command, zero_drive_message(profile_name, 0).encode())

@@ -11,8 +11,8 @@ from typing import Any, Iterable
 
 import lcm
 
-from botlab.msgs import registry
 from botlab.runtime.node import Node
+from botlab.wire import TimeWindow, WireGuard, WireParams
 
 
 class InProcessBus:
@@ -28,18 +28,26 @@ class InProcessBus:
 class InProcessRuntime:
     """Wire nodes together on one memq LCM; `advance_to(utime)` moves simulated time."""
 
-    def __init__(self, url: str = "memq://"):
+    def __init__(self, url: str = "memq://", wire: WireParams | None = None):
         self.lc = lcm.LCM(url)
         self.bus = InProcessBus(self.lc)
         self.nodes: list[Node] = []
         self.utime = 0
-        self.dropped = 0  # events that would not decode
+        self.wire_params = wire or WireParams()
         self._next_tick: dict[int, int] = {}
 
+    @property
+    def dropped(self) -> int:
+        """Events the wire layer kept from the nodes (undecodable, wrong type, invalid, out of time, rate)."""
+        return sum(n.wire.dropped for n in self.nodes if n.wire is not None)
+
     def add(self, node: Node) -> Node:
-        """Subscribe `node`'s handlers; returns it, for chaining."""
+        """Subscribe `node`'s handlers behind its own wire guard (the simulated clock is its clock); returns it."""
+        clock = lambda: self.utime  # noqa: E731
+        node.wire = WireGuard(self.wire_params, window=TimeWindow(self.wire_params, clock), rate_clock=clock,
+                              node_name=node.name)
         for channel, handler in node.subscriptions().items():
-            self.lc.subscribe(channel, registry.decoding(handler, self._count_drop))
+            self.lc.subscribe(channel, node.wire.subscriber(handler))
         self.nodes.append(node)
         self._next_tick[id(node)] = self.utime
         return node
@@ -47,9 +55,6 @@ class InProcessRuntime:
     def add_all(self, nodes: Iterable[Node]) -> None:
         for node in nodes:
             self.add(node)
-
-    def _count_drop(self) -> None:
-        self.dropped += 1
 
     def drain(self) -> int:
         """Dispatch every queued message (including ones published while dispatching)."""

@@ -25,6 +25,7 @@ class Node:
     """Base class for botlab processes (bridge, slam, controller, explorer, simulator)."""
 
     name = "node"
+    wire = None  # the runtime's WireGuard for this node (its drop counts), once it is wired to a bus
 
     def __init__(self, bus: Bus):
         self.bus = bus

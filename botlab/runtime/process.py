@@ -8,6 +8,7 @@ after the node's `shutdown` has run (so the bridge can command the motors to zer
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import time
@@ -15,8 +16,11 @@ from typing import Any, Callable
 
 import lcm
 
-from botlab.msgs import registry
 from botlab.runtime.node import Node
+from botlab.wire import TimeWindow, WireGuard, WireParams
+
+_log = logging.getLogger("botlab.runtime")
+STATUS_PERIOD_S = 10.0
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 
@@ -53,6 +57,12 @@ class MessageClock:
         self._wall_at_msg = 0
         self._last = 0
 
+    def rebase(self, utime: int) -> None:
+        """Take `utime` as the time now, even backwards (the wire layer anchored on a new, agreed clock)."""
+        self._msg_utime = int(utime)
+        self._wall_at_msg = self._wall()
+        self._last = int(utime)
+
     def saw(self, utime: Any) -> None:
         if isinstance(utime, int) and utime > 0 and (self._msg_utime is None or utime > self._msg_utime):
             self._msg_utime = utime
@@ -68,27 +78,48 @@ class MessageClock:
         return self._last
 
 
+def open_lcm(url: str) -> lcm.LCM:
+    """An LCM instance on `url`; a URL LCM cannot use is a clear error, not a traceback."""
+    try:
+        return lcm.LCM(url)
+    except (RuntimeError, OSError, ValueError) as exc:
+        from botlab.errors import BotlabError
+
+        raise BotlabError(f"cannot open LCM URL {url!r} ({exc}); use e.g. udpm://239.255.76.67:7667?ttl=0") from None
+
+
+def wire_guard(node: Node, clock: MessageClock, params: WireParams | None = None) -> WireGuard:
+    """The node's guard: it trusts stamps only once they agree (TimeWindow), and only accepted ones move the clock."""
+    params = params or WireParams()
+    window = TimeWindow(params, clock.now, anchored=False, on_anchor=clock.rebase)
+    return WireGuard(params, window=window, rate_clock=lambda: time.monotonic_ns() // 1000, on_accept=clock.saw,
+                     node_name=node.name)
+
+
 def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
-             until: Callable[[], bool] | None = None) -> Node:
-    """Build the node on a bus, serve its subscriptions until SIGTERM/SIGINT (or `until()`), shut down."""
-    lc = lcm.LCM(lcm_url(url))
+             until: Callable[[], bool] | None = None, config: str | None = None) -> Node:
+    """Build the node on a bus, serve its subscriptions until SIGTERM/SIGINT (or `until()`), shut down.
+
+    Every subscription goes through the node's wire guard; its drop counts are logged as they change
+    (at most every `STATUS_PERIOD_S`) and at exit. `config`: the TOML file whose [wire] table applies.
+    """
+    from botlab.config import load_section
+
+    wire_params = load_section(WireParams, config, "wire")
+    lc = open_lcm(lcm_url(url))
     bus = LcmBus(lc)
     node = make_node(bus)
-    stats = {"dropped": 0}
     clock = MessageClock()
-
-    def count_drop() -> None:
-        stats["dropped"] += 1
-
-    def timed(handler):
-        def handle(msg) -> None:
-            clock.saw(getattr(msg, "utime", None))
-            handler(msg)
-
-        return handle
-
+    node.wire = guard = wire_guard(node, clock, wire_params)
     for channel, handler in node.subscriptions().items():
-        lc.subscribe(channel, registry.decoding(timed(handler), count_drop))
+        lc.subscribe(channel, guard.subscriber(handler))
+    reported = {"dropped": 0, "at": time.monotonic()}
+
+    def report_drops(final: bool = False) -> None:
+        now = time.monotonic()
+        if guard.dropped != reported["dropped"] and (final or now - reported["at"] >= STATUS_PERIOD_S):
+            reported["dropped"], reported["at"] = guard.dropped, now
+            _log.warning("%s wire: %s", node.name, guard.summary())
 
     stopping = {"flag": False}
 
@@ -116,7 +147,9 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
             if now >= next_tick:
                 node.on_time(clock.now())
                 next_tick = now + node.tick_us
+                report_drops()
     finally:
+        report_drops(final=True)
         node.shutdown()
         for s, handler in old.items():
             signal.signal(s, handler)
