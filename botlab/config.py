@@ -9,6 +9,7 @@ that a typo never silently keeps a default.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from pathlib import Path
 from typing import Any, TypeVar
@@ -27,11 +28,20 @@ def from_dict(cls: type[T], values: dict[str, Any], where: str = "") -> T:
         if key not in names:
             raise BotlabError(f"unknown parameter {where}{key!r}; known: {', '.join(sorted(names))}")
         current = getattr(defaults, key)
-        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+        if dataclasses.is_dataclass(current):
+            if not isinstance(value, dict):
+                raise BotlabError(f"parameter {where}{key} must be a table ([...{key}]), not {value!r}")
             kwargs[key] = from_dict(type(current), value, f"{where}{key}.")
         else:
             kwargs[key] = _checked(value, current, f"{where}{key}")
     return cls(**kwargs)
+
+
+# Bounds on any numeric parameter: beyond them a value is a typo or an attack, and would end as an
+# OverflowError or a MemoryError deep inside a node instead of this clear message.
+MAX_ABS_FLOAT = 1e9
+MAX_ABS_INT = 1_000_000_000
+MAX_ABS_US = 2**62
 
 
 def _checked(value: Any, default: Any, name: str) -> Any:
@@ -43,9 +53,14 @@ def _checked(value: Any, default: Any, name: str) -> Any:
     elif isinstance(default, int):
         ok = isinstance(value, int) and not isinstance(value, bool)
         kind = "an integer"
+        limit = MAX_ABS_US if name.endswith("_us") else MAX_ABS_INT  # microsecond offsets may be clock-sized
+        if ok and abs(value) > limit:
+            raise BotlabError(f"parameter {name} = {value} is out of range (at most {limit:g} in size)")
     elif isinstance(default, float):
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         kind = "a number"
+        if ok and not (math.isfinite(float(value)) and abs(float(value)) <= MAX_ABS_FLOAT):
+            raise BotlabError(f"parameter {name} = {value!r} must be a finite number of at most {MAX_ABS_FLOAT:g}")
         value = float(value) if ok else value
     elif isinstance(default, str):
         ok = isinstance(value, str)
@@ -61,21 +76,46 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML parameter file, with a clear error when it is missing or malformed."""
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            data = fh.read(MAX_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise BotlabError(f"config file {path} not found") from None
+    except IsADirectoryError:
+        raise BotlabError(f"config file {path} is a directory, not a TOML file") from None
+    except OSError as exc:
+        raise BotlabError(f"cannot read config file {path}: {exc.strerror or exc}") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise BotlabError(f"config file {path} is larger than {MAX_CONFIG_BYTES} bytes: not a parameter file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BotlabError(f"config file {path} is not UTF-8 text (byte {exc.start}): not a TOML file") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise BotlabError(f"config file {path}: {exc}") from None
+
+
+MAX_CONFIG_BYTES = 1_000_000
+
+
+def table(config: dict[str, Any], section: str, path: str | Path = "") -> dict[str, Any]:
+    """Table `section` (dotted) of a loaded config, {} when absent; a scalar or list there is an error."""
+    value: Any = config
+    for part in section.split("."):
+        if not isinstance(value, dict):
+            value = {}
+        value = value.get(part, {})
+        if not isinstance(value, dict):
+            where = f"config file {path}: " if path else ""
+            raise BotlabError(f"{where}[{section}] must be a table, not {value!r}")
+    return value
 
 
 def load_section(cls: type[T], path: str | Path | None, section: str) -> T:
     """Dataclass `cls` from table `section` of the TOML file at `path` (defaults when None)."""
     if path is None:
         return cls()
-    table: Any = load_toml(path)
-    for part in section.split("."):
-        table = table.get(part, {}) if isinstance(table, dict) else {}
-    return from_dict(cls, table, f"[{section}] ")
+    return from_dict(cls, table(load_toml(path), section, path), f"[{section}] ")
 
 
 def override(params: T, **changes: Any) -> T:

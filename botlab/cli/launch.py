@@ -14,7 +14,9 @@ examples:
 from __future__ import annotations
 
 import argparse
+import math
 import signal
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -37,18 +39,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.launch.stack import StackConfig, robot_stack, sim_stack
-    from botlab.launch.supervisor import Supervisor
+    from botlab.channels import get_profile
+    from botlab.errors import BotlabError
+    from botlab.launch.preflight import check_config, check_lcm_url, claim_recording, release_recording
+    from botlab.launch.stack import StackConfig
     from botlab.runtime.process import lcm_url
 
+    if not (math.isfinite(args.speed) and args.speed >= 0):
+        raise BotlabError(f"--speed must be a finite number >= 0, not {args.speed}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise BotlabError(f"--duration must be a positive number of seconds, not {args.duration}")
+    get_profile(args.profile)
+    check_config(args.config)  # a bad config is exit 2 now, not a crash loop of every node
+    url = lcm_url(args.lcm_url)
+    check_lcm_url(url)
     record = None
     if args.record == "auto":
         record = Path("logs") / time.strftime("launch-%Y%m%d-%H%M%S.log")
     elif args.record:
         record = Path(args.record)
-    cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
+    lock = claim_recording(record) if record is not None else None
+    cfg = StackConfig(lcm_url=url, nodes=tuple(n for n in args.nodes.split(",") if n),
                       port=args.port, profile=args.profile, config=args.config, record=record,
                       world=args.world, speed=args.speed, seed=args.seed)
+    try:
+        return _supervise(args, cfg)
+    finally:
+        release_recording(lock)
+
+
+def _supervise(args: argparse.Namespace, cfg) -> int:
+    from botlab.launch.stack import robot_stack, sim_stack
+    from botlab.launch.supervisor import Supervisor
+
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
         supervisor = Supervisor(specs)
@@ -61,13 +84,17 @@ def run(args: argparse.Namespace) -> int:
         try:
             supervisor.start()
             t_end = None if args.duration is None else time.monotonic() + args.duration
-            while not stop["now"] and (t_end is None or time.monotonic() < t_end):
+            while not stop["now"] and (t_end is None or time.monotonic() < t_end) and supervisor.fatal is None:
                 supervisor.poll()
                 time.sleep(supervisor.params.poll_s)
         finally:
             supervisor.stop(before_each_rank=_zero_drive_before_bridge(cfg))
             for s, h in old.items():
                 signal.signal(s, h)
+    if supervisor.fatal is not None:
+        name, code = supervisor.fatal
+        print(f"botlab launch: {name} could not run (exit code {code}); the stack was stopped", file=sys.stderr)
+        return 2 if code == 2 else 1
     return 0
 
 

@@ -125,10 +125,20 @@ def run(args: argparse.Namespace) -> int:
     def on_signal(_signum, _frame):
         stop["flag"] = True
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    from botlab.runtime.heartbeat import Heartbeat
+
+    heartbeat = Heartbeat()  # for `botlab launch`'s liveness watch
+
+    def poll() -> None:
+        _drain(lc)
+        heartbeat.beat()
+
+    # a supervised simulator inherits SIGINT ignored (the supervisor stops it in order): keep it so
+    signals = [signal.SIGTERM] + ([] if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else [signal.SIGINT])
+    old = {s: signal.signal(s, on_signal) for s in signals}
     try:
         final = run_simulator(node.on_time, node.tick_us, node.board.utime, args.speed, pty=pty,
-                              poll=lambda: _drain(lc),
+                              poll=poll,
                               until=lambda t: stop["flag"] or (end_us is not None and t >= end_us),
                               status_every_s=args.status, status=status)
     finally:

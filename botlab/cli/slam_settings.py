@@ -9,6 +9,7 @@ import argparse
 import dataclasses
 
 from botlab.config import from_dict, load_toml, override
+from botlab.config import table as config_table
 from botlab.errors import BotlabError
 
 
@@ -21,13 +22,12 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
     from botlab.slam.params import SlamMode, SlamParams
 
     config = load_toml(args.config) if args.config else {}
-    table = config.get("slam", {})
-    table = table if isinstance(table, dict) else {}
+    table = config_table(config, "slam", args.config or "")
     params = override(from_dict(SlamParams, table, "[slam] "), num_particles=args.particles)
     if offline:
         params = slam_params.offline(params, set(table))  # unless the config set parallel_min_work itself
-    node_table = config.get("slam_node", {})
-    node_params = override(from_dict(SlamNodeParams, node_table if isinstance(node_table, dict) else {}, "[slam_node] "),
+    node_table = config_table(config, "slam_node", args.config or "")
+    node_params = override(from_dict(SlamNodeParams, node_table, "[slam_node] "),
                            lidar_direction=args.lidar_direction)
     if args.global_localization:
         node_params = dataclasses.replace(node_params, global_localization=True)

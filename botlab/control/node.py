@@ -171,6 +171,22 @@ class ControllerNode(Node):
                 self._last_step = None  # the next step starts from standstill, not from a long dt
                 self._publish(self.now, 0.0, 0.0)
 
+    def save_state(self) -> dict | None:
+        """The path being followed (a restarted controller takes it up again), or None when idle."""
+        if self.mode != FOLLOW or self._path is None:
+            return None
+        p = self._path
+        return {"path": [[float(x), float(y), float(t)] for x, y, t in zip(p.xs, p.ys, p.thetas)]}
+
+    def restore_state(self, state: dict) -> str:
+        from botlab.control.path import to_message
+
+        poses = np.asarray(state["path"], dtype=np.float64).reshape(-1, 3)
+        self.on_path(to_message(poses[:, 0], poses[:, 1], poses[:, 2]))
+        if self.mode != FOLLOW:
+            return ""
+        return f"the last path ({len(poses)} poses, to ({poses[-1, 0]:.3f}, {poses[-1, 1]:.3f})), once a pose arrives"
+
     def shutdown(self) -> None:
         self.mode = IDLE
         self.v = self.w = 0.0

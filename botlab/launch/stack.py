@@ -58,16 +58,25 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         from botlab.errors import BotlabError
 
         raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from {', '.join(NODES)}")
-    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES if n in cfg.nodes]
+    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n], heartbeat=True) for n in NODES if n in cfg.nodes]
     if cfg.record is not None:
         logger = lcm_logger()
         if logger is None:
             from botlab.errors import BotlabError
 
             raise BotlabError("lcm-logger not found: install the lcm wheel (pip install lcm)")
-        cfg.record.parent.mkdir(parents=True, exist_ok=True)
-        specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
+
+        def recorder(path: Path) -> list[str]:
+            return [logger, "-q", "-l", cfg.lcm_url, str(path)]  # no -f: never over an existing file
+
+        specs.append(ProcessSpec("record", recorder(cfg.record), RANK["record"],
+                                 restart_argv=lambda n: recorder(restart_log_path(cfg.record, n))))
     return specs
+
+
+def restart_log_path(record: Path, restart: int) -> Path:
+    """Where a restarted recorder writes (run.log -> run.restart1.log): the first file stays whole."""
+    return record.with_name(f"{record.stem}.restart{restart}{record.suffix}")
 
 
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
@@ -80,8 +89,9 @@ def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
     sim = ProcessSpec(
         "sim",
         _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
-                "--link", str(pty_link), "--lcm-url", cfg.lcm_url),
+                "--link", str(pty_link), "--lcm-url", cfg.lcm_url, *(["--config", cfg.config] if cfg.config else [])),
         RANK["sim"],
+        heartbeat=True,
     )
     nodes = [replace(spec, wait_for=str(pty_link)) if spec.name == "bridge" else spec
              for spec in node_specs(cfg, str(pty_link))]

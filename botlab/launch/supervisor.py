@@ -1,10 +1,16 @@
-"""Run a set of processes, restart the ones that crash (with backoff), stop them all in order.
+"""Run a set of processes, restart the ones that crash or hang (with backoff), stop them all in order.
 
 `botlab launch` is a small process supervisor: each node of the stack is its own OS
 process. A child that exits while the stack runs is restarted after a back-off that
 doubles with each quick crash (and resets once a child has stayed up), and every
-restart is logged. Stopping goes in the order given by `stop_order` (the drivers of
-the motors last, after a zero drive command), SIGTERM first, SIGKILL at the deadline.
+restart is logged. A child with a heartbeat file (botlab nodes touch theirs from their
+event loop, see botlab.runtime.heartbeat) that stops beating for `liveness_timeout_s`
+is hung: it is killed and restarted. A child that exits with code 2 (it cannot start:
+a bad config or argument) stops the stack at once (`fatal`), as do too many quick
+crashes in a row: no crash loop. Children cannot outlive the supervisor
+(botlab.launch.children). Stopping goes in the order given by `stop_rank` (the
+drivers of the motors last, after a zero drive command), SIGTERM first, SIGKILL at
+the deadline.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Sequence, TextIO
 
+from botlab.launch.children import child_preexec
+
 
 @dataclass(frozen=True)
 class ProcessSpec:
@@ -28,6 +36,8 @@ class ProcessSpec:
     restart: bool = True
     env: dict[str, str] | None = None
     wait_for: str | None = None  # start only once this path exists (the simulator's pty link)
+    heartbeat: bool = False  # the child touches $BOTLAB_HEARTBEAT from its loop: watch it for hangs
+    restart_argv: Callable[[int], Sequence[str]] | None = None  # argv of restart n (a recorder's next file)
 
 
 @dataclass
@@ -38,6 +48,9 @@ class SupervisorParams:
     stop_timeout_s: float = 2.5  # SIGTERM to SIGKILL, within the 3 s stop budget
     wait_for_s: float = 10.0  # how long a start waits for its `wait_for` path
     poll_s: float = 0.05
+    liveness_timeout_s: float = 3.0  # a heartbeat this old means the child is hung: kill and restart it
+    startup_timeout_s: float = 90.0  # no first heartbeat within this long (a cold JIT cache takes ~20 s): hung
+    max_quick_crashes: int = 8  # consecutive crashes of a child that never stayed up: the stack stops
 
 
 @dataclass
@@ -49,6 +62,9 @@ class _Child:
     backoff_s: float = 0.0
     restart_at: float | None = None
     exits: list[int] = field(default_factory=list)
+    quick_crashes: int = 0
+    hangs: int = 0
+    heartbeat_path: str | None = None
 
 
 class Supervisor:
@@ -64,6 +80,17 @@ class Supervisor:
         self._log = log or sys.stderr
         self._clock = clock
         self._running = False
+        self.fatal: tuple[str, int] | None = None  # (child, exit code) that stopped the stack
+        self._heartbeat_dir: str | None = None
+        if any(s.heartbeat for s in specs):
+            import tempfile
+
+            self._heartbeat_dir = tempfile.mkdtemp(prefix="botlab-run-")
+            self._state_dir = os.path.join(self._heartbeat_dir, "state")  # restarts resume from here
+            os.mkdir(self._state_dir)
+            for child in self.children.values():
+                if child.spec.heartbeat:
+                    child.heartbeat_path = os.path.join(self._heartbeat_dir, child.spec.name)
 
     def log(self, text: str) -> None:
         print(f"[launch] {text}", file=self._log, flush=True)
@@ -72,9 +99,18 @@ class Supervisor:
         env = dict(os.environ)
         if child.spec.env:
             env.update(child.spec.env)
-        # Own process group, so that Ctrl-C in the terminal reaches the supervisor only
-        # and the stop order below is kept.
-        child.proc = subprocess.Popen(list(child.spec.argv), env=env, start_new_session=True)
+        if child.heartbeat_path:
+            env["BOTLAB_HEARTBEAT"] = child.heartbeat_path
+            env["BOTLAB_STATE_DIR"] = self._state_dir
+            try:
+                os.unlink(child.heartbeat_path)  # a restart must beat on its own before it counts as up
+            except FileNotFoundError:
+                pass
+        argv = child.spec.argv
+        if child.restarts and child.spec.restart_argv is not None:
+            argv = child.spec.restart_argv(child.restarts)
+        # In our process group, with a parent-death signal and SIGINT ignored (launch.children).
+        child.proc = subprocess.Popen(list(argv), env=env, preexec_fn=child_preexec(os.getpid()))
         child.started_at = self._clock()
         child.restart_at = None
 
@@ -95,10 +131,26 @@ class Supervisor:
             self.log(f"{spec.name}: {spec.wait_for} did not appear within {self.params.wait_for_s:.0f} s; "
                      "starting it anyway (it retries)")
 
+    def _hung(self, child: _Child, now: float) -> str | None:
+        """Why a running child counts as hung (its heartbeat went stale), or None."""
+        if child.heartbeat_path is None or child.proc is None:
+            return None
+        try:
+            age = time.time() - os.stat(child.heartbeat_path).st_mtime
+        except FileNotFoundError:
+            up = now - child.started_at
+            return f"no heartbeat {up:.0f} s after start" if up > self.params.startup_timeout_s else None
+        return f"no heartbeat for {age:.1f} s" if age > self.params.liveness_timeout_s else None
+
     def poll(self) -> None:
-        """Notice exits and restart children whose back-off has passed."""
+        """Notice exits and hangs, and restart children whose back-off has passed."""
         now = self._clock()
         for child in self.children.values():
+            if self._running and (why := self._hung(child, now)) is not None:
+                child.hangs += 1
+                self.log(f"{child.spec.name} (pid {child.proc.pid}) is hung ({why}): killing it")
+                _signal(child.proc, signal.SIGKILL)
+                child.proc.wait()
             if child.proc is not None and child.proc.poll() is not None:
                 code = child.proc.returncode
                 child.exits.append(code)
@@ -106,7 +158,19 @@ class Supervisor:
                 if not self._running or not child.spec.restart:
                     self.log(f"{child.spec.name} exited with code {code}")
                     continue
-                if now - child.started_at >= self.params.stable_after_s:
+                quick = now - child.started_at < self.params.stable_after_s
+                child.quick_crashes = child.quick_crashes + 1 if quick else 0
+                if code == 2 and quick and child.hangs == 0:
+                    self.fatal = (child.spec.name, code)
+                    self.log(f"{child.spec.name} cannot start (exit code 2: bad configuration or arguments); "
+                             "stopping the stack")
+                    continue
+                if child.quick_crashes >= self.params.max_quick_crashes:
+                    self.fatal = (child.spec.name, code or 1)
+                    self.log(f"{child.spec.name} crashed {child.quick_crashes} times in a row without staying up "
+                             f"{self.params.stable_after_s:.0f} s; stopping the stack")
+                    continue
+                if not quick:
                     child.backoff_s = self.params.backoff_initial_s
                 child.restart_at = now + child.backoff_s
                 self.log(f"{child.spec.name} exited with code {code}; restarting in {child.backoff_s:.1f} s")
@@ -149,6 +213,10 @@ class Supervisor:
                 child.proc = None
         took = self._clock() - t0
         self.log(f"stopped in {took:.2f} s")
+        if self._heartbeat_dir is not None:
+            import shutil
+
+            shutil.rmtree(self._heartbeat_dir, ignore_errors=True)
         return took
 
     def _wait(self, group: list[_Child], until: float) -> None:
@@ -158,6 +226,6 @@ class Supervisor:
 
 def _signal(proc: subprocess.Popen, sig: int) -> None:
     try:
-        os.killpg(proc.pid, sig)
+        proc.send_signal(sig)
     except ProcessLookupError:
         pass

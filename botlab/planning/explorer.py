@@ -103,6 +103,25 @@ class ExplorerNode(Node):
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
 
+    # ---- restarts -----------------------------------------------------------------------------
+    def save_state(self) -> dict | None:
+        """Home, the state machine's state and the blacklist: a restarted explorer goes on, and home stays home."""
+        if self.home is None:
+            return None
+        return {"home": [float(v) for v in self.home], "state": int(self.state),
+                "blacklist": [[float(x), float(y)] for x, y in self.blacklist]}
+
+    def restore_state(self, state: dict) -> str:
+        home = tuple(float(v) for v in state["home"])
+        if len(home) != 3 or not all(math.isfinite(v) for v in home):
+            raise ValueError("home is not a finite pose")
+        self.home = home
+        self.blacklist = [(float(x), float(y)) for x, y in state.get("blacklist", [])]
+        saved = int(state.get("state", INITIALIZING))
+        if saved in (EXPLORING_MAP, RETURNING_HOME, COMPLETED):
+            self.state = saved  # no second initial wait
+        return f"home ({home[0]:.3f}, {home[1]:.3f}, {home[2]:.3f}), state {saved}, {len(self.blacklist)} blacklisted"
+
     # ---- wiring -------------------------------------------------------------------------------
     def subscriptions(self):
         subs = {self.profile.slam_map: self.on_map, self.pose_channel: self.on_pose,
@@ -158,8 +177,9 @@ class ExplorerNode(Node):
             return
         if self._first_data_utime is None:
             self._first_data_utime = self.now
-            self.home = self.pose
-            self._event(f"home pose ({self.pose[0]:.3f}, {self.pose[1]:.3f})")
+            if self.home is None:  # a restarted explorer keeps the home it had (restore_state)
+                self.home = self.pose
+                self._event(f"home pose ({self.pose[0]:.3f}, {self.pose[1]:.3f})")
         if self.request is not None:
             self._follow_request()
             self._new_map = False

@@ -42,6 +42,14 @@ class Node:
     def shutdown(self) -> None:
         """Called once when the runtime stops: leave hardware safe (motors to zero)."""
 
+    def save_state(self) -> dict | None:
+        """What a restarted process of this node should carry on from (JSON-able), or None (nothing)."""
+        return None
+
+    def restore_state(self, state: dict) -> str:
+        """Take up `save_state()`'s dict at start-up; returns what was resumed, for the log ('' for nothing)."""
+        return ""
+
 
 class RecordingBus:
     """A bus that keeps what was published, in order: for tests and for replay."""

@@ -16,11 +16,14 @@ from typing import Any, Callable
 
 import lcm
 
+from botlab.runtime.heartbeat import Heartbeat
 from botlab.runtime.node import Node
+from botlab.runtime.state import StateFile, resume
 from botlab.wire import TimeWindow, WireGuard, WireParams
 
 _log = logging.getLogger("botlab.runtime")
 STATUS_PERIOD_S = 10.0
+STATE_PERIOD_S = 0.5  # how often a supervised node's resumable state is written
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 
@@ -109,6 +112,8 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
     lc = open_lcm(lcm_url(url))
     bus = LcmBus(lc)
     node = make_node(bus)
+    state_file = StateFile.for_node(node.name)
+    resume(node, state_file)
     clock = MessageClock()
     node.wire = guard = wire_guard(node, clock, wire_params)
     for channel, handler in node.subscriptions().items():
@@ -126,11 +131,16 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
     def stop(_signum, _frame):
         stopping["flag"] = True
 
-    old = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    # a supervised node inherits SIGINT ignored (the supervisor stops it in order): keep it so
+    signals = [signal.SIGTERM] + ([] if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else [signal.SIGINT])
+    old = {s: signal.signal(s, stop) for s in signals}
+    heartbeat = Heartbeat()
+    next_save = time.monotonic() + STATE_PERIOD_S
     try:
         next_tick = wall_utime()
         errors = 0
         while not stopping["flag"] and not (until and until()):
+            heartbeat.beat()
             now = wall_utime()
             wait_ms = max(0, (next_tick - now) // 1000)
             try:
@@ -148,6 +158,11 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
                 node.on_time(clock.now())
                 next_tick = now + node.tick_us
                 report_drops()
+                if state_file.path is not None and time.monotonic() >= next_save:
+                    next_save = time.monotonic() + STATE_PERIOD_S
+                    state = node.save_state()
+                    if state is not None:
+                        state_file.save(state)
     finally:
         report_drops(final=True)
         node.shutdown()

@@ -81,6 +81,10 @@ class SlamNodeParams:
     jumped (an odometry reset, a board restart): the jump is read as no motion (counted odometry_jumps)."""
     odometry_jump_turn_rate: float = 10.0
     """The same for heading (rad/s, plus 0.3 rad)."""
+    reset_map_max_bytes: int = 64_000_000
+    """A map named by MBOT_SYSTEM_RESET larger than this is not read (a 2000 x 2000 .map is about 10 MB)."""
+    reset_map_timeout_s: float = 5.0
+    """A map named by MBOT_SYSTEM_RESET not read within this long is given up (a hung file system)."""
     odometry_reset_window_us: int = 1_000_000
     """After MBOT_ODOMETRY_RESET, the first odometry sample nearer the reset pose than the previous sample,
     within this long, is the reset taking effect (a jump however small)."""
@@ -158,6 +162,7 @@ def _pose_msg(utime: int, pose) -> pose2D_t:
 
 
 MAX_SCAN_POSES_KEPT = 1_000_000
+RESUME_MAX_SPEED = 1.0  # m/s: odometry since the saved state moving faster than this did not continue from it
 
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
@@ -201,6 +206,8 @@ class SlamNode(Node):
         if self.reference_channel in outputs:
             raise BotlabError(f"the reference pose channel cannot be {self.reference_channel}: this node publishes it")
         self.core = SlamCore(self.params, mode, map_grid, initial_pose, seed)
+        self._seed = seed
+        self._resume: dict | None = None  # saved state waiting for the first odometry sample (restore_state)
         if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
             self.core.global_localization()
         self.map_path = map_path
@@ -291,6 +298,8 @@ class SlamNode(Node):
             self.stats["odometry_out_of_order"] += 1
             return
         raw = (x, y, theta)
+        if self._resume is not None:
+            self._resume_core(utime, raw)
         if self._jumped(utime, raw):
             # read the jump as no motion: from here on raw odometry is composed onto the last continuous pose
             held = self.odometry.last_pose()
@@ -313,6 +322,9 @@ class SlamNode(Node):
         try:
             pose = (float(msg.x), float(msg.y), float(msg.theta))
         except (AttributeError, TypeError, ValueError):
+            return
+        if not all(math.isfinite(v) for v in pose):
+            self.stats["resets_invalid"] += 1
             return
         seen = self._last_raw_odometry[0] if self._last_raw_odometry is not None else 0
         self._pending_odometry_reset = (seen, pose)
@@ -365,13 +377,14 @@ class SlamNode(Node):
             return
         grid = None
         if location:
-            from botlab.maps import read_map
+            from botlab.slam.reset_map import ResetMapError, load_reset_map
 
             try:
-                grid = read_map(location)
-            except (BotlabError, OSError, ValueError) as exc:
+                grid = load_reset_map(location, self.node_params.reset_map_max_bytes,
+                                      self.node_params.reset_map_timeout_s)
+            except ResetMapError as exc:
                 self.stats["map_load_errors"] += 1
-                _log.warning("MBOT_SYSTEM_RESET: cannot load %s: %s", location, exc)
+                _log.warning("MBOT_SYSTEM_RESET: map %r not loaded: %s", location[:200], exc)
         if mode == SlamMode.LOCALIZATION_ONLY and grid is None and not self.core.has_map:
             self.stats["resets_invalid"] += 1
             _log.warning("ignoring MBOT_SYSTEM_RESET to localization: no map to localize on")
@@ -384,6 +397,47 @@ class SlamNode(Node):
             self._correction = None
         self._last_map_utime = None  # publish the (new) map with the next scan
         self._publish_status(utime)
+
+    # ----------------------------------------------------------------- restarts
+    def save_state(self) -> dict | None:
+        """The last scan's pose, the raw odometry there, the mode and the map: what a restart carries on from."""
+        if self._correction is None or self._correction[2] is None:
+            return None
+        import base64
+
+        utime, pose, odo = self._correction
+        raw = compose(inverse(self._odometry_offset), odo) if self._odometry_offset is not None else odo
+        return {"utime": int(utime), "pose": [float(v) for v in pose], "odometry": [float(v) for v in raw],
+                "mode": int(self.core.mode), "map_path": self.map_path,
+                "map": base64.b64encode(self.core.grid.to_bytes(utime)).decode("ascii")}
+
+    def restore_state(self, state: dict) -> str:
+        import base64
+
+        grid = OccupancyGrid.from_bytes(base64.b64decode(state["map"]))
+        pose = tuple(float(v) for v in state["pose"])
+        odo = tuple(float(v) for v in state["odometry"])
+        if not all(math.isfinite(v) for v in pose + odo):
+            raise ValueError("non-finite pose")
+        self._resume = {"utime": int(state["utime"]), "pose": pose, "odometry": odo, "grid": grid,
+                        "mode": SlamMode(int(state["mode"]))}
+        self.map_path = str(state.get("map_path", ""))
+        return (f"the last SLAM pose ({pose[0]:.3f}, {pose[1]:.3f}, {pose[2]:.3f}) at utime {state['utime']} and its "
+                f"{grid.width} x {grid.height} map (moved on by the odometry since)")
+
+    def _resume_core(self, utime: int | None, raw_odometry) -> None:
+        """Build the core at the saved pose moved by the odometry since the save (if that motion is plausible)."""
+        saved, self._resume = self._resume, None
+        pose = saved["pose"]
+        if raw_odometry is not None and utime is not None:
+            moved = relative(saved["odometry"], raw_odometry)
+            dt = max(0.0, (utime - saved["utime"]) * 1e-6)
+            if math.hypot(moved[0], moved[1]) <= RESUME_MAX_SPEED * dt + 0.1:
+                pose = tuple(float(v) for v in compose(pose, moved))
+            else:  # odometry restarted too (the bridge was restarted): the robot is where SLAM last saw it
+                _log.warning("odometry does not continue from the saved state: resuming at the saved pose")
+        self.core = SlamCore(self.params, saved["mode"], saved["grid"], pose, self._seed)
+        _log.warning("resumed at (%.3f, %.3f, %.3f)", *pose)
 
     # ----------------------------------------------------------------- processing
     def _scan_end(self, scan: Scan) -> int:
@@ -417,6 +471,8 @@ class SlamNode(Node):
             self._process(scan)
 
     def _process(self, scan: Scan) -> None:
+        if self._resume is not None:
+            self._resume_core(None, None)  # no odometry at all since the restart
         core = self.core
         processed_before = core.stats.get("scans_processed", 0)
         pose = core.update(scan, self.odometry if len(self.odometry) else None,

@@ -1,0 +1,47 @@
+"""How a supervised child is started so that it can never outlive the supervisor.
+
+Children stay in the supervisor's process group (one `kill -- -PGID` ends the stack)
+and ask the kernel for a parent-death signal (prctl PR_SET_PDEATHSIG): when the
+supervisor dies, even by SIGKILL, each child gets SIGTERM and shuts down as it
+would on Ctrl-C (the bridge zeroes the motors first). They ignore SIGINT: Ctrl-C in
+the terminal reaches the whole foreground group, and the supervisor itself stops the
+children in order.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import signal
+
+PR_SET_PDEATHSIG = 1
+DEATH_SIGNAL = signal.SIGTERM
+
+
+def _prctl():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _prctl()
+
+
+def child_preexec(parent_pid: int):
+    """The preexec_fn for Popen: parent-death signal, SIGINT ignored, and no start if the parent is gone."""
+
+    def setup() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if _PRCTL is not None:
+            _PRCTL(PR_SET_PDEATHSIG, int(DEATH_SIGNAL), 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+
+    return setup
+
+
+def parent_death_supported() -> bool:
+    return _PRCTL is not None
