@@ -22,6 +22,7 @@ from botlab.runtime.node import Node
 from botlab.safety import clamp_finite
 from firmware_bridge import payloads, topics as T
 from firmware_bridge.encoder_check import EncoderTracker
+from firmware_bridge.imu_check import ImuTracker
 from firmware_bridge.framing import FrameDecoder, encode_frame
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams
@@ -47,7 +48,7 @@ class BridgeStats:
     commands_rejected: int = 0  # drive / PWM / odometry-reset commands with non-finite values
     encoder_frames_rejected: int = 0  # checksum-passing frames faster than a wheel can turn, or out of time
     encoder_resyncs: int = 0  # the board's ticks or clock jumped and the bridge followed
-    imu_frames_rejected: int = 0  # non-finite or beyond the gyro's range
+    imu_frames_rejected: int = 0  # non-finite, beyond the gyro's range, or a rate that does not explain the yaw
     stale_bytes_flushed: int = 0  # serial input waiting when the port (re)connected
 
 
@@ -66,6 +67,7 @@ class BridgeNode(Node):
         self.controller = WheelController(self.params.control, self.params.geometry, cal)
         self.odometry = Odometry(self.params.geometry, self.params.odometry)
         self.encoder_check = EncoderTracker(self.params.encoder_check, self.params.geometry.ticks_per_rev)
+        self.imu_check = ImuTracker(self.params.imu_check)
         self.stats = BridgeStats()
         self.now = 0  # runtime clock, us
         self.mode = MODE_STOP
@@ -175,6 +177,7 @@ class BridgeNode(Node):
         self.decoder = FrameDecoder()
         self._last_encoder_utime = None
         self.encoder_check.reset()
+        self.imu_check.reset()
         # what the board sent while nobody listened is stale: replayed, it would run the controller
         # through seconds of old frames at once
         self.stats.stale_bytes_flushed += self.link.flush_input()
@@ -242,11 +245,11 @@ class BridgeNode(Node):
             self.stats.other_frames += 1
 
     def _imu_plausible(self, msg) -> bool:
-        gz, yaw = float(msg.gyro[2]), float(msg.angles_rpy[2])
-        if not (math.isfinite(gz) and math.isfinite(yaw)) or abs(gz) > self.params.max_gyro_rad_s:
-            return False
+        utime = int(msg.utime)
         last = self._last_encoder_utime
-        return last is None or abs(int(msg.utime) - last) <= self.params.encoder_check.max_gap_s * 1e6
+        if last is not None and abs(utime - last) > self.params.max_step_s * 1e6:
+            return False  # a corrupt stamp: the board sends its IMU frame with its encoder frame
+        return self.imu_check.accept(utime, float(msg.gyro[2]), float(msg.angles_rpy[2]))
 
     def _on_imu(self, msg) -> None:
         if not self._imu_plausible(msg):

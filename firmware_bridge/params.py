@@ -7,6 +7,7 @@ TOML layout (every table optional):
     [bridge.control]         # WheelControlParams; [bridge.control.left] etc. are PidGains
     [bridge.odometry]        # OdometryParams
     [bridge.encoder_check]   # EncoderCheckParams: bounds of a plausible encoder frame
+    [bridge.imu_check]       # ImuCheckParams: bounds of a plausible IMU frame
     [calibration]            # firmware_bridge.calibration.Calibration (written by `botlab calibrate`)
 """
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 
 from firmware_bridge.calibration import Calibration
 from firmware_bridge.encoder_check import EncoderCheckParams
+from firmware_bridge.imu_check import ImuCheckParams
 
 
 @dataclass
@@ -100,7 +102,7 @@ class BridgeParams:
     odometry: OdometryParams = field(default_factory=OdometryParams)
     calibration: Calibration = field(default_factory=Calibration)
     encoder_check: EncoderCheckParams = field(default_factory=EncoderCheckParams)
-    max_gyro_rad_s: float = 35.0  # the IMU's full scale (2000 deg/s): a gyro frame beyond it is corrupt
+    imu_check: ImuCheckParams = field(default_factory=ImuCheckParams)
     command_timeout_s: float = 0.5  # motors to zero when no drive command for this long
     # MBOT_TIMESYNC to the board, about 1 Hz (COMPAT.md). Not exactly 1.0 s: the firmware cuts the
     # motors when none arrived for over 1 s, so an exact 1 s period trips it whenever a timesync is a

@@ -24,7 +24,8 @@ OPEN_FLOOR = "box -10 -10 10 10\nstart 0 0 0\n"
 
 class BridgeSim:
     def __init__(self, world: Any = None, seed: int = 0, bridge_params: BridgeParams | None = None,
-                 sim_params: Any = None, profile: ChannelProfile = F24):
+                 sim_params: Any = None, profile: ChannelProfile = F24,
+                 port_wrapper: Callable[[Any], Any] | None = None):
         from botlab.sim.node import SimulatorNode
         from botlab.sim.params import SimParams
         from botlab.sim.world import parse_world
@@ -33,7 +34,8 @@ class BridgeSim:
         world = world if world is not None else parse_world(OPEN_FLOOR, "open_floor")
         sim_params = sim_params or dataclasses.replace(SimParams(), lidar_enabled=False)
         self.sim = self.rt.add(SimulatorNode(self.rt.bus, world, sim_params, seed=seed, profile=profile))
-        self.bridge = self.rt.add(BridgeNode(self.rt.bus, self.sim.board, bridge_params or BridgeParams(), profile))
+        port = self.sim.board if port_wrapper is None else port_wrapper(self.sim.board)  # e.g. a noisy line
+        self.bridge = self.rt.add(BridgeNode(self.rt.bus, port, bridge_params or BridgeParams(), profile))
         self.profile = profile
         self.latest: dict[str, Any] = {}
         self.history: dict[str, list] = {}
