@@ -88,7 +88,8 @@ def test_goal_is_kept_while_driving_no_replanning_oscillation():
     goal = last_xy(first)
     for k in range(10):  # the robot moves along; the same map arrives again and again
         h.step(grid, (0.5 + 0.1 * k, 1.0 + 0.02 * k))
-    assert len(h.paths()) == 1 and last_xy(h.paths()[-1]) == goal
+    # one plan, resent unchanged (path_resend_us) but never re-planned
+    assert h.node.paths_sent == 1 and all(p is first for p in h.paths()) and last_xy(h.paths()[-1]) == goal
     assert h.node.goal is not None and h.node.goal.kind == "frontier"
 
 

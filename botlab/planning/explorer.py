@@ -100,6 +100,7 @@ class ExplorerNode(Node):
         self._no_frontier_maps = 0
         self._last_update = -1
         self._path_msg_type = None
+        self._last_path = None  # (goal, message, utime sent) of the path being followed
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
 
@@ -183,6 +184,7 @@ class ExplorerNode(Node):
         if self.request is not None:
             self._follow_request()
             self._new_map = False
+            self._resend_path()
             return
         if not self.explore:
             self._new_map = False
@@ -202,6 +204,7 @@ class ExplorerNode(Node):
             if self.state == before:
                 break
         self._new_map = False
+        self._resend_path()
 
     def _initializing(self) -> None:
         if self.now - self._first_data_utime < self.params.initial_wait_us:
@@ -468,8 +471,24 @@ class ExplorerNode(Node):
         msg = PlanResult(True, goal.poses).to_message(self.now, self._path_type())
         self.bus.publish(self.profile.controller_path, msg)
         self.paths_sent += 1
+        self._last_path = (goal, msg, self.now)
+
+    def _resend_path(self) -> None:
+        """The path of the current goal again, every path_resend_us: one stray 'stop' path on the bus (or a
+        restarted controller) cannot leave the robot standing until the goal times out."""
+        if self._last_path is None:
+            return
+        goal, msg, sent = self._last_path
+        if goal is not self.request and (goal is not self.goal or self.state not in (EXPLORING_MAP, RETURNING_HOME)):
+            self._last_path = None  # that goal is over
+            return
+        if self.now - sent >= self.params.path_resend_us:
+            msg.utime = int(self.now)
+            self.bus.publish(self.profile.controller_path, msg)
+            self._last_path = (goal, msg, self.now)
 
     def _send_stop(self) -> None:
+        self._last_path = None
         if self.pose is not None:
             msg = PlanResult(False, np.array([self.pose])).to_message(self.now, self._path_type())
             self.bus.publish(self.profile.controller_path, msg)

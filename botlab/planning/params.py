@@ -78,6 +78,8 @@ class ExplorerParams:
     """When the robot's cell is unsafe, plan from the nearest safe cell within this distance (m)."""
     replan_period_us: int = 1_000_000
     """How often the current path is re-checked against the newest map (us of message time)."""
+    path_resend_us: int = 1_000_000
+    """The current path is published again this often (us), so a lost or overridden path heals by itself."""
     stuck_timeout_us: int = 30_000_000
     """Fail when the robot has made no progress toward its goal for this long."""
     progress_distance: float = 0.05

@@ -8,12 +8,14 @@ from dataclasses import dataclass
 @dataclass
 class WireParams:
     # --- time: a message is checked against the clock of the node that receives it
-    max_future_s: float = 5.0
+    max_future_s: float = 2.0
     """A message stamped this far ahead of the node's clock is dropped (and never moves the clock)."""
     max_past_s: float = 60.0
     """A message stamped this far behind the node's clock is dropped."""
     anchor_messages: int = 3
-    """A process node trusts no stamp until this many consecutive stamped messages agree (within the window)."""
+    """A process node trusts no stamp until this many stamped messages agree (within the window) ..."""
+    anchor_span_s: float = 0.05
+    """... over at least this many wall seconds (a burst sent at once is not a clock)."""
     reanchor_after_s: float = 2.0
     """Wall seconds without one in-window message, while agreeing out-of-window ones keep coming, after which the
     node follows them (its source restarted with another clock); a flood beside live traffic never does this."""

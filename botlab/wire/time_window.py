@@ -3,9 +3,10 @@
 In one process (tests, the demo) the runtime's simulated clock is the node's clock
 and is always trusted (from its first advance on). A node in its own process has only the stamps it hears (its
 MessageClock), so it anchors on agreement: it trusts no stamp until
-`anchor_messages` consecutive stamped messages agree with each other, so a single
-message from 10^12 us in the future can never become its clock, even as the first
-message after a restart. If the whole bus moves to another clock (the simulator was
+`anchor_messages` stamped messages over `anchor_span_s` agree with each other, and of
+several such clocks it takes the one nearest its own wall clock; so a message (or a
+flood) from 10^12 us in the future never becomes its clock, even as the first thing a
+restarted node hears. If the whole bus moves to another clock (the simulator was
 restarted) the node follows once no in-window message arrived for `reanchor_after_s`
 wall seconds while agreeing out-of-window ones kept coming; a flood next to live
 traffic never meets that condition.
@@ -21,23 +22,57 @@ from botlab.wire.params import WireParams
 OK, FUTURE, PAST, UNANCHORED = "ok", "future", "past", "unanchored"
 
 
+class _Cluster:
+    """Out-of-window stamps that agree with each other (one clock): the last stamp, count, first wall time."""
+
+    __slots__ = ("utime", "wall", "count", "since")
+
+    def __init__(self, utime: int, wall: float):
+        self.utime, self.wall, self.count, self.since = utime, wall, 1, wall
+
+
 class TimeWindow:
+    MAX_CLUSTERS = 8
+
     def __init__(self, params: WireParams, now: Callable[[], int], anchored: bool = True,
-                 on_anchor: Callable[[int], None] | None = None, wall: Callable[[], float] = time.monotonic):
+                 on_anchor: Callable[[int], None] | None = None, wall: Callable[[], float] = time.monotonic,
+                 wall_utime: Callable[[], int] = lambda: time.time_ns() // 1000):
         self.params = params
         self._now = now
         self.anchored = anchored
         self._on_anchor = on_anchor
         self._wall = wall
-        self._candidates: list[tuple[int, float]] = []  # (utime, wall s) of agreeing out-of-window stamps
+        self._wall_utime = wall_utime
+        self._clusters: list[_Cluster] = []
         self._last_in_window = wall()
         self.reanchors = 0
 
-    def _agrees(self, a: tuple[int, float], b: tuple[int, float]) -> bool:
-        """b's stamp is where a's clock would be at b's wall time, within the window."""
-        expected = a[0] + (b[1] - a[1]) * 1e6
-        d = b[0] - expected
+    def _agrees(self, c: _Cluster, utime: int, wall: float) -> bool:
+        """utime is where c's clock would be at this wall time, within the window."""
+        d = utime - (c.utime + (wall - c.wall) * 1e6)
         return -self.params.max_past_s * 1e6 <= d <= self.params.max_future_s * 1e6
+
+    def _note(self, utime: int, wall: float) -> _Cluster:
+        for c in self._clusters:
+            if self._agrees(c, utime, wall):
+                c.utime, c.wall, c.count = max(c.utime, utime), wall, c.count + 1
+                return c
+        c = _Cluster(utime, wall)
+        self._clusters.append(c)
+        if len(self._clusters) > self.MAX_CLUSTERS:
+            self._clusters.remove(min(self._clusters[:-1], key=lambda k: (k.count, k.wall)))
+        return c
+
+    def _choice(self, wall: float) -> _Cluster | None:
+        """The clock to anchor on: of the clusters heard long and often enough, the one nearest the wall clock
+        (a flood from the far future agrees with itself too, but it is not the robot's time)."""
+        p = self.params
+        ready = [c for c in self._clusters if c.count >= p.anchor_messages and c.wall - c.since >= p.anchor_span_s
+                 and wall - c.wall <= 1.0]
+        if not ready:
+            return None
+        wall_now = self._wall_utime()
+        return min(ready, key=lambda c: abs(c.utime - wall_now))
 
     def check(self, utime: int) -> str:
         """OK, FUTURE, PAST or UNANCHORED for a message stamped `utime` (> 0)."""
@@ -49,23 +84,21 @@ class TimeWindow:
             d = utime - now
             if -self.params.max_past_s * 1e6 <= d <= self.params.max_future_s * 1e6:
                 self._last_in_window = wall
-                self._candidates.clear()
+                self._clusters.clear()
                 return OK
             verdict = FUTURE if d > 0 else PAST
         else:
             verdict = UNANCHORED
-        cands = self._candidates
-        if cands and not self._agrees(cands[-1], (utime, wall)):
-            cands.clear()
-        cands.append((utime, wall))
-        del cands[:-self.params.anchor_messages]
-        enough = len(cands) >= self.params.anchor_messages
-        if enough and (not self.anchored or wall - self._last_in_window >= self.params.reanchor_after_s):
-            self.reanchors += int(self.anchored)
-            self.anchored = True
-            self._last_in_window = wall
-            cands.clear()
-            if self._on_anchor:
-                self._on_anchor(utime)
-            return OK
-        return verdict
+        cluster = self._note(utime, wall)
+        if self.anchored and wall - self._last_in_window < self.params.reanchor_after_s:
+            return verdict
+        choice = self._choice(wall)
+        if choice is None or choice is not cluster:
+            return verdict
+        self.reanchors += int(self.anchored)
+        self.anchored = True
+        self._last_in_window = wall
+        self._clusters.clear()
+        if self._on_anchor:
+            self._on_anchor(utime)
+        return OK

@@ -1,0 +1,163 @@
+"""Fuzzing the whole stack in one process (memq): hostile traffic on every channel a node subscribes to.
+
+Simulator + bridge + full SLAM + explorer + pure pursuit explore the maze, as in `botlab demo`. Each
+hypothesis example is one burst of seeded random events of every kind (fuzz_messages.KINDS) on every
+channel the nodes listen on, sent into the running stack, which then carries on for 2.5 s. After each
+burst: no node raised, no step hung, SLAM's error against the simulator's truth is within its normal
+band. At the end: the robot kept driving, and every PWM frame the board ever received was finite and
+within [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from botlab.channels import F24
+from botlab.control.node import ControllerNode
+from botlab.control.params import ControllerParams
+from botlab.planning.explorer import ExplorerNode
+from botlab.runtime.inprocess import InProcessRuntime
+from botlab.sim.node import SimulatorNode
+from botlab.sim.world import load_world
+from botlab.slam.node import SlamNode
+from botlab.slam.params import SlamParams
+from firmware_bridge import payloads, topics as T
+from firmware_bridge.framing import FrameDecoder
+from firmware_bridge.node import BridgeNode
+
+from fuzz_messages import bursts, hostile_event
+
+BURSTS = 12
+SLAM_BAND_M = 0.10  # the demo's SLAM error stays under 2 cm; a hostile burst must not take it past this
+
+
+class PwmWatch:
+    """Wraps the virtual board's write: every PWM frame the motors receive is recorded."""
+
+    def __init__(self, board):
+        self.decoder = FrameDecoder()
+        self.duties: list[tuple[float, float]] = []
+        original = board.write
+
+        def write(data: bytes) -> int:
+            for f in self.decoder.feed(bytes(data)):
+                if f.topic == T.MBOT_MOTOR_PWM_CMD:
+                    m = payloads.unpack(f.topic, f.payload)
+                    self.duties.append((float(m.pwm[0]), float(m.pwm[1])))
+            return original(data)
+
+        board.write = write
+
+    def all_sound(self) -> bool:
+        d = np.asarray(self.duties, dtype=np.float64)
+        return bool(np.isfinite(d).all() and (np.abs(d) <= 1.0).all())
+
+
+class Stack:
+    def __init__(self):
+        self.rt = InProcessRuntime()
+        world = load_world("maze")
+        self.sim = self.rt.add(SimulatorNode(self.rt.bus, world, seed=0))
+        self.pwm = PwmWatch(self.sim.board)
+        self.bridge = self.rt.add(BridgeNode(self.rt.bus, self.sim.board))
+        s = world.start
+        self.slam = self.rt.add(SlamNode(self.rt.bus, SlamParams(num_particles=300), F24, "full",
+                                         initial_pose=(s.x, s.y, s.theta)))
+        self.explorer = self.rt.add(ExplorerNode(self.rt.bus, profile=F24))
+        self.controller = self.rt.add(ControllerNode(self.rt.bus, ControllerParams(), F24))
+        self.truth: list[tuple[int, float, float]] = []
+        self.slowest_step_s = 0.0
+        self.kinds: Counter[str] = Counter()
+        self.sent = 0
+        self.errors: list[float] = []
+        self.travelled = 0.0
+
+    def channels(self) -> list[str]:
+        return sorted({ch for node in self.rt.nodes for ch in node.subscriptions()})
+
+    def run(self, seconds: float, step_us: int = 50_000) -> None:
+        end = self.rt.utime + int(seconds * 1e6)
+        while self.rt.utime < end:
+            t0 = time.perf_counter()
+            self.rt.advance_to(self.rt.utime + step_us)
+            self.slowest_step_s = max(self.slowest_step_s, time.perf_counter() - t0)
+            p = self.sim.physics.true_pose
+            if self.truth:
+                self.travelled += math.hypot(p.x - self.truth[-1][1], p.y - self.truth[-1][2])
+            self.truth.append((self.rt.utime, p.x, p.y))
+
+    def slam_error(self) -> float:
+        """Distance between SLAM's latest scan pose and the truth at that scan."""
+        u, x, y, _ = self.slam.scan_poses[-1]
+        t = np.array([r[0] for r in self.truth], dtype=np.float64)
+        i = int(np.clip(np.searchsorted(t, u), 0, len(t) - 1))
+        return math.hypot(x - self.truth[i][1], y - self.truth[i][2])
+
+
+@pytest.fixture(scope="module")
+def stack():
+    s = Stack()
+    s.run(15.0)  # exploring before the first burst
+    s.base_error = s.slam_error()
+    return s
+
+
+@settings(max_examples=BURSTS, deadline=None, database=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(burst=bursts())
+def test_a_hostile_burst_crashes_hangs_and_misleads_nothing(stack, burst):
+    rnd, size = burst
+    channels = stack.channels()
+    for _ in range(size):
+        channel, kind, payload = hostile_event(rnd, channels, stack.rt.utime)
+        stack.rt.lc.publish(channel, payload)  # dispatched at the next step; a raising handler fails here
+        stack.kinds[kind] += 1
+    stack.sent += size
+    stack.run(2.5)
+    stack.errors.append(stack.slam_error())
+    assert stack.slowest_step_s < 5.0
+    assert stack.errors[-1] < SLAM_BAND_M
+
+
+def test_a_flood_of_future_and_fake_scans(stack):
+    """2000 scans at once, half from the far future, half plausible fakes: rate-limited, the clock never moves."""
+    import random
+
+    rnd = random.Random(7)
+    for i in range(2000):
+        channel, kind, payload = hostile_event(rnd, ["LIDAR"], stack.rt.utime, "future" if i % 2 else "valid")
+        stack.rt.lc.publish(channel, payload)
+        stack.kinds[kind] += 1
+    stack.sent += 2000
+    stack.run(5.0)
+    drops = stack.slam.wire.drops
+    lidar_drops = sum(n for (ch, _), n in drops.items() if ch == "LIDAR")
+    assert lidar_drops >= 1900 and drops[("LIDAR", "future")] > 0 and drops[("LIDAR", "rate")] > 0
+    assert stack.slam._last_scan_utime <= stack.rt.utime  # no scan from the future got in: later scans still count
+    stack.errors.append(stack.slam_error())
+    assert stack.errors[-1] < SLAM_BAND_M
+
+
+def test_after_the_fuzzing_the_stack_drove_on_and_the_motors_never_saw_a_bad_duty(stack, capsys):
+    before = stack.travelled
+    stack.run(10.0)
+    drops = Counter()
+    for node in stack.rt.nodes:
+        for (_, reason), n in node.wire.drops.items():
+            drops[reason] += n
+    with capsys.disabled():
+        print(f"\nfuzz (in-process): {stack.sent} hostile events on {len(stack.channels())} channels "
+              f"{dict(sorted(stack.kinds.items()))}; dropped by the wire layer {dict(sorted(drops.items()))}; "
+              f"crashes 0, hangs 0 (slowest 50 ms step {1000 * stack.slowest_step_s:.0f} ms wall); SLAM error "
+              f"before {100 * stack.base_error:.1f} cm, after the bursts at most {100 * max(stack.errors):.1f} cm; "
+              f"robot travelled {stack.travelled:.2f} m; {len(stack.pwm.duties)} PWM frames, all finite and "
+              f"within [-1, 1]: {stack.pwm.all_sound()}")
+    assert stack.pwm.all_sound() and len(stack.pwm.duties) > 1000
+    assert stack.travelled - before > 0.2 or stack.explorer.state >= 2  # still driving (or done exploring)
+    assert stack.slam_error() < SLAM_BAND_M
