@@ -5,6 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 make install
 sudo cp scripts/99-mbot-lcm.rules /etc/udev/rules.d/
+sudo usermod -aG dialout "$USER"  # the board device is for the dialout group, not the world
 sudo udevadm control --reload && sudo udevadm trigger
 unit=botlab.service
 [ "${1:-}" = "--bridge-only" ] && unit=botlab-bridge.service

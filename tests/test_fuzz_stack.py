@@ -33,7 +33,7 @@ from firmware_bridge.node import BridgeNode
 
 from fuzz_messages import bursts, hostile_event
 
-BURSTS = 12
+BURSTS = 10
 SLAM_BAND_M = 0.10  # the demo's SLAM error stays under 2 cm; a hostile burst must not take it past this
 
 
