@@ -145,10 +145,10 @@ def calibration_to_toml(cal: Calibration, comment: str = "") -> str:
 
 
 def save_calibration(cal: Calibration, path: str | Path, comment: str = "") -> None:
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(calibration_to_toml(cal, comment))
-    tmp.replace(path)  # never leave a half-written calibration
+    from botlab.outputs import atomic_write
+
+    with atomic_write(path) as fh:  # never a half-written calibration, nor a stray temporary file
+        fh.write(calibration_to_toml(cal, comment))
 
 
 def validate_calibration(cal: Calibration, where: str) -> None:

@@ -9,6 +9,7 @@ inside `run`, so that `botlab --help` stays fast.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 
@@ -69,6 +70,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# OSErrors that are about what the user gave (a path, a full disk), not a bug: a message, exit 2
+_USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOENT,
+                          errno.EISDIR, errno.ENOTDIR, errno.ENAMETOOLONG, errno.ELOOP})
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -80,6 +86,17 @@ def main(argv: list[str] | None = None) -> int:
     except BotlabError as exc:
         print(f"botlab {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except (MemoryError, OverflowError, ZeroDivisionError) as exc:
+        # a number from a flag or --config that the checks let through but the work cannot use
+        print(f"botlab {args.command}: error: a parameter is out of range ({type(exc).__name__}: {exc}); "
+              "check the numbers in the flags and in --config", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in _USER_ERRNOS:
+            raise
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"botlab {args.command}: error: cannot use{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"botlab {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -26,6 +26,8 @@ import sys
 DEFAULT_PORT = "/dev/mbot_lcm"
 DEFAULT_CALIBRATION = "mbot_calibration.toml"
 
+from botlab.cli.argtypes import nonnegative_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", default=DEFAULT_PORT, help=f"serial device or pyserial URL (default {DEFAULT_PORT})")
@@ -34,10 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, help="TOML file with a [bridge] table (see firmware_bridge.params)")
     parser.add_argument("--calibration", default=None,
                         help=f"calibration TOML from `botlab calibrate` (default ./{DEFAULT_CALIBRATION} if present)")
-    parser.add_argument("--lowpass-hz", type=float, default=None, help="wheel-speed command low-pass cutoff (0: off)")
+    parser.add_argument("--lowpass-hz", type=nonnegative_float, default=None, help="wheel-speed command low-pass cutoff (0: off)")
     parser.add_argument("--no-feed-forward", action="store_true", help="PID alone, without the calibrated feed-forward")
     parser.add_argument("--no-gyrodometry", action="store_true", help="heading from the encoders only")
-    parser.add_argument("--status", type=float, default=10.0, help="status line on stderr every N s (0: never)")
+    parser.add_argument("--status", type=nonnegative_float, default=10.0, help="status line on stderr every N s (0: never)")
     parser.add_argument("--odometry-from-log", nargs="+", metavar="LOG", default=None,
                         help="instead of running: recompute each log's odometry from its encoders and compare it "
                              "with the log's own ODOMETRY (fitting the robot's constants), then exit")

@@ -25,6 +25,8 @@ import sys
 
 DEFAULT_OUTPUT = "mbot_calibration.toml"
 
+from botlab.cli.argtypes import positive_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group(required=True)
@@ -33,15 +35,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", default=DEFAULT_OUTPUT, help=f"calibration file to write (default {DEFAULT_OUTPUT})")
     parser.add_argument("--no-save", action="store_true", help="print the result, write nothing")
     parser.add_argument("--config", default=None,
-                        help="TOML file with a [calibrate] table (firmware_bridge.calibration_routine.CalibrateParams)")
-    parser.add_argument("--trials", type=int, default=None, help="repeated ramps (default 5, as Table II)")
+                        help="TOML: [calibrate] (CalibrateParams) for --port, [calibrate_log] (LogFitParams) for --from-log")
+    parser.add_argument("--trials", type=positive_int, default=None, help="repeated ramps (default 5, as Table II)")
     parser.add_argument("--pattern", choices=("spin", "straight"), default=None,
                         help="spin: wheels opposite, the robot turns in place (default); straight: the firmware's "
                              "routine, the robot drives about 2.5 m forward and back")
-    parser.add_argument("--baudrate", type=int, default=115200)
-    parser.add_argument("--ticks-per-rev", type=float, default=None,
+    parser.add_argument("--baudrate", type=positive_int, default=115200)
+    parser.add_argument("--ticks-per-rev", type=positive_float, default=None,
                         help="encoder ticks per wheel turn (default 3744, the MBot Classic)")
-    parser.add_argument("--wheel-radius", type=float, default=None,
+    parser.add_argument("--wheel-radius", type=positive_float, default=None,
                         help="--from-log: wheel radius converting the log's m/s to rad/s (default 0.04, the F22 MBot "
                              "that recorded the shared logs; the Classic is 0.04185)")
     parser.add_argument("--fill-missing", action="store_true",
@@ -52,8 +54,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
 
+    from botlab.config import load_toml
+    from botlab.outputs import check_output
+
     if args.trials is not None and args.trials < 1:
         raise BotlabError("--trials must be at least 1")
+    if args.config:
+        load_toml(args.config)  # a missing or malformed --config stops here, whatever the source
+    if not args.no_save:
+        check_output(args.output, [*(args.from_log or []), args.config], "--output")
     if args.from_log:
         return _from_log(args)
     return _from_port(args)
@@ -132,7 +141,9 @@ def _from_log(args) -> int:
                                              save_calibration)
     from firmware_bridge.log_calibration import LogFitParams, fit_from_logs
 
-    params = LogFitParams()
+    from botlab.config import load_section
+
+    params = load_section(LogFitParams, args.config, "calibrate_log")  # [calibrate_log]: LogFitParams
     if args.wheel_radius is not None:
         if args.wheel_radius <= 0:
             raise BotlabError("--wheel-radius must be positive")

@@ -19,6 +19,8 @@ ROBOT_RADIUS = 0.1  # m, the MBot's footprint, for the clearance check
 MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route (the figure)
 MAX_CROSS_TRACK_RMS = 0.05  # m
 
+from botlab.cli.argtypes import finite_float, positive_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controller", choices=("auto", "pp", "rtr"), default=None,
@@ -45,14 +47,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="pose given to the controller: true (TRUE_POSE, default) or odometry "
                             "(dead reckoning; errors are still measured on TRUE_POSE)")
         p.add_argument("--out", default="control_out", help="directory for the PNGs (default control_out)")
-        p.add_argument("--timeout", type=float, default=300.0, help="simulated seconds before giving up")
+        p.add_argument("--timeout", type=positive_float, default=300.0, help="simulated seconds before giving up")
 
     sq = sub.add_parser("square", help="the drive-square checkpoint",
                         description="Publish (or, with --sim, drive) a square path, counter-clockwise, "
                                     "starting and ending at --start.")
-    sq.add_argument("--size", type=float, default=1.0, help="side in meters (default 1)")
-    sq.add_argument("--loops", type=int, default=4, help="times around (default 4)")
-    sq.add_argument("--start", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "THETA"),
+    sq.add_argument("--size", type=positive_float, default=1.0, help="side in meters (default 1)")
+    sq.add_argument("--loops", type=positive_int, default=4, help="times around (default 4)")
+    sq.add_argument("--start", type=finite_float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "THETA"),
                     help="first corner and heading (default 0 0 0)")
     sim_options(sq)
     mz = sub.add_parser("maze", help="RTR vs pure pursuit on a winding route through the maze world",
@@ -61,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                     "turns (only where it turns) or astar (botlab.planning's A* path).")
     mz.add_argument("--route", choices=("cells", "turns", "astar"), default="cells",
                     help="which waypoints (default cells)")
-    mz.add_argument("--replan", type=float, metavar="SECONDS",
+    mz.add_argument("--replan", type=positive_float, metavar="SECONDS",
                     help="with --route astar: replan from the robot's pose every SECONDS (as the explorer does)")
     sim_options(mz)
 
@@ -75,15 +77,13 @@ def _params(args):
 
 
 def _publish(args, ref) -> int:
-    import lcm
-
     from botlab.channels import get_profile
     from botlab.control.path import to_message
-    from botlab.runtime.process import lcm_url, wall_utime
+    from botlab.runtime.process import lcm_url, open_lcm, wall_utime
 
     profile = get_profile(args.profile)
     url = lcm_url(args.url)
-    lc = lcm.LCM(url)
+    lc = open_lcm(url)
     lc.publish(profile.controller_path, to_message(ref[:, 0], ref[:, 1], ref[:, 2], wall_utime()).encode())
     print(f"published a {len(ref)}-pose path ({_length(ref):.2f} m) on {profile.controller_path} ({url})")
     return 0

@@ -16,13 +16,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from botlab.cli.argtypes import positive_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="maze", help="simulator world (default: maze)")
     parser.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
     parser.add_argument("--out", type=Path, default=Path("logs"), help="output folder (default: logs/)")
-    parser.add_argument("--particles", type=int, default=None, help="SLAM particles")
-    parser.add_argument("--max-sim-s", type=float, default=None, help="give up after this much simulated time")
+    parser.add_argument("--particles", type=positive_int, default=None, help="SLAM particles")
+    parser.add_argument("--max-sim-s", type=positive_float, default=None, help="give up after this much simulated time")
     parser.add_argument("--controller", choices=["auto", "pp", "rtr"], default=None,
                         help="motion controller (default auto: pure pursuit on multi-pose paths)")
     parser.add_argument("--direct-drive", action="store_true",
@@ -35,6 +37,17 @@ def run(args: argparse.Namespace) -> int:
     from botlab.demo import DemoParams, run_demo
     from botlab.demo.run import print_progress
 
+    from botlab.errors import BotlabError
+    from botlab.outputs import check_output
+
+    if args.out.exists() and not args.out.is_dir():
+        raise BotlabError(f"--out {args.out} is a file: give a folder (demo.log, demo.map and demo.png go in it)")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BotlabError(f"--out {args.out}: cannot create the folder: {exc.strerror}") from None
+    for name in ("demo.log", "demo.map", "demo.png"):
+        check_output(args.out / name, (), "--out")
     params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
                       max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
     result = run_demo(params, args.out, progress=None if args.quiet else print_progress)

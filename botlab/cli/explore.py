@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from botlab.cli.argtypes import nonnegative_float, positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lcm-url", "--url", dest="url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
@@ -21,10 +23,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, help="TOML file with an [explorer] table")
     parser.add_argument("--pose-channel", default=None, help="pose channel (default: the profile's SLAM_POSE)")
     parser.add_argument("--team-number", type=int, default=None, help="team number for the W20 status message")
-    parser.add_argument("--robot-radius", type=float, default=None, help="planner robot radius (m)")
+    parser.add_argument("--robot-radius", type=nonnegative_float, default=None, help="planner robot radius (m)")
     parser.add_argument("--goals-only", action="store_true", help="do not explore; plan to PATH_REQUEST goals only")
     parser.add_argument("--exit", action="store_true", help="exit when exploration completes (0) or fails (1)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall clock)")
+    parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many seconds (wall clock)")
 
 
 def run(args: argparse.Namespace) -> int:

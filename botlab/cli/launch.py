@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from botlab.cli.argtypes import nonnegative_float, positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("target", choices=["robot", "sim"], help="a real MBot, or the simulator over a pty")
@@ -33,9 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", nargs="?", const="auto", default=None,
                         help="record every channel with lcm-logger (default file logs/launch-<time>.log)")
     parser.add_argument("--world", default="maze", help="simulator world (sim)")
-    parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
+    parser.add_argument("--speed", type=nonnegative_float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many seconds")
 
 
 def run(args: argparse.Namespace) -> int:

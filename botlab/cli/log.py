@@ -124,25 +124,26 @@ def _print_table(inv) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from botlab.errors import BotlabError
+    import contextlib
+
     from botlab.logs import LogFormatError, iter_messages
     from botlab.logs.flatten import flatten
-    from botlab.logs.reader import read_events
+    from botlab.outputs import atomic_write, check_output, write_error
 
     _check_file(args.log)
+    if args.output != "-":
+        check_output(args.output, [args.log], "--output")
     messages = iter_messages(args.log, channels=[args.channel])
-    out = sys.stdout if args.output == "-" else None
     writer = None
     rows = other_type = 0
     first_type = None
     error: LogFormatError | None = None
-    try:
+    target = contextlib.nullcontext(sys.stdout) if args.output == "-" else atomic_write(args.output, newline="")
+    with target as out:
         try:
             for event, msg in messages:
                 if first_type is None:
                     first_type = type(msg)
-                    if out is None:
-                        out = open(args.output, "w", newline="")
                     columns = ["eventnum", "timestamp"] + list(flatten(msg))
                     writer = csv.DictWriter(out, fieldnames=columns, extrasaction="ignore", restval="")
                     writer.writeheader()
@@ -153,20 +154,14 @@ def _export(args: argparse.Namespace) -> int:
                 rows += 1
         except LogFormatError as exc:
             error = exc
-    finally:
-        if out is not None and out is not sys.stdout:
-            out.close()
-        elif out is sys.stdout:
-            sys.stdout.flush()
+        except OSError as exc:
+            if out is sys.stdout:
+                raise
+            raise write_error(args.output, exc) from None
+        if first_type is None and error is None:
+            _no_rows(args, messages)  # raises: the output is not created (or keeps what it had)
+        out.flush()
     where = "standard output" if args.output == "-" else args.output
-    if first_type is None and error is None:
-        if messages.unknown or messages.undecodable or messages.internal:
-            raise BotlabError(f"{args.log}: channel {args.channel} has no decodable message "
-                              f"({sum(messages.unknown.values())} unknown fingerprint, "
-                              f"{sum(messages.undecodable.values())} undecodable, "
-                              f"{sum(messages.internal.values())} LCM-internal)")
-        channels = sorted({e.channel for e in read_events(args.log)})
-        raise BotlabError(f"{args.log}: no channel {args.channel!r}; the log has {', '.join(channels) or 'no events'}")
     skipped = messages.skipped + other_type
     note = f", {skipped} event(s) skipped (unknown, undecodable or another type)" if skipped else ""
     print(f"botlab log export: {rows} row(s) of {args.channel} ({first_type.__name__ if first_type else '-'}) "
@@ -175,3 +170,16 @@ def _export(args: argparse.Namespace) -> int:
         print(f"botlab log: error: {error}; the {rows} row(s) before it were written", file=sys.stderr)
         return error.exit_code
     return 0
+
+
+def _no_rows(args, messages) -> None:
+    from botlab.errors import BotlabError
+    from botlab.logs.reader import read_events
+
+    if messages.unknown or messages.undecodable or messages.internal:
+        raise BotlabError(f"{args.log}: channel {args.channel} has no decodable message "
+                          f"({sum(messages.unknown.values())} unknown fingerprint, "
+                          f"{sum(messages.undecodable.values())} undecodable, "
+                          f"{sum(messages.internal.values())} LCM-internal)")
+    channels = sorted({e.channel for e in read_events(args.log)})
+    raise BotlabError(f"{args.log}: no channel {args.channel!r}; the log has {', '.join(channels) or 'no events'}")

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+from botlab.cli.argtypes import finite_float, positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="map_command", metavar="<subcommand>", required=True)
@@ -22,13 +24,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                          "(.map, .png, .pgm (+.yaml), .yaml).")
     convert.add_argument("input", help="a .map, .yaml, .pgm or .png file")
     convert.add_argument("output", help="a .map, .png, .pgm or .yaml file to write")
+    convert.add_argument("--force", action="store_true",
+                         help="overwrite the companion file of a .pgm/.yaml pair when it already exists")
     _geometry_flags(convert)
 
 
 def _geometry_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--meters-per-cell", type=float, default=None,
+    parser.add_argument("--meters-per-cell", type=positive_float, default=None,
                         help="cell size of a bare image input (default 0.05)")
-    parser.add_argument("--origin", type=float, nargs=2, metavar=("X", "Y"), default=None,
+    parser.add_argument("--origin", type=finite_float, nargs=2, metavar=("X", "Y"), default=None,
                         help="world position of the lower-left corner of a bare image input (default: centred)")
 
 
@@ -43,9 +47,32 @@ def run(args: argparse.Namespace) -> int:
     if args.map_command == "info":
         _print_info(args.map, grid)
         return 0
+    _check_outputs(args.input, args.output, args.force)
     written = save_grid(grid, args.output)
     print(f"wrote {', '.join(str(p) for p in written)} ({grid.width} x {grid.height} cells)")
     return 0
+
+
+def _check_outputs(src: str, out: str, force: bool) -> None:
+    """Every file the conversion writes: never an input (an image's .yaml, a .yaml's image); and the companion
+    of a .pgm/.yaml pair that the user did not name is not replaced unless --force (or the pair exists whole)."""
+    from pathlib import Path
+
+    from botlab.errors import BotlabError
+    from botlab.outputs import check_output
+
+    src_p, out_p = Path(src), Path(out)
+    inputs = [src_p] + [src_p.with_suffix(ext) for ext in (".yaml", ".yml", ".pgm", ".png")]
+    inputs = [p for p in inputs if p == src_p or p.exists()]
+    ext = out_p.suffix.lower()
+    companion = {".pgm": out_p.with_suffix(".yaml"), ".yaml": out_p.with_suffix(".pgm"),
+                 ".yml": out_p.with_suffix(".pgm")}.get(ext)
+    check_output(out_p, inputs, "output")
+    if companion is not None:
+        check_output(companion, inputs, "companion file")
+        if companion.exists() and not out_p.exists() and not force:  # replacing a whole pair is what was asked
+            raise BotlabError(f"{companion} exists and would be replaced by this conversion (it writes the "
+                              f"{out_p.suffix} and its {companion.suffix}): remove it, choose another name, or --force")
 
 
 def _print_info(path: str, grid) -> None:

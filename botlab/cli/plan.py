@@ -16,18 +16,20 @@ from pathlib import Path
 
 DEFAULT_CASES = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "astar"
 
+from botlab.cli.argtypes import finite_float, nonnegative_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("target", help="'test' to run the A* cases, or a .map file to plan one path on")
     parser.add_argument("dir", nargs="?", default=None,
                         help=f"with 'test': folder of <map>.map and <map>_poses.txt (default {DEFAULT_CASES})")
-    parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start position (m)")
-    parser.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal position (m)")
+    parser.add_argument("--start", nargs=2, type=finite_float, metavar=("X", "Y"), help="start position (m)")
+    parser.add_argument("--goal", nargs=2, type=finite_float, metavar=("X", "Y"), help="goal position (m)")
     parser.add_argument("--png", default=None, help="image of the map and path (default: <map>_path.png here)")
     parser.add_argument("--no-png", action="store_true", help="do not write an image")
-    parser.add_argument("--repeats", type=int, default=10, help="with 'test': plans per case for the timing (default 10)")
+    parser.add_argument("--repeats", type=positive_int, default=10, help="with 'test': plans per case for the timing (default 10)")
     parser.add_argument("--config", default=None, help="TOML file with a [planner] table")
-    parser.add_argument("--robot-radius", type=float, default=None, help="override the planner's robot radius (m)")
+    parser.add_argument("--robot-radius", type=nonnegative_float, default=None, help="override the planner's robot radius (m)")
 
 
 def _params(args):

@@ -21,6 +21,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from botlab.cli.argtypes import finite_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", help="input LCM log")
@@ -30,11 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
     parser.add_argument("--pose-channel", metavar="CHANNEL",
                         help="poses for --mode mapping (default TRUE_POSE; SLAM_POSE means the log's own SLAM)")
-    parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
+    parser.add_argument("--particles", type=positive_int, help="number of particles (default: SlamParams, 1000)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
-    parser.add_argument("--reference-offset-ms", type=float,
+    parser.add_argument("--reference-offset-ms", type=finite_float,
                         help="shift of the --pose-channel utimes onto the lidar clock (default: estimated from the log)")
     parser.add_argument("--global", dest="global_localization", action="store_true",
                         help="localization: start with particles over the whole map's free space")
@@ -56,6 +58,15 @@ def run(args: argparse.Namespace) -> int:
     from botlab.cli.slam_settings import slam_settings
     from botlab.slam.replay import replay, report_rms
 
+    from botlab.errors import BotlabError
+    from botlab.outputs import check_output
+    from botlab.slam.replay import default_outputs
+
+    if args.output and Path(args.output).is_dir():
+        raise BotlabError(f"--output {args.output} is a directory: give a file name, e.g. {Path(args.output) / 'run.log'}")
+    inputs = [args.log, args.map, args.compare_map, args.config]
+    for path in default_outputs(args.log, args.output):  # the log, .map and .png the replay writes
+        check_output(path, inputs, "output", create_parent=True)
     params, node_params, mode, grid = slam_settings(args, offline=True)
     if args.reference_offset_ms is not None:
         node_params = dataclasses.replace(node_params, reference_offset_us=int(round(args.reference_offset_ms * 1000)))

@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from botlab.cli.argtypes import finite_float, positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", help="LCM log file")
@@ -34,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame", choices=["auto", "none", "first"], default="auto",
                         help="move the estimate into the reference frame at its first pose: auto (when they start more "
                              "than 5 cm / 0.05 rad apart), none, or first (always)")
-    parser.add_argument("--offset-ms", type=float, default=0.0, help="extra shift of the estimate's times, ms")
-    parser.add_argument("--max-gap", type=float, default=None, metavar="S",
+    parser.add_argument("--offset-ms", type=finite_float, default=0.0, help="extra shift of the estimate's times, ms")
+    parser.add_argument("--max-gap", type=positive_float, default=None, metavar="S",
                         help="leave out estimates inside reference gaps longer than S seconds (default: interpolate across)")
     parser.add_argument("--at-scans", action="store_true",
                         help="compare the estimate interpolated at each scan's utime (odometry: same clock as the lidar), "

@@ -18,19 +18,21 @@ import dataclasses
 import sys
 import time
 
+from botlab.cli.argtypes import nonnegative_float, positive_float
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="maze",
                         help="world name in maps/ (empty, arena, maze) or a .world file (default: maze)")
-    parser.add_argument("--speed", type=float, default=1.0,
+    parser.add_argument("--speed", type=nonnegative_float, default=1.0,
                         help="simulated seconds per wall second (default 1; 0 = as fast as possible)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (noise, slip) (default 0)")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
     parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params)")
     parser.add_argument("--profile", default="F24", help="channel names: F24 (default) or W20")
     parser.add_argument("--link", default=None, help="also make this symlink to the pty (e.g. /tmp/mbot_sim)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
-    parser.add_argument("--slip-rate", type=float, default=None, help="wheel-slip events per second (default 0: off)")
+    parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many simulated seconds")
+    parser.add_argument("--slip-rate", type=nonnegative_float, default=None, help="wheel-slip events per second (default 0: off)")
     parser.add_argument("--no-lidar", action="store_true", help="do not simulate the lidar")
     parser.add_argument("--direct-drive", action="store_true",
                         help="no board or pty: MBOT_VEL_CMD drives ideal wheels, perfect MBOT_ODOMETRY is published")
@@ -38,8 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write what the simulator publishes to this LCM log (event times = simulated time)")
     parser.add_argument("--write-map", default=None, metavar="PATH",
                         help="write the world's ground-truth .map (walls +127, enclosed free -127, outside 0) and exit")
-    parser.add_argument("--resolution", type=float, default=0.05, help="cell size of --write-map, m (default 0.05)")
-    parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
+    parser.add_argument("--resolution", type=positive_float, default=0.05, help="cell size of --write-map, m (default 0.05)")
+    parser.add_argument("--status", type=nonnegative_float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,13 +15,15 @@ from __future__ import annotations
 import argparse
 import sys
 
+from botlab.cli.argtypes import positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=["full", "mapping", "localization", "action"], default="full",
                         help="SLAM mode to start in (default full)")
     parser.add_argument("--map", metavar="FILE.map", help="map to localize on (--mode localization)")
     parser.add_argument("--pose-channel", metavar="CHANNEL", help="poses for --mode mapping (default TRUE_POSE)")
-    parser.add_argument("--particles", type=int, help="number of particles (default 1000)")
+    parser.add_argument("--particles", type=positive_int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"], help="lidar theta direction (default auto)")
@@ -40,8 +42,12 @@ def run(args: argparse.Namespace) -> int:
     from botlab.slam.node import SlamNode
     from botlab.slam.replay import warm_up
 
+    from botlab.outputs import check_output
+
     params, node_params, mode, grid = slam_settings(args)
     profile = get_profile(args.profile)
+    if args.save_map:  # now, not after the run: a bad path must not cost the whole run's map
+        check_output(args.save_map, [args.map, args.config], "--save-map")
     if lcm_url(args.url).startswith("memq"):
         raise BotlabError("memq:// reaches only nodes inside one process; run botlab slam on udpm:// "
                           "(or use botlab replay / the in-process runtime)")

@@ -369,8 +369,15 @@ def replay(
         bar.close((timestamp - t0) / 1e6)
         writer.close()
         os.replace(tmp_log, out_log)
+    except OSError as exc:  # a full disk, a vanished folder: say so; the input and any old output stay whole
+        from botlab.outputs import write_error
+
+        raise write_error(out_log, exc) from None
     finally:
-        writer.close()
+        try:
+            writer.close()
+        except OSError:
+            pass  # already reported above (the disk is full)
         if tmp_log.exists():
             tmp_log.unlink()
 
