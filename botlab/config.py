@@ -59,8 +59,10 @@ def _checked(value: Any, default: Any, name: str) -> Any:
     elif isinstance(default, float):
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         kind = "a number"
-        if ok and not (math.isfinite(float(value)) and abs(float(value)) <= MAX_ABS_FLOAT):
-            raise BotlabError(f"parameter {name} = {value!r} must be a finite number of at most {MAX_ABS_FLOAT:g}")
+        if ok and not math.isfinite(float(value)):
+            raise BotlabError(f"parameter {name} = {value!r} must be a finite number")
+        if ok and abs(float(value)) > MAX_ABS_FLOAT:
+            raise BotlabError(f"parameter {name} = {value!r} is out of range (at most {MAX_ABS_FLOAT:g} in size)")
         value = float(value) if ok else value
     elif isinstance(default, str):
         ok = isinstance(value, str)
