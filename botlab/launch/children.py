@@ -30,13 +30,18 @@ def _prctl():
 _PRCTL = _prctl()
 
 
-def child_preexec(parent_pid: int):
-    """The preexec_fn for Popen: parent-death signal, SIGINT ignored, and no start if the parent is gone."""
+def child_preexec(parent_pid: int, death_signal: int = DEATH_SIGNAL):
+    """The preexec_fn for Popen: parent-death signal, SIGINT ignored, and no start if the parent is gone.
+
+    A child whose clean stop is SIGINT (lcm-logger: SIGTERM kills it mid-write) gets SIGINT as its death
+    signal and keeps SIGINT's default.
+    """
 
     def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if death_signal != signal.SIGINT:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         if _PRCTL is not None:
-            _PRCTL(PR_SET_PDEATHSIG, int(DEATH_SIGNAL), 0, 0, 0)
+            _PRCTL(PR_SET_PDEATHSIG, int(death_signal), 0, 0, 0)
         if os.getppid() != parent_pid:  # the parent died before prctl took effect
             os._exit(1)
 

@@ -1,16 +1,20 @@
 """Watch a running `botlab launch`: message rates per channel, restarts, and a clean stop.
 
 `python -m botlab.launch.probe --seconds 60 -- botlab launch sim` starts the launch
-command, listens on the same LCM URL, optionally kills one node mid-run to see it
-restarted, then sends SIGTERM and checks that every process is gone within the stop
-budget and that the last drive command was zero. It prints one JSON report. The tests
-run it inside a private network namespace; on a robot it checks a live stack.
+command, listens on the same LCM URL, optionally kills nodes mid-run with SIGKILL to
+see them restarted (`--kill slam,bridge --kill-every 6`: how soon each node's output
+channel is back, and SLAM's error against TRUE_POSE before and after its restart),
+then sends SIGTERM (or SIGKILL to the supervisor itself, `--kill-supervisor`) and
+checks that every process is gone within the stop budget and that the last drive
+command was zero. It prints one JSON report. The tests run it inside a private network
+namespace; on a robot it checks a live stack.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import signal
@@ -26,6 +30,9 @@ from botlab.msgs import registry
 from botlab.runtime.process import lcm_url
 
 STARTED = re.compile(r"(?:started|restarted) (\w+) \(pid (\d+)")
+# what each node publishes: its output channel coming back is the node being back
+OUTPUT_CHANNEL = {"sim": "TRUE_POSE", "bridge": "MBOT_ODOMETRY", "slam": "SLAM_POSE", "control": "MBOT_VEL_CMD",
+                  "explore": "EXPLORATION_STATUS"}
 
 
 def _alive(pid: int) -> bool:
@@ -43,14 +50,36 @@ def _pids(log_text: str) -> dict[str, list[int]]:
     return dict(out)
 
 
+def _slam_errors(truth: list[tuple[int, float, float]], slam: list[tuple[float, int, float, float]],
+                 t0: float, t1: float) -> float | None:
+    """Mean distance of the SLAM_POSEs heard in wall time [t0, t1) to TRUE_POSE at the same utime."""
+    import bisect
+
+    if not truth:
+        return None
+    utimes = [u for u, _, _ in truth]
+    errs = []
+    for t, u, x, y in slam:
+        if t0 <= t < t1:
+            i = bisect.bisect_left(utimes, u)
+            best = min((j for j in (i - 1, i) if 0 <= j < len(truth)), key=lambda j: abs(utimes[j] - u))
+            if abs(utimes[best] - u) <= 20_000:
+                errs.append(math.hypot(x - truth[best][1], y - truth[best][2]))
+    return round(sum(errs) / len(errs), 4) if errs else None
+
+
 def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_at: float,
-          drive_channel: str, pose_channel: str, stop_budget_s: float) -> dict:
+          drive_channel: str, pose_channel: str, stop_budget_s: float, kill_every: float = 6.0,
+          kill_supervisor: bool = False) -> dict:
     lc = lcm.LCM(url)
     counts: dict[str, int] = defaultdict(int)
     first: dict[str, float] = {}
     last: dict[str, float] = {}
     drive: list[tuple[float, float, float]] = []  # (t, vx, wz)
     poses: list[float] = []
+    heard: dict[str, list[float]] = defaultdict(list)  # output channel -> wall times heard
+    truth: list[tuple[int, float, float]] = []
+    slam: list[tuple[float, int, float, float]] = []
 
     def on_any(channel: str, data: bytes) -> None:
         now = time.monotonic()
@@ -64,22 +93,33 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
                               float(getattr(msg, "wz", getattr(msg, "angular_v", 0.0)))))
         elif channel == pose_channel:
             poses.append(now)
+            msg = registry.decode(data)
+            if msg is not None:
+                slam.append((now, int(msg.utime), float(msg.x), float(msg.y)))
+        if channel == "TRUE_POSE":
+            msg = registry.decode(data)
+            if msg is not None:
+                truth.append((int(msg.utime), float(msg.x), float(msg.y)))
+        if channel in OUTPUT_CHANNEL.values():
+            heard[channel].append(now)
 
     lc.subscribe(".*", on_any)
     log = tempfile.NamedTemporaryFile("w+", prefix="launch-", suffix=".txt", delete=False)
     env = dict(os.environ, LCM_DEFAULT_URL=url, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(command, stderr=log, stdout=log, env=env)
     t0 = time.monotonic()
-    killed: dict | None = None
+    to_kill = [n for n in (kill or "").split(",") if n]
+    kills: list[dict] = []
     while time.monotonic() - t0 < seconds:
         lc.handle_timeout(50)
-        if kill and killed is None and time.monotonic() - t0 >= kill_at:
-            pids = _pids(open(log.name).read()).get(kill, [])
+        if to_kill and time.monotonic() - t0 >= kill_at + kill_every * len(kills):
+            name = to_kill.pop(0)
+            pids = _pids(open(log.name).read()).get(name, [])
             if pids:
                 os.kill(pids[-1], signal.SIGKILL)
-                killed = {"node": kill, "pid": pids[-1], "t": time.monotonic() - t0}
+                kills.append({"node": name, "pid": pids[-1], "t": time.monotonic() - t0})
     t_term = time.monotonic()
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signal.SIGKILL if kill_supervisor else signal.SIGTERM)
     # keep reading while the stack stops: the stop commands are what this checks, and an
     # unread socket drops the newest datagrams first
     while proc.poll() is None and time.monotonic() - t_term < stop_budget_s + 5:
@@ -111,10 +151,24 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
         "pids": _pids(text),
         "last_drive": drive[-1][1:] if drive else None,
         "drive_tail": [(round(t - t_term, 3), v, w) for t, v, w in drive[-6:]],
-        "killed": killed,
+        "killed": kills[0] if kills else None,
+        "kills": kills,
+        "supervisor_sigkilled": kill_supervisor,
         "restarted": [n for n in re.findall(r"restarted (\w+)", text)],
         "launch_log": text[-4000:],
     }
+    for k in kills:
+        t_kill = t0 + k["t"]
+        channel = OUTPUT_CHANNEL.get(k["node"])
+        # back: the first message on the node's output channel after a silence begun by the kill
+        times = [t for t in heard.get(channel, []) if t > t_kill - 0.2]
+        gaps = [i for i in range(1, len(times)) if times[i] - times[i - 1] > 0.25 and times[i] > t_kill]
+        k["back_s"] = round(times[gaps[0]] - t_kill, 3) if gaps else None
+        if k["node"] == "slam":
+            k["slam_error_before_m"] = _slam_errors(truth, slam, t_kill - 3.0, t_kill)
+            back = t_kill + (k["back_s"] or 0.0)
+            k["slam_error_after_m"] = _slam_errors(truth, slam, back, back + 3.0)
+    killed = kills[0] if kills else None
     if killed:
         t_kill = t0 + killed["t"]
         gap = [t for t in poses if t > t_kill]
@@ -132,8 +186,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m botlab.launch.probe", description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--lcm-url", default=None)
-    parser.add_argument("--kill", default=None, help="node to SIGKILL mid-run (e.g. slam)")
-    parser.add_argument("--kill-at", type=float, default=10.0, help="seconds after start")
+    parser.add_argument("--kill", default=None, help="node(s) to SIGKILL mid-run, comma-separated (e.g. slam,bridge)")
+    parser.add_argument("--kill-at", type=float, default=10.0, help="seconds after start of the first kill")
+    parser.add_argument("--kill-every", type=float, default=6.0, help="seconds between two kills")
+    parser.add_argument("--kill-supervisor", action="store_true",
+                        help="end with SIGKILL of the launch process itself instead of SIGTERM (no orphan may stay)")
     parser.add_argument("--drive-channel", default="MBOT_VEL_CMD")
     parser.add_argument("--pose-channel", default="SLAM_POSE")
     parser.add_argument("--stop-budget", type=float, default=3.0)
@@ -143,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     if not command:
         parser.error("give the launch command after --")
     report = probe(command, args.seconds, lcm_url(args.lcm_url), args.kill, args.kill_at,
-                   args.drive_channel, args.pose_channel, args.stop_budget)
+                   args.drive_channel, args.pose_channel, args.stop_budget, args.kill_every, args.kill_supervisor)
     json.dump(report, sys.stdout, indent=1)
     print()
     return 0

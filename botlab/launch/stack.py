@@ -8,7 +8,9 @@ motors to zero as it exits; SLAM, the simulator and the recorder last.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import sys
 import sysconfig
 from dataclasses import dataclass, field, replace
@@ -39,7 +41,20 @@ def _botlab(*args: str) -> list[str]:
 
 
 def lcm_logger() -> str | None:
-    """The lcm-logger shipped with the lcm wheel (next to this Python), else one on PATH."""
+    """The lcm-logger binary of the lcm wheel, else the one next to this Python, else one on PATH.
+
+    The wheel's `bin/lcm-logger` script is a Python wrapper that runs the binary as its child: signals to
+    the wrapper (a clean stop, the parent-death signal) would not reach the binary, which would go on as an
+    orphan writing the log. So the binary itself is supervised.
+    """
+    try:
+        import lcm
+
+        binary = Path(lcm.__file__).resolve().parent.parent / "bin" / "lcm-logger"
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return str(binary)
+    except ImportError:
+        pass
     return shutil.which("lcm-logger", path=sysconfig.get_path("scripts")) or shutil.which("lcm-logger")
 
 
@@ -69,7 +84,8 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         def recorder(path: Path) -> list[str]:
             return [logger, "-q", "-l", cfg.lcm_url, str(path)]  # no -f: never over an existing file
 
-        specs.append(ProcessSpec("record", recorder(cfg.record), RANK["record"],
+        # lcm-logger stops as on Ctrl-C: it writes out what it holds and closes the log
+        specs.append(ProcessSpec("record", recorder(cfg.record), RANK["record"], stop_signal=signal.SIGINT,
                                  restart_argv=lambda n: recorder(restart_log_path(cfg.record, n))))
     return specs
 

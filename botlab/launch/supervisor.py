@@ -5,8 +5,8 @@ process. A child that exits while the stack runs is restarted after a back-off t
 doubles with each quick crash (and resets once a child has stayed up), and every
 restart is logged. A child with a heartbeat file (botlab nodes touch theirs from their
 event loop, see botlab.runtime.heartbeat) that stops beating for `liveness_timeout_s`
-is hung: it is killed and restarted. A child that exits with code 2 (it cannot start:
-a bad config or argument) stops the stack at once (`fatal`), as do too many quick
+is hung: it is killed and restarted. A child whose first start ends with code 2 (it
+cannot start: a bad config or argument) stops the stack at once (`fatal`), as do too many quick
 crashes in a row: no crash loop. Children cannot outlive the supervisor
 (botlab.launch.children). Stopping goes in the order given by `stop_rank` (the
 drivers of the motors last, after a zero drive command), SIGTERM first, SIGKILL at
@@ -38,11 +38,12 @@ class ProcessSpec:
     wait_for: str | None = None  # start only once this path exists (the simulator's pty link)
     heartbeat: bool = False  # the child touches $BOTLAB_HEARTBEAT from its loop: watch it for hangs
     restart_argv: Callable[[int], Sequence[str]] | None = None  # argv of restart n (a recorder's next file)
+    stop_signal: int = signal.SIGTERM  # what stops it cleanly (lcm-logger: SIGINT); also its parent-death signal
 
 
 @dataclass
 class SupervisorParams:
-    backoff_initial_s: float = 0.5  # wait before the first restart
+    backoff_initial_s: float = 0.25  # wait before the first restart (a killed node is back within 2 s)
     backoff_max_s: float = 8.0  # back-off doubles per quick crash up to this
     stable_after_s: float = 10.0  # a child up this long resets its back-off
     stop_timeout_s: float = 2.5  # SIGTERM to SIGKILL, within the 3 s stop budget
@@ -110,7 +111,8 @@ class Supervisor:
         if child.restarts and child.spec.restart_argv is not None:
             argv = child.spec.restart_argv(child.restarts)
         # In our process group, with a parent-death signal and SIGINT ignored (launch.children).
-        child.proc = subprocess.Popen(list(argv), env=env, preexec_fn=child_preexec(os.getpid()))
+        child.proc = subprocess.Popen(list(argv), env=env,
+                                      preexec_fn=child_preexec(os.getpid(), child.spec.stop_signal))
         child.started_at = self._clock()
         child.restart_at = None
 
@@ -160,7 +162,7 @@ class Supervisor:
                     continue
                 quick = now - child.started_at < self.params.stable_after_s
                 child.quick_crashes = child.quick_crashes + 1 if quick else 0
-                if code == 2 and quick and child.hangs == 0:
+                if code == 2 and quick and child.restarts == 0:  # its first start: it cannot start at all
                     self.fatal = (child.spec.name, code)
                     self.log(f"{child.spec.name} cannot start (exit code 2: bad configuration or arguments); "
                              "stopping the stack")
@@ -198,7 +200,7 @@ class Supervisor:
                 before_each_rank(rank)
             group = [c for c in self.children.values() if c.spec.stop_rank == rank and c.proc is not None]
             for child in group:
-                _signal(child.proc, signal.SIGTERM)
+                _signal(child.proc, child.spec.stop_signal)
             # Each rank gets its share of the time left, so later ranks are reached too.
             share = (deadline - self._clock()) / max(1, len([r for r in ranks if r >= rank]))
             self._wait(group, self._clock() + max(0.2, share))
