@@ -110,9 +110,15 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
     t0 = time.monotonic()
     to_kill = [n for n in (kill or "").split(",") if n]
     kills: list[dict] = []
-    while time.monotonic() - t0 < seconds:
+    t_up = None  # when every node's output channel had been heard: kill times count from there
+    watched = [c for n, c in OUTPUT_CHANNEL.items() if n in to_kill or n == "slam"] if to_kill else []
+    while time.monotonic() - (t_up if t_up is not None and to_kill else t0) < seconds:
         lc.handle_timeout(50)
-        if to_kill and time.monotonic() - t0 >= kill_at + kill_every * len(kills):
+        if t_up is None and all(heard.get(c) for c in watched):
+            t_up = time.monotonic()
+        if t_up is None and time.monotonic() - t0 > 180:
+            break  # never came up: the report says so (stack_up_s None)
+        if to_kill and t_up is not None and time.monotonic() - t_up >= kill_at + kill_every * len(kills):
             name = to_kill.pop(0)
             pids = _pids(open(log.name).read()).get(name, [])
             if pids:
@@ -151,6 +157,7 @@ def probe(command: list[str], seconds: float, url: str, kill: str | None, kill_a
         "pids": _pids(text),
         "last_drive": drive[-1][1:] if drive else None,
         "drive_tail": [(round(t - t_term, 3), v, w) for t, v, w in drive[-6:]],
+        "stack_up_s": round(t_up - t0, 3) if t_up is not None else None,
         "killed": kills[0] if kills else None,
         "kills": kills,
         "supervisor_sigkilled": kill_supervisor,
@@ -187,7 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--lcm-url", default=None)
     parser.add_argument("--kill", default=None, help="node(s) to SIGKILL mid-run, comma-separated (e.g. slam,bridge)")
-    parser.add_argument("--kill-at", type=float, default=10.0, help="seconds after start of the first kill")
+    parser.add_argument("--kill-at", type=float, default=10.0,
+                        help="seconds after start of the first kill (with several nodes: after every output is live)")
     parser.add_argument("--kill-every", type=float, default=6.0, help="seconds between two kills")
     parser.add_argument("--kill-supervisor", action="store_true",
                         help="end with SIGKILL of the launch process itself instead of SIGTERM (no orphan may stay)")

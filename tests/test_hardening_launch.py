@@ -1,0 +1,40 @@
+"""`botlab launch sim --record` under SIGKILL (in a private network namespace): each node killed in turn is back
+within 2 s, SLAM resumes within 5 cm of its error before, and SIGKILL of the supervisor leaves no orphan and a
+recording readable to its last event."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from conftest import REPO, run_in_netns
+
+
+@pytest.mark.slow
+@pytest.mark.netns
+def test_sigkill_of_every_node_and_of_the_supervisor(tmp_path, capsys):
+    record = tmp_path / "rec.log"
+    probe = [sys.executable, "-m", "botlab.launch.probe", "--seconds", "40", "--kill", "bridge,slam,control,explore",
+             "--kill-at", "6", "--kill-every", "7", "--kill-supervisor",
+             "--", sys.executable, "-m", "botlab", "launch", "sim", "--record", str(record)]
+    done = run_in_netns(probe, timeout=300, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-3000:]
+    report = json.loads(done.stdout)
+    log = report.pop("launch_log")
+    with capsys.disabled():
+        print("\n" + json.dumps({k: report[k] for k in ("stack_up_s", "kills", "all_processes_gone_s",
+                                                       "processes_left")}, indent=1))
+    assert report["stack_up_s"] is not None, log
+    assert [k["node"] for k in report["kills"]] == ["bridge", "slam", "control", "explore"], log
+    for k in report["kills"]:
+        assert k["back_s"] is not None and k["back_s"] < 2.0, (k, log)
+    slam = next(k for k in report["kills"] if k["node"] == "slam")
+    assert slam["slam_error_after_m"] is not None and slam["slam_error_after_m"] - slam["slam_error_before_m"] < 0.05
+    assert "resuming from the last SLAM pose" in log
+    assert not report["processes_left"], log  # SIGKILL of the supervisor: no orphan
+    from botlab.logs.reader import read_events
+
+    events = list(read_events(record))  # raises on a damaged log: it must read to its last event
+    assert len(events) > 1000
