@@ -22,6 +22,7 @@ _ALL_BENCHES = {
     "export": ("botlab.bench.export", "log export speed (MCAP, TUM)"),
     "datasets": ("botlab.bench.datasets", "SLAM on real-world datasets: relations metric and replay speed"),
     "eval": ("botlab.bench.eval", "batch evaluation: jobs per hour per core, local pool against Ray"),
+    "soak": ("botlab.bench.soak", "memory of a 30-minute simulated run: RSS per minute, growth after warm-up"),
 }
 
 

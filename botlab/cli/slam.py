@@ -13,9 +13,13 @@ examples:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 from botlab.cli.argtypes import positive_int
+
+
+LIVE_SCAN_POSES_KEPT = 1000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,12 +43,14 @@ def run(args: argparse.Namespace) -> int:
     from botlab.cli.slam_settings import slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
-    from botlab.slam.node import SlamNode
+    from botlab.slam.node import SlamNode, SlamNodeParams
     from botlab.slam.replay import warm_up
 
     from botlab.outputs import check_output
 
     params, node_params, mode, grid = slam_settings(args)
+    if node_params.scan_poses_kept == SlamNodeParams().scan_poses_kept:
+        node_params = dataclasses.replace(node_params, scan_poses_kept=LIVE_SCAN_POSES_KEPT)  # nothing reads them live
     profile = get_profile(args.profile)
     if args.save_map:  # now, not after the run: a bad path must not cost the whole run's map
         check_output(args.save_map, [args.map, args.config], "--save-map")

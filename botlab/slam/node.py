@@ -56,6 +56,9 @@ def parse_mode(name: str | int | SlamMode) -> SlamMode:
         raise BotlabError(f"unknown SLAM mode {name!r}; choose one of {', '.join(MODE_NAMES)}") from None
 
 
+MAX_SCAN_POSES_KEPT = 1_000_000
+
+
 @dataclass
 class SlamNodeParams:
     """How the node talks to the bus (TOML section [slam_node]); the algorithm's are SlamParams."""
@@ -81,6 +84,11 @@ class SlamNodeParams:
     jumped (an odometry reset, a board restart): the jump is read as no motion (counted odometry_jumps)."""
     odometry_jump_turn_rate: float = 10.0
     """The same for heading (rad/s, plus 0.3 rad)."""
+    pose_buffer_samples: int = 8192
+    """Odometry (and reference) poses kept to place scans in time: 160 s at 50 Hz. SLAM looks back a few scans;
+    a bound keeps a long run's memory flat (`botlab bench soak`)."""
+    scan_poses_kept: int = MAX_SCAN_POSES_KEPT
+    """Per-scan poses kept for replay and rms (`scan_poses`); a live node (`botlab slam`) keeps 1000."""
     reset_map_max_bytes: int = 64_000_000
     """A map named by MBOT_SYSTEM_RESET larger than this is not read (a 2000 x 2000 .map is about 10 MB)."""
     reset_map_timeout_s: float = 5.0
@@ -161,7 +169,6 @@ def _pose_msg(utime: int, pose) -> pose2D_t:
     return msg
 
 
-MAX_SCAN_POSES_KEPT = 1_000_000
 RESUME_MAX_SPEED = 1.0  # m/s: odometry since the saved state moving faster than this did not continue from it
 
 _NODE_STATS = (
@@ -211,11 +218,11 @@ class SlamNode(Node):
         if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
             self.core.global_localization()
         self.map_path = map_path
-        self.odometry = PoseBuffer()  # continuous: raw odometry re-based across resets and jumps
+        self.odometry = PoseBuffer(self.node_params.pose_buffer_samples)  # continuous: re-based across jumps
         self._odometry_offset = None  # pose composed onto raw odometry since the last jump (None: identity)
         self._last_raw_odometry: tuple[int, tuple] | None = None
         self._pending_odometry_reset: tuple[int, tuple] | None = None  # (utime seen, reset pose)
-        self.reference = PoseBuffer()
+        self.reference = PoseBuffer(self.node_params.pose_buffer_samples)
         self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
         self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
         self._pending: deque[Scan] = deque()
@@ -224,7 +231,7 @@ class SlamNode(Node):
         self._last_map_utime: int | None = None
         self._status_due = True
         # (scan utime, x, y, theta) of every processed scan, for replay and rms (the last ~55 h at 5 Hz)
-        self.scan_poses: deque[tuple[int, float, float, float]] = deque(maxlen=MAX_SCAN_POSES_KEPT)
+        self.scan_poses: deque[tuple[int, float, float, float]] = deque(maxlen=self.node_params.scan_poses_kept)
 
     # ----------------------------------------------------------------- wiring
     def subscriptions(self) -> dict[str, Handler]:
