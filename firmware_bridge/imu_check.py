@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from botlab.geometry import wrap_angle
+
 
 @dataclass
 class ImuCheckParams:
@@ -26,10 +28,6 @@ class ImuCheckParams:
     """... plus this much per second between them (the fusion's lag and gyro noise)."""
     max_gap_s: float = 2.0
     """Frames further apart than this (or running backwards) do not agree with each other."""
-
-
-def _wrap(a: float) -> float:
-    return math.remainder(a, math.tau)
 
 
 class ImuTracker:
@@ -52,7 +50,7 @@ class ImuTracker:
         ref = self.reference
         if ref is not None:
             dt = (utime - ref[0]) * 1e-6
-            consistent = 0 < dt <= p.max_gap_s and abs(_wrap(yaw - ref[2]) - 0.5 * (ref[1] + gz) * dt) <= (
+            consistent = 0 < dt <= p.max_gap_s and abs(wrap_angle(yaw - ref[2]) - 0.5 * (ref[1] + gz) * dt) <= (
                 p.yaw_tolerance_rad + p.yaw_tolerance_rad_per_s * dt)
             if not consistent:
                 self._misses += 1

@@ -16,6 +16,7 @@ import pytest
 from botlab.errors import BotlabError
 from botlab.launch import ProcessSpec, Supervisor, SupervisorParams
 from botlab.launch.preflight import claim_recording, release_recording
+from botlab.launch.probe import _alive
 from botlab.launch.stack import restart_log_path
 
 from test_launch_supervisor import SLEEPER, _until
@@ -69,14 +70,6 @@ def test_launch_with_a_bad_config_exits_2_at_once(tmp_path):
                        capture_output=True, text=True, timeout=60, env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert r.returncode == 2 and "unknown parameter" in r.stderr and "started" not in r.stderr
     assert time.monotonic() - t0 < 30
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 SUPERVISE = (
