@@ -107,7 +107,10 @@ def run(args: argparse.Namespace) -> int:
                           f"pose=({self.odometry.x:+.2f}, {self.odometry.y:+.2f}, {self.odometry.theta:+.2f}) "
                           f"watchdog_stops={s.watchdog_stops} reconnects={s.reconnects} "
                           f"dropped: hdr={c.bad_header_checksum} cs={c.bad_payload_checksum} "
-                          f"topic={c.unknown_topic} size={c.wrong_size} cut={c.truncated}",
+                          f"topic={c.unknown_topic} size={c.wrong_size} cut={c.truncated} "
+                          f"rejected: enc={s.encoder_frames_rejected} imu={s.imu_frames_rejected} "
+                          f"cmd={s.commands_rejected} resyncs={s.encoder_resyncs} "
+                          f"wire: {self.wire.summary() if self.wire else '-'}",
                           file=sys.stderr, flush=True)
                 self.next_status = utime + int(args.status * 1e6)
 
