@@ -124,7 +124,7 @@ def test_a_process_node_anchors_only_on_agreeing_stamps_and_follows_a_restarted_
     g = wire_guard(node, clock, params)
     g.window._wall = lambda: wall["s"]
     sim0 = 5_000_000_000
-    g.window._wall_utime = lambda: sim0 + int((wall["s"] - 100.0) * 1e6)  # this host's clock: the robot's
+    g.window._wall_utime = lambda: sim0 - 600_000_000 + int(wall["s"] * 1e6)  # a simulator minutes ahead
     # the very first message is from the far future: it must not become the clock
     assert g.admit("SLAM_POSE", _pose(sim0 + 10**12).encode()) is None
     assert g.drops[("SLAM_POSE", UNANCHORED)] == 1
@@ -150,6 +150,14 @@ def test_a_process_node_anchors_only_on_agreeing_stamps_and_follows_a_restarted_
         t += 20_000
         g.admit("SLAM_POSE", _pose(t).encode())
     assert g.window.reanchors == 1 and abs(clock.now() - t) < 100_000
+
+
+def test_a_stamp_near_the_hosts_own_clock_is_trusted_at_once():
+    clock = MessageClock()
+    g = wire_guard(Node(None), clock, WireParams())
+    now = clock.now()
+    assert g.admit("SLAM_POSE", _pose(now + 10**12).encode()) is None  # still never the far future
+    assert g.admit("SLAM_POSE", _pose(now + 1000).encode()) is not None and g.window.anchored
 
 
 def test_a_flood_beside_live_traffic_never_reanchors():

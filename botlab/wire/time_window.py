@@ -2,7 +2,9 @@
 
 In one process (tests, the demo) the runtime's simulated clock is the node's clock
 and is always trusted (from its first advance on). A node in its own process has only the stamps it hears (its
-MessageClock), so it anchors on agreement: it trusts no stamp until
+MessageClock). A stamp within the window of its own wall clock (a robot, a simulator
+at 1x) is trusted at once. Any other clock (a simulator at 4x, a replayed log) it
+anchors on agreement: it trusts no such stamp until
 `anchor_messages` stamped messages over `anchor_span_s` agree with each other, and of
 several such clocks it takes the one nearest its own wall clock; so a message (or a
 flood) from 10^12 us in the future never becomes its clock, even as the first thing a
@@ -88,6 +90,9 @@ class TimeWindow:
                 return OK
             verdict = FUTURE if d > 0 else PAST
         else:
+            d = utime - self._wall_utime()
+            if -self.params.max_past_s * 1e6 <= d <= self.params.max_future_s * 1e6:
+                return self._anchor(utime, wall)  # near this host's own clock (a robot, a sim at 1x): trusted
             verdict = UNANCHORED
         cluster = self._note(utime, wall)
         if self.anchored and wall - self._last_in_window < self.params.reanchor_after_s:
@@ -96,6 +101,9 @@ class TimeWindow:
         if choice is None or choice is not cluster:
             return verdict
         self.reanchors += int(self.anchored)
+        return self._anchor(utime, wall)
+
+    def _anchor(self, utime: int, wall: float) -> str:
         self.anchored = True
         self._last_in_window = wall
         self._clusters.clear()
