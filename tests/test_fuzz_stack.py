@@ -73,6 +73,8 @@ class Stack:
         self.controller = self.rt.add(ControllerNode(self.rt.bus, ControllerParams(), F24))
         self.truth: list[tuple[int, float, float]] = []
         self.slowest_step_s = 0.0
+        self.slowest_at: tuple[str, int] = ("", 0)
+        self.phase = "warm-up"
         self.kinds: Counter[str] = Counter()
         self.sent = 0
         self.errors: list[float] = []
@@ -86,7 +88,9 @@ class Stack:
         while self.rt.utime < end:
             t0 = time.perf_counter()
             self.rt.advance_to(self.rt.utime + step_us)
-            self.slowest_step_s = max(self.slowest_step_s, time.perf_counter() - t0)
+            took = time.perf_counter() - t0
+            if took > self.slowest_step_s:
+                self.slowest_step_s, self.slowest_at = took, (self.phase, self.rt.utime)
             p = self.sim.physics.true_pose
             if self.truth:
                 self.travelled += math.hypot(p.x - self.truth[-1][1], p.y - self.truth[-1][2])
@@ -114,6 +118,7 @@ def stack():
 def test_a_hostile_burst_crashes_hangs_and_misleads_nothing(stack, burst):
     rnd, size = burst
     channels = stack.channels()
+    stack.phase = f"burst of {size}"
     for _ in range(size):
         channel, kind, payload = hostile_event(rnd, channels, stack.rt.utime)
         stack.rt.lc.publish(channel, payload)  # dispatched at the next step; a raising handler fails here
@@ -130,6 +135,7 @@ def test_a_flood_of_future_and_fake_scans(stack):
     import random
 
     rnd = random.Random(7)
+    stack.phase = "flood"
     for i in range(2000):
         channel, kind, payload = hostile_event(rnd, ["LIDAR"], stack.rt.utime, "future" if i % 2 else "valid")
         stack.rt.lc.publish(channel, payload)
@@ -146,6 +152,7 @@ def test_a_flood_of_future_and_fake_scans(stack):
 
 def test_after_the_fuzzing_the_stack_drove_on_and_the_motors_never_saw_a_bad_duty(stack, capsys):
     before = stack.travelled
+    stack.phase = "after"
     stack.run(10.0)
     drops = Counter()
     for node in stack.rt.nodes:
@@ -154,10 +161,12 @@ def test_after_the_fuzzing_the_stack_drove_on_and_the_motors_never_saw_a_bad_dut
     with capsys.disabled():
         print(f"\nfuzz (in-process): {stack.sent} hostile events on {len(stack.channels())} channels "
               f"{dict(sorted(stack.kinds.items()))}; dropped by the wire layer {dict(sorted(drops.items()))}; "
-              f"crashes 0, hangs 0 (slowest 50 ms step {1000 * stack.slowest_step_s:.0f} ms wall); SLAM error "
+              f"crashes 0, hangs 0 (slowest 50 ms step {1000 * stack.slowest_step_s:.0f} ms wall, {stack.slowest_at[0]} at "
+              f"{stack.slowest_at[1] / 1e6:.1f} s); SLAM error "
               f"before {100 * stack.base_error:.1f} cm, after the bursts at most {100 * max(stack.errors):.1f} cm; "
               f"robot travelled {stack.travelled:.2f} m; {len(stack.pwm.duties)} PWM frames, all finite and "
               f"within [-1, 1]: {stack.pwm.all_sound()}")
     assert stack.pwm.all_sound() and len(stack.pwm.duties) > 1000
+    assert stack.slowest_step_s < 5.0  # nothing hung, in the flood and after it either
     assert stack.travelled - before > 0.2 or stack.explorer.state >= 2  # still driving (or done exploring)
     assert stack.slam_error() < SLAM_BAND_M
