@@ -17,6 +17,7 @@ Time comes only from message utimes and on_time.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,7 @@ from botlab.planning.params import ExplorerParams
 from botlab.runtime.node import Bus, Node
 
 INITIALIZING, EXPLORING_MAP, RETURNING_HOME, COMPLETED, FAILED = 0, 1, 2, 3, 4
+STATUS_LOG_KEPT = 10_000
 IN_PROGRESS, COMPLETE, STATUS_FAILED = 0, 1, 2
 STATE_NAMES = {0: "INITIALIZING", 1: "EXPLORING_MAP", 2: "RETURNING_HOME", 3: "COMPLETED_EXPLORATION",
                4: "FAILED_EXPLORATION"}
@@ -89,7 +91,9 @@ class ExplorerNode(Node):
         self.blacklist: list[tuple[float, float]] = []
         self.reason = ""  # why exploration failed
         self.events: list[tuple[int, str]] = []  # (utime, what happened): for logs and tests
-        self.status_log: list[tuple[int, int, int]] = []  # (utime, state, status) published
+        # (utime, state, status) of each change of the published status (published at 10 Hz for ever: only the
+        # changes are kept, the last STATUS_LOG_KEPT of them, so memory stays flat)
+        self.status_log: deque[tuple[int, int, int]] = deque(maxlen=STATUS_LOG_KEPT)
         self.paths_sent = 0
         self.maps_received = 0
         self._planner: Planner | None = None
@@ -504,7 +508,8 @@ class ExplorerNode(Node):
             msg = exploration_status_t()
         msg.utime, msg.state, msg.status = int(self.now), int(state), int(status)
         self.bus.publish(self.profile.exploration_status, msg)
-        self.status_log.append((int(self.now), int(state), int(status)))
+        if not self.status_log or self.status_log[-1][1:] != (int(state), int(status)):
+            self.status_log.append((int(self.now), int(state), int(status)))
 
     def _event(self, text: str) -> None:
         self.events.append((self.now, text))
