@@ -1,7 +1,7 @@
 """Hypothesis strategies for hostile LCM traffic: for a channel, events of every kind an attacker or bad luck sends.
 
-Kinds: a valid message of the channel's own type (random but plausible fields), a valid message of
-another type, one with NaN / inf / huge fields, one stamped far in the future or past, and raw garbage
+Kinds: a valid message of the channel's own type (random but plausible fields; not on command channels,
+see COMMAND_ROLES), a valid message of another type, one with NaN / inf / huge fields, one stamped far in the future or past, and raw garbage
 or truncated bytes. Used by the fuzz harnesses (in-process and in a network namespace).
 """
 
@@ -79,10 +79,19 @@ def _fill(rnd: random.Random, cls, utime: int, special: float | None, n_max: int
     return msg
 
 
+# Channels whose valid messages are commands (reset SLAM, reset odometry, go there, drive): the stack obeys a
+# valid one by design (keeping strangers off the bus is ttl=0's and the GUI token's job), so they get every
+# hostile kind but "valid".
+COMMAND_ROLES = frozenset({"system_reset", "odometry_reset", "path_request", "controller_path", "drive_command",
+                           "motor_pwm_cmd", "motor_vel_cmd"})
+
+
 def hostile_event(rnd: random.Random, channels: list[str], now_us: int, kind: str | None = None):
     """(channel, kind, bytes): one hostile LCM event on one of `channels`, around the stack's clock `now_us`."""
     channel = rnd.choice(channels)
     kind = kind or rnd.choice(KINDS)
+    if kind == "valid" and roles_of(channel) & COMMAND_ROLES:
+        kind = rnd.choice(KINDS[1:])
     near = now_us + rnd.randint(-200_000, 200_000)
     if kind == "garbage":
         return channel, kind, rnd.randbytes(rnd.randint(0, 300))
