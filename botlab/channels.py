@@ -34,6 +34,13 @@ class ChannelProfile:
     motor_vel: str = "MBOT_MOTOR_VEL"
     motor_pwm: str = "MBOT_MOTOR_PWM"
     body_vel: str = "MBOT_VEL"
+    # The fork lift (motor index 2), botlab's own: point3D_t (z = fork height, m) to go to a height,
+    # timestamp_t to home against the bottom stop, botlab_msgs.lift_state_t out of the bridge.
+    lift_command: str = "MBOT_LIFT_CMD"
+    lift_home: str = "MBOT_LIFT_HOME"
+    lift_state: str = "MBOT_LIFT_STATE"
+    apriltags: str = "MBOT_APRILTAG_ARRAY"  # mbot_apriltag_array_t: tag poses in the camera frame
+    heavy_lift_status: str = "HEAVY_LIFT_STATUS"  # botlab_msgs.heavy_lift_status_t
 
     def roles(self) -> dict[str, str]:
         """Role -> channel name, for every role of this profile."""

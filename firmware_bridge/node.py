@@ -6,7 +6,10 @@ for the current drive command, writes one PWM frame (topic MBOT_MOTOR_PWM_CMD) a
 publishes encoders, wheel speeds, duties and odometry. Safety: the motors go to
 zero when no drive command arrived for `command_timeout_s`, when the port is lost
 (and again on reconnect) and at shutdown; MBOT_TIMESYNC goes to the board every
-`timesync_period_s`. Time: `on_time` (the runtime's clock) for the watchdog and
+`timesync_period_s`. The fork lift on motor index 2 (firmware_bridge.lift) runs in the same
+step: heights from MBOT_LIFT_CMD, homing on MBOT_LIFT_HOME, its state on MBOT_LIFT_STATE;
+the drive watchdog leaves it holding (a held load is safe), a lost port or shutdown
+cuts it. Time: `on_time` (the runtime's clock) for the watchdog and
 timesync; the board's frame utimes for control steps and published stamps.
 """
 
@@ -21,6 +24,8 @@ from botlab.geometry import wrap_angle
 from botlab.runtime.node import Node
 from firmware_bridge import payloads, topics as T
 from firmware_bridge.framing import FrameDecoder, encode_frame
+from firmware_bridge.lift import LiftController
+from firmware_bridge.lift_messages import lift_target, lift_state_message
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams
 from firmware_bridge.port import PortLink
@@ -64,6 +69,8 @@ class BridgeNode(Node):
         self.command = (0.0, 0.0)  # (vx, wz), wheel speeds or duties, by mode
         self.command_time: int | None = None
         self.duties = (0.0, 0.0)
+        self.lift = LiftController(self.params.lift.control) if self.params.lift.enabled else None
+        self.lift_duty = 0.0
         self._next_timesync = 0
         self._next_reconnect = 0
         self._last_encoder_utime: int | None = None
@@ -82,6 +89,8 @@ class BridgeNode(Node):
             p.motor_vel_cmd: self._on_wheel_speeds,
             p.motor_pwm_cmd: self._on_pwm,
             p.odometry_reset: self._on_odometry_reset,
+            p.lift_command: self._on_lift_command,
+            p.lift_home: self._on_lift_home,
         }
 
     def _set_command(self, mode: str, a: float, b: float) -> None:
@@ -106,6 +115,14 @@ class BridgeNode(Node):
         lim = self.params.control.max_duty
         self._set_command(MODE_RAW, max(-lim, min(lim, msg.pwm[0])), max(-lim, min(lim, msg.pwm[1])))
         self._write_pwm(self.command)  # raw mode: pass through at once, and again every encoder frame
+
+    def _on_lift_command(self, msg) -> None:
+        if self.lift is not None:
+            self.lift.command(lift_target(msg))
+
+    def _on_lift_home(self, msg) -> None:
+        if self.lift is not None:
+            self.lift.home()
 
     def _on_odometry_reset(self, msg) -> None:
         self.odometry.reset(msg.x, msg.y, msg.theta)
@@ -172,6 +189,7 @@ class BridgeNode(Node):
         self.mode = MODE_STOP
         self.command = (0.0, 0.0)
         self.controller.reset()
+        self._stop_lift()
         self._next_reconnect = self.now + int(self.params.reconnect_period_s * 1e6)
 
     def shutdown(self) -> None:
@@ -179,6 +197,7 @@ class BridgeNode(Node):
         self.mode = MODE_STOP
         if self._pending is not None:
             self._finish_step()
+        self._stop_lift()
         for _ in range(3):
             self._write_pwm((0.0, 0.0))
         port = self.link.port
@@ -197,8 +216,21 @@ class BridgeNode(Node):
     def _write_pwm(self, duties: tuple[float, float]) -> None:
         pol = self.params.calibration.motor_polarity
         self.duties = (float(duties[0]), float(duties[1]))
-        if self._write(T.MBOT_MOTOR_PWM_CMD, payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1])):
+        frame = payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1], self.lift_duty)
+        if self._write(T.MBOT_MOTOR_PWM_CMD, frame):
             self.stats.pwm_frames_sent += 1
+
+    def _stop_lift(self) -> None:
+        self.lift_duty = 0.0
+        if self.lift is not None:
+            self.lift.stop()
+
+    def _lift_step(self, msg, dt: float, good: bool) -> None:
+        """The lift's control step on this encoder frame, and its state on MBOT_LIFT_STATE."""
+        if self.lift is None:
+            return
+        self.lift_duty = self.lift.step(int(msg.ticks[T.LIFT]), dt if good else 0.0)
+        self.bus.publish(self.profile.lift_state, lift_state_message(int(msg.utime), self.lift.status))
 
     def _on_frame(self, topic: int, payload: bytes) -> None:
         try:
@@ -275,6 +307,7 @@ class BridgeNode(Node):
         else:
             c = self.controller.step_body(self.command[0], self.command[1], wl, wr, dt)
             duties, cmd_speeds = (c.duty_left, c.duty_right), (c.speed_cmd_left, c.speed_cmd_right)
+        self._lift_step(msg, dt, good)
         self._write_pwm(duties)
         self._pending = (msg, t_prev, dt, good, (dl, dr), (wl, wr), cmd_speeds)
         # The board sends the IMU frame of the same instant after the encoders: wait for it,

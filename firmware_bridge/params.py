@@ -6,6 +6,7 @@ TOML layout (every table optional):
     [bridge.geometry]        # RobotGeometry
     [bridge.control]         # WheelControlParams; [bridge.control.left] etc. are PidGains
     [bridge.odometry]        # OdometryParams
+    [bridge.lift.control]    # firmware_bridge.lift.LiftControlParams (the fork lift on motor 2)
     [calibration]            # firmware_bridge.calibration.Calibration (written by `botlab calibrate`)
 """
 
@@ -15,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from firmware_bridge.calibration import Calibration
+from firmware_bridge.lift import LiftParams
 
 
 @dataclass
@@ -97,6 +99,7 @@ class BridgeParams:
     control: WheelControlParams = field(default_factory=WheelControlParams)
     odometry: OdometryParams = field(default_factory=OdometryParams)
     calibration: Calibration = field(default_factory=Calibration)
+    lift: LiftParams = field(default_factory=LiftParams)
     command_timeout_s: float = 0.5  # motors to zero when no drive command for this long
     # MBOT_TIMESYNC to the board, about 1 Hz (COMPAT.md). Not exactly 1.0 s: the firmware cuts the
     # motors when none arrived for over 1 s, so an exact 1 s period trips it whenever a timesync is a

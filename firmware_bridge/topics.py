@@ -57,6 +57,7 @@ PAYLOAD_SIZES: dict[int, int] = {
     MBOT_VEL: 20,
 }
 
-# Left motor index 0, right 1 (COMPAT.md, MBot Classic); index 2 is unused on a Classic.
+# Left motor index 0, right 1 (COMPAT.md, MBot Classic); index 2 drives the fork lift (botlab.lift_geometry).
 LEFT = 0
 RIGHT = 1
+LIFT = 2

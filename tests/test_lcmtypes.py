@@ -34,7 +34,7 @@ def _tsv() -> dict[str, set[str]]:
     return table
 
 
-@pytest.mark.parametrize("package", generate.PACKAGES)
+@pytest.mark.parametrize("package", [p for p in generate.PACKAGES if p not in generate.OWN_PACKAGES])
 def test_every_fingerprint_is_the_stacks(package: str) -> None:
     table = _tsv()
     checked = 0
@@ -45,6 +45,16 @@ def test_every_fingerprint_is_the_stacks(package: str) -> None:
         assert cls._get_packed_fingerprint().hex() in expected, name
         checked += 1
     assert checked >= 12
+
+
+def test_own_types_collide_with_no_stack_type() -> None:
+    """botlab's own types (the lift, the behaviours) must never decode as an MBot type, or the reverse."""
+    stack = {fp for fps in _tsv().values() for fp in fps}
+    own = sorted((generate.LCMTYPES / "botlab_msgs").glob("*.lcm"))
+    assert own
+    for lcm_file in own:
+        cls = registry.type_named(f"botlab_msgs.{lcm_file.stem}")
+        assert cls._get_packed_fingerprint().hex() not in stack, lcm_file.stem
 
 
 def test_every_f24_type_of_compat_is_defined() -> None:

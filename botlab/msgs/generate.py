@@ -17,7 +17,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 LCMTYPES = REPO / "lcmtypes"
 MSGS = Path(__file__).resolve().parent
-PACKAGES = ("mbot_lcm_msgs", "mbot_classic")
+PACKAGES = ("mbot_lcm_msgs", "mbot_classic", "botlab_msgs")
+OWN_PACKAGES = ("botlab_msgs",)  # botlab's own types (lift, behaviours), in no MBot stack
 PREFIX = "botlab.msgs"
 
 

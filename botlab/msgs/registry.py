@@ -10,7 +10,7 @@ import importlib
 import pkgutil
 from typing import Any
 
-_PACKAGES = ("botlab.msgs.mbot_lcm_msgs", "botlab.msgs.mbot_classic")  # first wins on a shared fingerprint
+_PACKAGES = ("botlab.msgs.mbot_lcm_msgs", "botlab.msgs.mbot_classic", "botlab.msgs.botlab_msgs")  # first wins on a shared fingerprint
 _BY_FINGERPRINT: dict[bytes, type] = {}
 _BY_NAME: dict[str, type] = {}
 

@@ -6,7 +6,8 @@ MBOT_ENCODERS_RESET (222) frames and sends MBOT_ENCODERS (221) and MBOT_IMU (220
 at the board's rate (50 Hz each by default; encoders first when both are due). Like the
 firmware it drives the motors only while timesync is fresh: before the first
 MBOT_TIMESYNC, and more than 1 s after the last one, the motors are held at zero (and the
-last PWM command is forgotten).
+last PWM command is forgotten). Motor index 2 drives the fork lift (botlab.sim.lift):
+pwm[2] in, its encoder as ticks[2] out; `lift_load_kg` is what the forks carry.
 
 Time is simulated: `step_to(utime)` advances the physics in fixed steps and queues the
 frames that became due; nothing here reads a clock. The pyserial-like side (`write`,
@@ -25,6 +26,7 @@ import serial
 from botlab.geometry import Pose2D
 from botlab.msgs.mbot_lcm_msgs import mbot_encoders_t
 from botlab.sim.imu import ImuModel, ImuParams
+from botlab.sim.lift import LiftPhysics, LiftPhysicsParams
 from botlab.sim.physics import DiffDrivePhysics, PhysicsParams
 from botlab.sim.world import World
 from firmware_bridge import payloads, topics
@@ -46,6 +48,8 @@ class BoardParams:
     encoder_polarity: tuple[int, int] = (1, 1)    # -1: that encoder counts down going forward
     output_buffer_bytes: int = 65536         # unread output beyond this is dropped (a full USB buffer)
     imu: ImuParams = field(default_factory=ImuParams)
+    lift_fitted: bool = True                 # a fork lift on motor 2 (else ticks[2] stays 0)
+    lift: LiftPhysicsParams = field(default_factory=LiftPhysicsParams)
 
 
 @dataclass
@@ -72,6 +76,10 @@ class VirtualBoard:
         physics_seq, imu_seq = seq.spawn(2)
         self.physics = DiffDrivePhysics(world, physics, np.random.default_rng(physics_seq), start)
         self.imu = ImuModel(self.params.imu, np.random.default_rng(imu_seq))
+        self.lift = LiftPhysics(self.params.lift) if self.params.lift_fitted else None
+        self._lift_cmd = 0.0
+        self._lift_offset = 0
+        self._last_lift_ticks = 0
         self.counters = BoardCounters()
         self.decoder = FrameDecoder()
         self.utime = int(start_utime)
@@ -145,6 +153,7 @@ class VirtualBoard:
                 self.counters.pwm_commands += 1
                 pol = self.params.motor_polarity
                 self._pwm_cmd = (pol[0] * float(msg.pwm[0]), pol[1] * float(msg.pwm[1]))
+                self._lift_cmd = float(msg.pwm[2])
                 self._apply_motors()
             elif topic == topics.MBOT_TIMESYNC:
                 payloads.unpack(topic, payload)
@@ -157,6 +166,8 @@ class VirtualBoard:
                 raw = self._raw_ticks()
                 self._tick_offset = [int(msg.ticks[0]) - raw[0], int(msg.ticks[1]) - raw[1]]
                 self._last_ticks = self._board_ticks()
+                self._lift_offset = int(msg.ticks[2]) - self._raw_lift_ticks()
+                self._last_lift_ticks = self._lift_ticks()
             else:
                 self.counters.ignored_frames += 1
         except PayloadError:
@@ -175,9 +186,12 @@ class VirtualBoard:
             if self._motors_on:
                 self.counters.watchdog_stops += 1
             self._pwm_cmd = (0.0, 0.0)
+            self._lift_cmd = 0.0
         self._motors_on = fresh
         left, right = self._pwm_cmd if fresh else (0.0, 0.0)
         self.physics.set_duty(left, right)
+        if self.lift is not None:
+            self.lift.set_duty(self._lift_cmd if fresh else 0.0)
 
     @property
     def motors_enabled(self) -> bool:
@@ -192,6 +206,21 @@ class VirtualBoard:
         left, right = self.physics.ticks()
         pol = self.params.encoder_polarity
         return pol[0] * left, pol[1] * right
+
+    def _raw_lift_ticks(self) -> int:
+        return self.lift.ticks() if self.lift is not None else 0
+
+    def _lift_ticks(self) -> int:
+        return self._raw_lift_ticks() + self._lift_offset
+
+    @property
+    def lift_load_kg(self) -> float:
+        return self.lift.load_kg if self.lift is not None else 0.0
+
+    @lift_load_kg.setter
+    def lift_load_kg(self, kg: float) -> None:
+        if self.lift is not None:
+            self.lift.load_kg = max(0.0, float(kg))
 
     def _board_ticks(self) -> tuple[int, int]:
         raw = self._raw_ticks()
@@ -211,6 +240,8 @@ class VirtualBoard:
             if not self.direct and self._motors_on and not self._timesync_fresh():
                 self._apply_motors()
             self.physics.step(dt)
+            if self.lift is not None:
+                self.lift.step(dt)
             self.utime = t0 + self.dt_us
             for listener in self._listeners:
                 listener(t0, pose0, self.utime, self.physics.pose)
@@ -229,14 +260,16 @@ class VirtualBoard:
         ticks = self._board_ticks()
         msg = mbot_encoders_t()
         msg.utime = self.utime
-        msg.ticks = [ticks[0], ticks[1], 0]
-        msg.delta_ticks = [ticks[0] - self._last_ticks[0], ticks[1] - self._last_ticks[1], 0]
+        lift = self._lift_ticks()
+        msg.ticks = [ticks[0], ticks[1], lift]
+        msg.delta_ticks = [ticks[0] - self._last_ticks[0], ticks[1] - self._last_ticks[1], lift - self._last_lift_ticks]
         msg.delta_time = self.utime - self._last_encoder_utime
         return msg
 
     def _send_encoders(self) -> None:
         msg = self.encoders_message()
         self._last_ticks = (msg.ticks[0], msg.ticks[1])
+        self._last_lift_ticks = msg.ticks[2]
         self._last_encoder_utime = self.utime
         self._send(topics.MBOT_ENCODERS, msg)
 
