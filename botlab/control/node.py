@@ -218,8 +218,10 @@ class ControllerNode(Node):
             self.owed_turn = 0.0  # an odometry reset or a jump of the pose, not a turn
             return
         self.owed_turn += self.w * dt - turned
-        if self.w == 0.0 and abs(self.owed_turn) < OWED_TURN_AT_REST:
-            self.owed_turn = 0.0  # at rest: what is left is measurement noise, not owed motion
+        if self.w == 0.0 and (self.mode == IDLE or abs(self.owed_turn) < OWED_TURN_AT_REST):
+            # at rest: what is left is measurement noise, not owed motion; and while idle the robot may be
+            # turned by another command source (teleop, a behaviour's own driving), which this controller owes nothing
+            self.owed_turn = 0.0
 
     @property
     def coast(self) -> float:
