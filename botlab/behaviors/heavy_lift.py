@@ -80,6 +80,7 @@ class HeavyLiftNode(Node):
         self._drive_from = None          # (x, y) where a straight reverse started
         self._spin_turned = 0.0
         self._spin_last = None
+        self._aligning = False
         self._viewpoints: list[tuple[float, float]] | None = None
         self._drop_yaw: float | None = None
         self.v = self.w = 0.0
@@ -511,12 +512,28 @@ class HeavyLiftNode(Node):
         return float(np.ptp(xs[:, 0]) + np.ptp(xs[:, 1])) < 0.004 and float(np.ptp(xs[:, 2])) < 0.01
 
     def _leg_progress(self) -> tuple[bool, bool]:
+        """(arrived, failed) of the A* leg. Once the controller has brought the robot to rest at the goal's
+        position, the heading is trimmed here on the spot (the controller's own final turn can stop a few
+        degrees short after a short path); at rest away from the goal, the controller has given up."""
         p = self.params
         gx, gy, gt = self._goal
         x, y, theta = self.pose
-        near = math.hypot(gx - x, gy - y) < p.arrive_distance and abs(wrap_angle(gt - theta)) < p.arrive_heading
-        if near and self._at_rest():
-            return True, False
+        d = math.hypot(gx - x, gy - y)
+        heading_error = wrap_angle(gt - theta)
+        rest = self._at_rest()
+        if self._aligning or (d < p.arrive_distance and rest):
+            self._aligning = True
+            if abs(heading_error) <= p.arrive_heading:
+                self._stop_driving()
+                if rest:
+                    self._aligning = False
+                    return True, False
+                return False, False
+            turn = min(0.6, max(0.15, 1.2 * abs(heading_error)))
+            self._drive(0.0, math.copysign(turn, heading_error))
+            return False, False
+        if rest and self.now - self._phase_start > p.leg_stall_s * 1e6:
+            return False, True
         return False, self.now - self._phase_start > p.leg_timeout_s * 1e6
 
     # ---- the lift -----------------------------------------------------------------------------
@@ -626,6 +643,7 @@ class HeavyLiftNode(Node):
             self._event(f"{STATE_NAMES[state]}: {reason}")
         self.state, self.phase, self.reason = state, phase, reason
         self._phase_start = self.now
+        self._aligning = False
         self._drive_from = None if state != S.STATE_LIFTING else self._drive_from
         self._spin_last = None
 

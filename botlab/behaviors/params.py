@@ -51,10 +51,12 @@ class HeavyLiftParams:
     """A cube seen this far from its estimate has been moved: the estimate restarts there (m)."""
     max_attempts: int = 3
     """Approaches of one cube before it is given up as unreachable."""
-    leg_timeout_s: float = 60.0
+    leg_timeout_s: float = 45.0
     """A path leg or a servo that takes longer than this has failed."""
+    leg_stall_s: float = 3.0
+    """A leg at rest away from its goal this long after it started has ended short: it failed."""
     arrive_distance: float = 0.06
-    arrive_heading: float = 0.12
+    arrive_heading: float = 0.05
     """An A* leg has arrived within this distance (m) and heading (rad) of its goal, the robot at rest."""
     spin_speed: float = 0.8
     """Turn rate while looking around for tags (rad/s)."""

@@ -1,13 +1,19 @@
-"""Explore the simulated maze with the whole stack (full SLAM, explorer, pure pursuit), return home, and report.
+"""Run a course event in the simulator with the whole stack: the maze (default), heavy-lift or speed-run.
 
-Runs every node in one process on memq:// with simulated time (faster than real time,
+All nodes run in one process on memq:// with simulated time (faster than real time,
 deterministic for a seed); no ground truth reaches the stack, it is used only to score.
-Writes the log (lcm-logplayer plays it, `botlab replay` replays it), the final map and
-a PNG of the map with the trajectory, the ground truth and the explorer's targets.
+Each event writes its log (lcm-logplayer plays it, `botlab replay` replays it), the
+final map and a PNG of the map with the trajectory.
+
+  maze        Maze Explorer: explore the maze (or --world), return home (demo.log/.map/.png)
+  heavy-lift  Heavy Lift: find the tagged cubes, stack them in the drop zone (heavy_lift.log/.map/.png)
+  speed-run   Speed Run: map the arena, return to the start (speed_run.log/.map/.png)
 
 examples:
   botlab demo
   botlab demo --seed 3 --out /tmp/demo
+  botlab demo heavy-lift --seed 2 --cubes 3
+  botlab demo speed-run --seed 1
 """
 
 from __future__ import annotations
@@ -16,9 +22,13 @@ import argparse
 import sys
 from pathlib import Path
 
+EVENTS = ("maze", "heavy-lift", "speed-run")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--world", default="maze", help="simulator world (default: maze)")
+    parser.add_argument("event", nargs="?", choices=EVENTS, default="maze", help="the event (default: maze)")
+    parser.add_argument("--world", default=None, help="simulator world (default: maze; arena for speed-run; "
+                                                     "heavy_lift for heavy-lift)")
     parser.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
     parser.add_argument("--out", type=Path, default=Path("logs"), help="output folder (default: logs/)")
     parser.add_argument("--particles", type=int, default=None, help="SLAM particles")
@@ -26,20 +36,61 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controller", choices=["auto", "pp", "rtr"], default=None,
                         help="motion controller (default auto: pure pursuit on multi-pose paths)")
     parser.add_argument("--direct-drive", action="store_true",
-                        help="ideal wheel speeds instead of the virtual board and the bridge")
+                        help="ideal wheel speeds instead of the virtual board and the bridge (maze, speed-run)")
+    parser.add_argument("--cubes", type=int, default=3, help="heavy-lift: cubes to find and stack (default 3)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.config import override
-    from botlab.demo import DemoParams, run_demo
     from botlab.demo.run import print_progress
 
-    params = override(DemoParams(), world=args.world, seed=args.seed, particles=args.particles,
+    progress = None if args.quiet else print_progress
+    if args.event == "heavy-lift":
+        code = _heavy_lift(args, progress)
+    else:
+        code = _explore(args, progress)
+    return code
+
+
+def _explore(args: argparse.Namespace, progress) -> int:
+    from botlab.config import override
+    from botlab.demo import DemoParams, run_demo
+    from botlab.demo.speed_run import SPEED_RUN, run_speed_run, speed_run_summary
+
+    base = SPEED_RUN if args.event == "speed-run" else DemoParams()
+    params = override(base, world=args.world, seed=args.seed, particles=args.particles,
                       max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
-    result = run_demo(params, args.out, progress=None if args.quiet else print_progress)
-    if not args.quiet and sys.stderr.isatty():
-        print(file=sys.stderr)
-    print(result.summary())
+    if args.event == "speed-run":
+        result = run_speed_run(params, args.out, progress)
+        text = speed_run_summary(result)
+    else:
+        result = run_demo(params, args.out, progress=progress)
+        text = result.summary()
+    _end_progress(args)
+    print(text)
     ok = result.completed and not result.collided
     return 0 if ok else 1
+
+
+def _heavy_lift(args: argparse.Namespace, progress) -> int:
+    from botlab.config import override
+    from botlab.demo.heavy_lift import HeavyLiftDemoParams, run_heavy_lift
+    from botlab.errors import BotlabError
+
+    if not 1 <= args.cubes <= 4:
+        raise BotlabError(f"--cubes must be 1 to 4 (the lift's 125 mm of travel lifts the 4th 38 mm cube over a "
+                          f"stack of 3, no higher), got {args.cubes}")
+    if args.direct_drive or args.controller:
+        raise BotlabError("heavy-lift drives through the bridge and the board (the lift is motor 2): "
+                          "--direct-drive and --controller do not apply")
+    params = override(HeavyLiftDemoParams(), world=args.world, seed=args.seed, particles=args.particles,
+                      max_sim_s=args.max_sim_s, cubes=args.cubes)
+    result = run_heavy_lift(params, args.out, progress)
+    _end_progress(args)
+    print(result.summary())
+    return 0 if result.success else 1
+
+
+def _end_progress(args: argparse.Namespace) -> None:
+    if not args.quiet and sys.stderr.isatty():
+        print(file=sys.stderr)

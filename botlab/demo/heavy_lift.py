@@ -35,6 +35,8 @@ class HeavyLiftDemoParams:
     cube_wall_clearance: float = 0.45   # m: cubes are scattered at least this far from every wall
     pose_channel: str | None = None     # None: SLAM_POSE (full SLAM); "TRUE_POSE" for a quick check
     cube_positions: list[tuple[float, float]] | None = None   # fixed cubes instead of scattered ones
+    cube_yaws: list[float] | None = None                      # ... and their yaws (default: random by seed)
+    behaviour: dict = field(default_factory=dict)             # HeavyLiftParams fields to change
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
     robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
@@ -86,6 +88,8 @@ def build_world(params: HeavyLiftDemoParams):
     if params.cube_positions is not None:
         xy = np.asarray(params.cube_positions, dtype=np.float64)
         ids, yaws = list(range(len(xy))), rng.uniform(-math.pi, math.pi, len(xy))
+        if params.cube_yaws is not None:
+            yaws = np.asarray(params.cube_yaws, dtype=np.float64)
     else:
         start = world.start
         keep = [(start.x, start.y, 0.5), (params.drop_x, params.drop_y, 0.6)]
@@ -113,6 +117,8 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
 
     world, cubes = build_world(params)
     sp = sim_params(replace(DemoParams(), world=params.world, seed=params.seed, slip_rate_hz=params.slip_rate_hz))
+    if params.pose_channel is not None:
+        sp = replace(sp, lidar_enabled=False)  # no SLAM to feed
     sim = rt.add(SimulatorNode(rt.bus, world, sp, seed=params.seed))
     attach(cubes, sim.board, sp.physics.robot_radius)
     rt.add(BridgeNode(rt.bus, sim.board))
@@ -125,10 +131,10 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
         slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
                                seed=params.seed))
     else:
-        from botlab.sim.world import OCCUPIED  # noqa: F401 - the map comes from the world when SLAM is off
-        rt.add(_TruthMapNode(rt.bus, world))
-    hl = rt.add(HeavyLiftNode(rt.bus, HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x,
-                                                      drop_y=params.drop_y), F24, pose_channel=params.pose_channel))
+        rt.add(_TruthMapNode(rt.bus, world))  # no SLAM (a quick check on TRUE_POSE): the world's own map
+    hl_params = replace(HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x, drop_y=params.drop_y),
+                        **params.behaviour)
+    hl = rt.add(HeavyLiftNode(rt.bus, hl_params, F24, pose_channel=params.pose_channel))
     rt.add(ControllerNode(rt.bus, ControllerParams(pose_channel=params.pose_channel), F24))
     return world, cubes, sim, slam, hl
 
@@ -154,7 +160,9 @@ class _TruthMapNode:
 
 
 def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
-                   write_outputs: bool = True) -> HeavyLiftResult:
+                   write_outputs: bool = True, on_step: Callable | None = None) -> HeavyLiftResult:
+    """Run the event until COMPLETED or FAILED (or max_sim_s); `on_step(sim, cubes, behaviour, sensor)` after
+    every step is for tests that disturb the run (a cube pushed away, a tag covered)."""
     from botlab.behaviors import STATE_NAMES
     from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
 
@@ -169,12 +177,15 @@ def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callabl
         if writer is not None:
             rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
         world, cubes, sim, slam, hl = build_stack(rt, params)
+        sensor = next(n.sensor for n in rt.nodes if hasattr(n, "sensor"))
         step_us = int(params.step_s * 1e6)
         done_at = None
         next_report = 0.0
         while rt.utime < params.max_sim_s * 1e6:
             rt.advance_to(rt.utime + step_us)
             truth.append(tuple(sim.physics.pose))
+            if on_step is not None:
+                on_step(sim, cubes, hl, sensor)
             if len(hl.placed) > len(placed_at):
                 placed_at.append(rt.utime / 1e6)
             if done_at is None and hl.state in (S.STATE_COMPLETED, S.STATE_FAILED):

@@ -120,12 +120,13 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
     return world, sim, slam, explorer, controller, monitor
 
 
-def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None) -> DemoResult:
-    """Explore, return home, and measure; writes demo.log, demo.map and demo.png into out_dir."""
+def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
+             stem: str = "demo") -> DemoResult:
+    """Explore, return home, and measure; writes <stem>.log, <stem>.map and <stem>.png into out_dir."""
     from botlab.maps import write_map
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    log_path, map_path, png_path = out_dir / "demo.log", out_dir / "demo.map", out_dir / "demo.png"
+    log_path, map_path, png_path = out_dir / f"{stem}.log", out_dir / f"{stem}.map", out_dir / f"{stem}.png"
     rt = InProcessRuntime()
     wall0 = time.perf_counter()
     with LogWriter(log_path) as writer:

@@ -282,9 +282,9 @@ class Cubes:
 
 
 def _square(yaw: float, to: float) -> float:
-    """`yaw` turned by the least multiple-of-90-degrees-offset so that a face is parallel to heading `to`."""
+    """`yaw` turned the least so that a face is square to heading `to` (to plus a multiple of 90 degrees)."""
     quarter = math.pi / 2
-    return to + math.remainder(yaw - to, quarter)
+    return math.remainder(to + quarter * round((yaw - to) / quarter), 2 * math.pi)
 
 
 def scatter_cubes(world: World, count: int, rng: np.random.Generator, keep_clear: list[tuple[float, float, float]],

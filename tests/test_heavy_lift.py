@@ -1,0 +1,84 @@
+"""The Heavy Lift behaviour in the simulator: one cube with full SLAM, and the bad cases on ground-truth pose."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from botlab.demo.heavy_lift import HeavyLiftDemoParams, run_heavy_lift
+from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
+
+ONE_CUBE = [(-0.3, -0.7)]
+
+
+def _run(tmp_path, on_step=None, **kw):
+    params = HeavyLiftDemoParams(**{"cubes": 1, "cube_positions": ONE_CUBE, "cube_yaws": [0.4],
+                                    "pose_channel": "TRUE_POSE", "max_sim_s": 240.0, **kw})
+    return run_heavy_lift(params, tmp_path, write_outputs=False, on_step=on_step)
+
+
+def _no_wall_contact(r):
+    assert r.collisions == 0 and r.min_clearance_m > 0.1 and r.min_fork_clearance_m > 0.0, r.summary()
+
+
+@pytest.mark.slow
+def test_one_cube_with_full_slam(tmp_path):
+    params = HeavyLiftDemoParams(cubes=1, cube_positions=ONE_CUBE, cube_yaws=[0.4], max_sim_s=200.0,
+                                 particles=300)
+    r = run_heavy_lift(params, tmp_path)
+    assert r.completed and r.stacked == 1, r.summary() + "\n" + "\n".join(e for _, e in r.events)
+    assert r.stack_offset_m < 0.03 and r.sim_s < 120.0
+    _no_wall_contact(r)
+    for name in ("log", "map", "png"):
+        assert r.outputs[name].stat().st_size > 0
+
+
+def test_a_cube_pushed_away_mid_approach_is_found_again(tmp_path):
+    done = {}
+
+    def push(sim, cubes, hl, sensor):
+        if hl.state == S.STATE_SERVOING and "pushed" not in done:
+            done["pushed"] = True
+            cubes.x[0] += 0.35  # somebody kicks it away
+    r = _run(tmp_path, push)
+    assert done and r.completed and r.stacked == 1, "\n".join(e for _, e in r.events)
+    assert any("pushed away" in e or "moved" in e for _, e in r.events)
+    _no_wall_contact(r)
+
+
+def test_a_tag_that_vanishes_during_the_approach(tmp_path):
+    hidden = {"until": None}
+
+    def cover(sim, cubes, hl, sensor):
+        if hidden["until"] is None and hl.state == S.STATE_SERVOING:
+            hidden["until"] = sim.board.utime + 2_500_000
+            original = sensor.observe
+
+            def observe(pose):
+                shown = original(pose)
+                return shown if sim.board.utime > hidden["until"] else [d for d in shown if d[0] != 0]
+            sensor.observe = observe
+    r = _run(tmp_path, cover)
+    assert r.completed and r.stacked == 1, "\n".join(e for _, e in r.events)
+    assert any("vanished during the approach" in e for _, e in r.events)
+    _no_wall_contact(r)
+
+
+def test_a_tag_gone_for_good_stops_with_a_clear_status(tmp_path):
+    def cover(sim, cubes, hl, sensor):
+        if hl.state == S.STATE_SERVOING and not getattr(sensor, "covered", False):
+            sensor.covered = True
+            original = sensor.observe
+            sensor.observe = lambda pose: [d for d in original(pose) if d[0] != 0]
+    r = _run(tmp_path, cover, behaviour={"viewpoint_spacing": 1.4})
+    assert r.final_state == "FAILED" and r.stacked == 0
+    assert "0 of 1 cubes stacked" in r.reason
+    _no_wall_contact(r)
+
+
+def test_an_unreachable_cube_is_given_up_with_the_reason(tmp_path):
+    r = _run(tmp_path, cube_positions=[(-1.38, -1.38)], cube_yaws=[0.0], behaviour={"viewpoint_spacing": 1.4})
+    assert r.final_state == "FAILED"
+    assert "cube 0 is not reachable" in r.reason, r.reason
+    _no_wall_contact(r)
