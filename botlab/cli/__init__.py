@@ -29,6 +29,7 @@ COMMANDS = {
     "control": "control",
     "plan": "plan",
     "explore": "explore",
+    "heavy-lift": "heavy_lift",
     "launch": "launch",
     "bench": "bench",
     "vision": "vision",

@@ -9,6 +9,9 @@ examples:
   botlab launch robot --port /dev/mbot_lcm --record logs/run.log
   botlab launch robot --nodes bridge,slam
   botlab launch sim --world maze --speed 2 --duration 60
+  botlab launch sim --event heavy-lift        (heavy_lift world with 3 cubes; bridge, slam, control, heavy-lift)
+  botlab launch sim --event speed-run         (the arena; bridge, slam, control, explore)
+  botlab launch robot --event heavy-lift --drop 0.5 1.0
 """
 
 from __future__ import annotations
@@ -22,22 +25,28 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("target", choices=["robot", "sim"], help="a real MBot, or the simulator over a pty")
-    parser.add_argument("--nodes", default="bridge,slam,control,explore",
-                        help="comma-separated nodes to run (default: all)")
+    parser.add_argument("--nodes", default=None,
+                        help="comma-separated nodes to run (default: bridge,slam,control,explore, or the event's; "
+                             "heavy-lift is one more)")
+    parser.add_argument("--event", choices=["heavy-lift", "speed-run"], default=None,
+                        help="run a course event: its nodes, and in the simulator its world and cubes")
+    parser.add_argument("--cubes", type=int, default=None, help="tagged cubes in the simulator (heavy-lift: 3)")
+    parser.add_argument("--drop", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                        help="heavy-lift drop zone in the map frame (sim default -0.9 0.9)")
     parser.add_argument("--port", default="/dev/mbot_lcm", help="control board serial port (robot)")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or udpm ttl=0)")
     parser.add_argument("--profile", default="F24", help="channel profile F24 or W20")
     parser.add_argument("--config", default=None, help="TOML parameter file passed to every node")
     parser.add_argument("--record", nargs="?", const="auto", default=None,
                         help="record every channel with lcm-logger (default file logs/launch-<time>.log)")
-    parser.add_argument("--world", default="maze", help="simulator world (sim)")
+    parser.add_argument("--world", default=None, help="simulator world (sim; default maze, or the event's)")
     parser.add_argument("--speed", type=float, default=1.0, help="simulated time per wall second (sim)")
     parser.add_argument("--seed", type=int, default=0, help="simulator seed (sim)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.launch.stack import StackConfig, robot_stack, sim_stack
+    from botlab.launch.stack import EVENTS, NODES, StackConfig, robot_stack, sim_stack
     from botlab.launch.supervisor import Supervisor
     from botlab.runtime.process import lcm_url
 
@@ -46,9 +55,18 @@ def run(args: argparse.Namespace) -> int:
         record = Path("logs") / time.strftime("launch-%Y%m%d-%H%M%S.log")
     elif args.record:
         record = Path(args.record)
-    cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in args.nodes.split(",") if n),
+    event = EVENTS.get(args.event, {})
+    nodes = args.nodes.split(",") if args.nodes else event.get("nodes", NODES)
+    world = args.world or event.get("world", "maze")
+    drop = tuple(args.drop) if args.drop else _sim_drop_in_map_frame(world, event) if args.target == "sim" else None
+    if "heavy-lift" in nodes and drop is None:
+        from botlab.errors import BotlabError
+
+        raise BotlabError("heavy-lift on a robot needs the drop zone: --drop X Y (map frame, m)")
+    cfg = StackConfig(lcm_url=lcm_url(args.lcm_url), nodes=tuple(n for n in nodes if n),
                       port=args.port, profile=args.profile, config=args.config, record=record,
-                      world=args.world, speed=args.speed, seed=args.seed)
+                      world=world, speed=args.speed, seed=args.seed,
+                      cubes=args.cubes if args.cubes is not None else event.get("cubes", 0), drop=drop)
     with tempfile.TemporaryDirectory(prefix="botlab-launch-") as tmp:
         specs = robot_stack(cfg) if args.target == "robot" else sim_stack(cfg, Path(tmp) / "mbot_pty")
         supervisor = Supervisor(specs)
@@ -69,6 +87,18 @@ def run(args: argparse.Namespace) -> int:
             for s, h in old.items():
                 signal.signal(s, h)
     return 0
+
+
+def _sim_drop_in_map_frame(world: str, event: dict):
+    """The event's drop zone (world frame) in SLAM's map frame, which starts at the robot's start pose."""
+    if "drop" not in event:
+        return None
+    from botlab.geometry import relative
+    from botlab.sim.world import load_world
+
+    start = load_world(world).start
+    x, y, _ = relative(start, (*event["drop"], 0.0))
+    return (round(float(x), 4), round(float(y), 4))
 
 
 def _zero_drive_before_bridge(cfg):

@@ -9,6 +9,8 @@ examples:
   botlab sim --world maze
   botlab sim --world arena --speed 4 --seed 3 --lcm-url 'udpm://239.255.76.67:7667?ttl=0'
   botlab sim --world empty --direct-drive     (no board: MBOT_VEL_CMD in, perfect MBOT_ODOMETRY out)
+  botlab sim --world heavy_lift --cubes 3     (tagged cubes, and their tags on MBOT_APRILTAG_ARRAY from the
+                                               ground-truth tag sensor, for `botlab heavy-lift`)
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--write-map", default=None, metavar="PATH",
                         help="write the world's ground-truth .map (walls +127, enclosed free -127, outside 0) and exit")
     parser.add_argument("--resolution", type=float, default=0.05, help="cell size of --write-map, m (default 0.05)")
+    parser.add_argument("--cubes", type=int, default=0,
+                        help="scatter this many tagged cubes (by --seed) and publish their tags on MBOT_APRILTAG_ARRAY "
+                             "from the simulator's ground-truth tag sensor (default 0)")
     parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
@@ -102,6 +107,9 @@ def run(args: argparse.Namespace) -> int:
                 handler(msg)
         lc.subscribe(channel, dispatch)
 
+    on_time = node.on_time
+    if args.cubes:
+        on_time = _with_cubes(node, world, args, bus, profile)
     pty = None if args.direct_drive else PtyBoard(node.board, link=args.link)
     if pty is not None:
         print(f"pty: {pty.path}", flush=True)
@@ -129,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        final = run_simulator(node.on_time, node.tick_us, node.board.utime, args.speed, pty=pty,
+        final = run_simulator(on_time, node.tick_us, node.board.utime, args.speed, pty=pty,
                               poll=lambda: _drain(lc),
                               until=lambda t: stop["flag"] or (end_us is not None and t >= end_us),
                               status_every_s=args.status, status=status)
@@ -144,6 +152,34 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(s, handler)
     print(status(final), file=sys.stderr, flush=True)
     return 0
+
+
+def _with_cubes(node, world, args, bus, profile):
+    """Cubes on the simulated floor, pushed and lifted by the robot; their tags from the ground-truth sensor."""
+    import numpy as np
+
+    from botlab.demo.heavy_lift import HeavyLiftDemoParams, build_world
+    from botlab.errors import BotlabError
+    from botlab.sim.cubes import attach
+    from botlab.sim.tag_sensor import GroundTruthTagSensor, TagSensorNode
+
+    if not 1 <= args.cubes <= 10:
+        raise BotlabError(f"--cubes must be 1 to 10, got {args.cubes}")
+    _, cubes = build_world(HeavyLiftDemoParams(world=args.world, seed=args.seed, cubes=args.cubes))
+    attach(cubes, node.board, node.physics.params.robot_radius)
+    sensor = GroundTruthTagSensor(world, cubes, rng=np.random.default_rng(np.random.SeedSequence([args.seed, 14])))
+    tags = TagSensorNode(bus, node, sensor, profile.apriltags)
+    due = {"next": node.board.utime}
+
+    def on_time(utime: int) -> None:
+        node.on_time(utime)
+        if node.board.utime >= due["next"]:
+            due["next"] += tags.tick_us
+            tags.on_time(node.board.utime)
+
+    print(f"botlab sim: {len(cubes)} cubes at " + ", ".join(f"{c.tag_id}: ({c.x:.2f}, {c.y:.2f})"
+                                                         for c in cubes.ground_truth()), file=sys.stderr)
+    return on_time
 
 
 def _write_map(world, path: str, resolution: float) -> int:

@@ -17,7 +17,14 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+OPTIONAL_NODES = ("heavy-lift",)  # started only when asked for (`--event heavy-lift`)
+RANK = {"explore": 0, "heavy-lift": 0, "control": 1, "bridge": 2, "slam": 3, "sim": 4, "record": 5}
+# The course's events: the nodes each runs and, in the simulator, its world and cubes.
+EVENTS = {
+    "speed-run": {"nodes": NODES, "world": "arena", "cubes": 0},
+    "heavy-lift": {"nodes": ("bridge", "slam", "control", "heavy-lift"), "world": "heavy_lift", "cubes": 3,
+                   "drop": (-0.9, 0.9)},
+}
 
 
 @dataclass
@@ -32,6 +39,8 @@ class StackConfig:
     speed: float = 1.0  # simulator only
     seed: int = 0  # simulator only
     extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
+    cubes: int = 0  # simulator only: tagged cubes on the floor (heavy lift)
+    drop: tuple[float, float] | None = None  # heavy-lift: the drop zone
 
 
 def _botlab(*args: str) -> list[str]:
@@ -52,13 +61,17 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         "slam": _botlab("slam", "--profile", cfg.profile, *common),
         "control": _botlab("control", "--profile", cfg.profile, *common),
         "explore": _botlab("explore", "--profile", cfg.profile, *common),
+        "heavy-lift": _botlab("heavy-lift", "--profile", cfg.profile, *common,
+                              *(["--drop", str(cfg.drop[0]), str(cfg.drop[1])] if cfg.drop else [])),
     }
     unknown = set(cfg.nodes) - set(argv)
     if unknown:
         from botlab.errors import BotlabError
 
-        raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from {', '.join(NODES)}")
-    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES if n in cfg.nodes]
+        raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from "
+                          f"{', '.join(NODES + OPTIONAL_NODES)}")
+    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES + OPTIONAL_NODES
+             if n in cfg.nodes]
     if cfg.record is not None:
         logger = lcm_logger()
         if logger is None:
@@ -80,7 +93,8 @@ def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
     sim = ProcessSpec(
         "sim",
         _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
-                "--link", str(pty_link), "--lcm-url", cfg.lcm_url),
+                "--link", str(pty_link), "--lcm-url", cfg.lcm_url,
+                *(["--cubes", str(cfg.cubes)] if cfg.cubes else [])),
         RANK["sim"],
     )
     nodes = [replace(spec, wait_for=str(pty_link)) if spec.name == "bridge" else spec
