@@ -48,3 +48,33 @@ def step(sim, target: float, load_kg: float = 0.0, seconds: float = 2.5, band: f
             settle = t
             break
     return StepResponse(load_kg, target, settle, max(h for _, h in trace), trace[-1][1], band)
+
+
+def main() -> int:
+    """Print the lift's figures: homing from three heights, the 0 -> 100 mm step unloaded and loaded, a clamp."""
+    from firmware_bridge.sim_harness import BridgeSim
+
+    print("lift through the bridge and the simulator's board (simulated time, true carriage height)")
+    for start in (0.0, 0.045, 0.11):
+        sim = BridgeSim()
+        sim.run(0.2)
+        true_h, est_h = home(sim, start)
+        r = step(sim, 0.050)
+        print(f"homing from {start * 1000:5.1f} mm: stopped at true {true_h * 1000:.2f} mm (estimate "
+              f"{est_h * 1000:.2f} mm); then commanded 50 mm: true {r.final * 1000:.2f} mm")
+    for load in (0.0, 0.09, 0.15):
+        sim = BridgeSim()
+        sim.run(1.0)
+        r = step(sim, 0.100, load)
+        print(f"step 0 -> 100 mm, load {load * 1000:3.0f} g: within 2 mm after {r.settle_s:.2f} s, "
+              f"overshoot {r.overshoot * 1000:.2f} mm, final {r.final * 1000:.2f} mm")
+    sim = BridgeSim()
+    sim.run(1.0)
+    r = step(sim, 0.300)
+    s = sim.bridge.lift.status
+    print(f"command 300 mm: went to {r.final * 1000:.1f} mm; reported clamped={s.clamped}: {s.reason}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -13,7 +13,8 @@ from botlab.msgs import registry
 from botlab.sim.cubes import FLOOR, Cubes
 from botlab.sim.tag_sensor import GroundTruthTagSensor, TagSensorParams
 from botlab.sim.world import parse_world
-from botlab.tag_messages import observations, quaternion_to_rotation, rotation_to_quaternion, tag_array_message
+from botlab.tag_messages import observations
+from botlab.vision.messages import apriltag_array_msg
 
 WORLD = parse_world("box -2 -2 2 2\nwall 1.0 -0.5 1.0 0.5\nstart 0 0 0\n", "test")
 R = 0.1
@@ -99,7 +100,7 @@ def _perfect(**kw):
 def test_tag_sensor_round_trip_through_the_message():
     cubes = Cubes(WORLD, [3], [(0.6, 0.1)], [0.2])
     sensor = GroundTruthTagSensor(WORLD, cubes, _perfect())
-    msg = registry.decode(tag_array_message(7, sensor.observe((0.0, 0.0, 0.0))).encode())
+    msg = registry.decode(apriltag_array_msg(7, sensor.observe((0.0, 0.0, 0.0))).encode())
     obs = observations(msg)
     assert msg.utime == 7 and obs
     faces = {(round(t.x, 6), round(t.y, 6)): t.yaw for t in cubes.tag_placements()}
@@ -120,16 +121,23 @@ def test_tag_sensor_field_of_view_range_and_walls():
     assert far.observe((0.0, 0.0, 0.0)) == []
 
 
-def test_quaternion_round_trip_and_malformed_detections_are_skipped():
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        r = quaternion_to_rotation(q)
-        back = rotation_to_quaternion(r)
-        assert np.allclose(quaternion_to_rotation(back), r, atol=1e-9)
-    msg = tag_array_message(1, [(1, np.array([0.0, 0.0, 0.5]), np.eye(3))])
-    msg.detections[0].pose.angles_quat = [0.0, 0.0, 0.0, 0.0]
+def test_malformed_detections_are_skipped():
+    T = np.eye(4)
+    T[2, 3] = 0.5
+    msg = apriltag_array_msg(1, [(1, T)])
+    msg.detections[0].pose.angles_rpy = [float("nan"), 0.0, 0.0]
     assert observations(msg) == []
-    msg = tag_array_message(1, [(1, np.array([np.nan, 0.0, 0.5]), np.eye(3))])
-    assert observations(msg) == []
+    T[2, 3] = -0.5  # behind the camera
+    assert observations(apriltag_array_msg(1, [(1, T)])) == []
+
+
+def test_cubes_as_tag_placements_for_the_simulated_camera():
+    from botlab.sim.cubes import camera_tags
+
+    cubes = Cubes(WORLD, [3], [(0.6, 0.1)], [0.2])
+    tags = camera_tags(cubes)
+    assert len(tags) == 4 and all(t.tag_id == 3 and t.size == cubes.params.tag_size for t in tags)
+    mine = cubes.tag_placements()
+    for t, m in zip(tags, mine):
+        assert np.allclose(t.pose[:3, 3], (m.x, m.y, m.z))
+        assert np.allclose(t.pose[:3, 2], (math.cos(m.yaw), math.sin(m.yaw), 0.0))

@@ -28,7 +28,6 @@ import numpy as np
 
 from botlab.behaviors.cube_tracker import CubeTracker
 from botlab.behaviors.params import HeavyLiftParams
-from botlab.camera_mount import CAMERA_MOUNT, CameraMount
 from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
 from botlab.lift_geometry import LIFT
@@ -50,7 +49,7 @@ class HeavyLiftNode(Node):
     tick_us = 50_000
 
     def __init__(self, bus: Bus, params: HeavyLiftParams | None = None, profile: ChannelProfile = F24,
-                 pose_channel: str | None = None, mount: CameraMount = CAMERA_MOUNT):
+                 pose_channel: str | None = None, mount=None):
         super().__init__(bus)
         self.params = p = params or HeavyLiftParams()
         if p.cubes_wanted < 1 or not all(math.isfinite(v) for v in (p.drop_x, p.drop_y)):
@@ -59,7 +58,7 @@ class HeavyLiftNode(Node):
             raise BotlabError("heavy lift needs cubes_wanted >= 1 and a finite drop zone")
         self.profile = profile
         self.pose_channel = pose_channel or profile.slam_pose
-        self.mount = mount
+        self.mount = mount  # botlab.vision.mount.CameraMount; None: the MBot default
         self.tracker = CubeTracker(p.cube_size, p.cube_jump)
         self.state = S.STATE_INITIALIZING
         self.reason = "waiting for a pose, a map and the lift"

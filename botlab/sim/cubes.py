@@ -16,8 +16,8 @@ lift. Lowered onto the floor or onto another cube (its centre over that cube's t
 it is set down there; lowered with its centre off the top of the one below, it
 topples beside it. Cubes never enter walls: a push that would move one into a wall
 is refused. Lidar rays pass over cubes (the course's cubes are below the lidar).
-`ground_truth()` tells where every cube is; `tag_placements()` gives their tags as
-the simulated camera and the ground-truth tag sensor need them.
+`ground_truth()` tells where every cube is; `tag_placements()` gives their tags to the
+ground-truth tag sensor, `camera_tags()` to the simulated camera (botlab.sim.camera).
 """
 
 from __future__ import annotations
@@ -309,6 +309,13 @@ def scatter_cubes(world: World, count: int, rng: np.random.Generator, keep_clear
     ids = list(range(first_id, first_id + count))
     yaws = rng.uniform(-math.pi, math.pi, count)
     return ids, np.array(placed), yaws
+
+
+def camera_tags(cubes: Cubes) -> list:
+    """The cubes' tags as botlab.sim.camera TagPlacements, for the simulated camera to render."""
+    from botlab.sim.camera import TagPlacement as CameraTag
+
+    return [CameraTag.upright(t.tag_id, t.x, t.y, t.z, t.yaw, t.size) for t in cubes.tag_placements()]
 
 
 def attach(cubes: Cubes, board, robot_radius: float, every: int = 4) -> None:

@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from botlab.camera_mount import CAMERA_MOUNT, CameraMount
 from botlab.runtime.node import Node
-from botlab.tag_messages import tag_array_message
+from botlab.vision.camera_model import CameraModel, report_camera
+from botlab.vision.messages import apriltag_array_msg
+from botlab.vision.mount import CameraMount
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,8 @@ class TagSensorParams:
     position_noise_per_m2: float = 0.006   # m per m^2 of distance
     normal_noise: float = math.radians(2.0)   # rad, plus as much again at the largest view angle
     dropout: float = 0.05             # probability of missing a visible tag in a frame
-    mount: CameraMount = field(default_factory=lambda: CAMERA_MOUNT)
+    mount: CameraMount = field(default_factory=CameraMount)      # botlab.vision's MBot default
+    camera: CameraModel = field(default_factory=report_camera)   # field of view and pixel size: the report's K
 
 
 class GroundTruthTagSensor:
@@ -47,15 +49,17 @@ class GroundTruthTagSensor:
         self.frames = 0
         self.reported = 0
 
-    def observe(self, pose) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        p, m = self.params, self.params.mount
+    def observe(self, pose) -> list[tuple[int, np.ndarray]]:
+        """(tag id, 4x4 camera-from-tag pose) of every tag detected from the robot at `pose` (x, y, theta)."""
+        p, cam_model = self.params, self.params.camera
         rx, ry, rt = float(pose[0]), float(pose[1]), float(pose[2])
         c, s = math.cos(rt), math.sin(rt)
         r_wr = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        r_rc = m.rotation()
-        r_wc = r_wr @ r_rc
-        cam = np.array([rx, ry, 0.0]) + r_wr @ m.translation()
-        tan_h, tan_v = (math.tan(a) * p.edge_margin for a in m.half_fov)
+        robot_from_camera = p.mount.robot_from_camera()
+        r_wc = r_wr @ robot_from_camera[:3, :3]
+        cam = np.array([rx, ry, 0.0]) + r_wr @ robot_from_camera[:3, 3]
+        tan_h = cam_model.width / 2 / cam_model.fx * p.edge_margin
+        tan_v = cam_model.height / 2 / cam_model.fy * p.edge_margin
         self.frames += 1
         out = []
         placements = self.cubes.tag_placements()
@@ -72,7 +76,7 @@ class GroundTruthTagSensor:
             view = math.acos(max(-1.0, min(1.0, float(-rel_w @ normal_w) / dist)))
             if view > p.max_view_angle:
                 continue
-            if m.fx * tag.size * math.cos(view) / rel_c[2] < p.min_pixels:
+            if cam_model.fx * tag.size * math.cos(view) / rel_c[2] < p.min_pixels:
                 continue
             if self._hidden(cam, centre, dist, tag.tag_id):
                 continue
@@ -112,7 +116,9 @@ class GroundTruthTagSensor:
         y_t = np.array([0.0, 0.0, 1.0])                           # up
         x_t = np.cross(y_t, z_t)
         r_wt = np.stack([x_t, y_t, z_t], axis=1)
-        return tag.tag_id, position, r_wc.T @ r_wt
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = r_wc.T @ r_wt, position
+        return tag.tag_id, T
 
 
 class TagSensorNode(Node):
@@ -130,5 +136,5 @@ class TagSensorNode(Node):
 
     def on_time(self, utime: int) -> None:
         now = self.sim.board.utime
-        self.bus.publish(self.channel, tag_array_message(now, self.sensor.observe(self.sim.physics.pose)))
+        self.bus.publish(self.channel, apriltag_array_msg(now, self.sensor.observe(self.sim.physics.pose)))
         self.published += 1
