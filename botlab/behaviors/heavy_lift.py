@@ -486,6 +486,9 @@ class HeavyLiftNode(Node):
         return float(planner.dgrid.distances[cy, cx])
 
     def _drive(self, v: float, w: float) -> None:
+        if self._pose_stale():
+            self._stop_driving()  # never drive on an old pose: wait for SLAM
+            return
         dt = self.tick_us * 1e-6
         a = self.params.max_accel
         self.v += max(-a * dt, min(a * dt, v - self.v))
@@ -503,8 +506,11 @@ class HeavyLiftNode(Node):
         self.bus.publish(self.profile.drive_command, msg)
 
     def _at_rest(self) -> bool:
-        """No motion in the last 0.3 s of poses."""
-        recent = [h for h in self._pose_hist if h[0] >= self.now - 300_000]
+        """No motion over the last 0.3 s of poses (of pose time: SLAM may run behind the other messages)."""
+        if not self._pose_hist:
+            return False
+        latest = self._pose_hist[-1][0]
+        recent = [h for h in self._pose_hist if h[0] >= latest - 300_000]
         if len(recent) < 2:
             return False
         xs = np.array([h[1:] for h in recent])
@@ -631,11 +637,20 @@ class HeavyLiftNode(Node):
 
     # ---- bookkeeping --------------------------------------------------------------------------
     def _pose_at(self, utime: int):
-        """The pose at a frame's time (the nearest in the recent history), else None."""
+        """The pose at a frame's time: the nearest in the recent history within 0.2 s; the latest when the
+        frame is newer than every pose by less than `pose_lag_s` and the robot is at rest (SLAM behind)."""
         if not self._pose_hist:
             return None
         best = min(self._pose_hist[-60:], key=lambda h: abs(h[0] - utime))
-        return best[1:] if abs(best[0] - utime) < 200_000 else None
+        if abs(best[0] - utime) < 200_000:
+            return best[1:]
+        latest = self._pose_hist[-1]
+        if 0 < utime - latest[0] < self.params.pose_lag_s * 1e6 and self._at_rest():
+            return latest[1:]
+        return None
+
+    def _pose_stale(self) -> bool:
+        return not self._pose_hist or self.now - self._pose_hist[-1][0] > self.params.pose_lag_s * 1e6
 
     def _set(self, state: int, phase: str, reason: str) -> None:
         if state != self.state or reason != self.reason:

@@ -67,4 +67,7 @@ class HeavyLiftParams:
     robot_radius: float = 0.10
     max_accel: float = 0.5
     """Rate limit of the direct commands (m/s^2; the turn rate 4x this in rad/s^2)."""
+    pose_lag_s: float = 0.5
+    """Poses older than this (behind the other messages' time) are stale: direct driving stops until SLAM
+    catches up; a tag frame newer than the latest pose by less than this uses it while the robot is at rest."""
     status_period_us: int = 500_000
