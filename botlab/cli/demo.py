@@ -13,6 +13,7 @@ examples:
   botlab demo
   botlab demo --seed 3 --out /tmp/demo
   botlab demo heavy-lift --seed 2 --cubes 3
+  botlab demo heavy-lift --vision          (tag detection on rendered camera frames instead of ground truth)
   botlab demo speed-run --seed 1
 """
 
@@ -38,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--direct-drive", action="store_true",
                         help="ideal wheel speeds instead of the virtual board and the bridge (maze, speed-run)")
     parser.add_argument("--cubes", type=int, default=3, help="heavy-lift: cubes to find and stack (default 3)")
+    parser.add_argument("--vision", action="store_true",
+                        help="heavy-lift: tags from the vision node on the simulated camera (default: the "
+                             "simulator's ground-truth tag sensor, much faster)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -84,7 +88,7 @@ def _heavy_lift(args: argparse.Namespace, progress) -> int:
         raise BotlabError("heavy-lift drives through the bridge and the board (the lift is motor 2): "
                           "--direct-drive and --controller do not apply")
     params = override(HeavyLiftDemoParams(), world=args.world, seed=args.seed, particles=args.particles,
-                      max_sim_s=args.max_sim_s, cubes=args.cubes)
+                      max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None)
     result = run_heavy_lift(params, args.out, progress)
     _end_progress(args)
     print(result.summary())

@@ -37,6 +37,7 @@ class HeavyLiftDemoParams:
     cube_positions: list[tuple[float, float]] | None = None   # fixed cubes instead of scattered ones
     cube_yaws: list[float] | None = None                      # ... and their yaws (default: random by seed)
     behaviour: dict = field(default_factory=dict)             # HeavyLiftParams fields to change
+    vision: bool = False    # tags from the vision node on the simulated camera (else the ground-truth tag sensor)
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
     robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
@@ -122,8 +123,17 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     sim = rt.add(SimulatorNode(rt.bus, world, sp, seed=params.seed))
     attach(cubes, sim.board, sp.physics.robot_radius)
     rt.add(BridgeNode(rt.bus, sim.board))
-    sensor = GroundTruthTagSensor(world, cubes, rng=np.random.default_rng(np.random.SeedSequence([params.seed, 14])))
-    rt.add(TagSensorNode(rt.bus, sim, sensor, F24.apriltags))
+    if params.vision:
+        from botlab.sim.cubes import camera_tags
+        from botlab.vision.node import VisionParams
+        from botlab.vision.sim_feed import SimVisionNode
+
+        rt.add(SimVisionNode(rt.bus, world, params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
+                             extra_tags=lambda: camera_tags(cubes)))
+    else:
+        sensor = GroundTruthTagSensor(world, cubes,
+                                      rng=np.random.default_rng(np.random.SeedSequence([params.seed, 14])))
+        rt.add(TagSensorNode(rt.bus, sim, sensor, F24.apriltags))
     start = world.start
     slam = None
     if params.pose_channel is None:
@@ -177,7 +187,7 @@ def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callabl
         if writer is not None:
             rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
         world, cubes, sim, slam, hl = build_stack(rt, params)
-        sensor = next(n.sensor for n in rt.nodes if hasattr(n, "sensor"))
+        sensor = next((n.sensor for n in rt.nodes if hasattr(n, "sensor")), None)
         step_us = int(params.step_s * 1e6)
         done_at = None
         next_report = 0.0
