@@ -40,3 +40,24 @@ def test_heavy_lift_on_a_robot_needs_a_drop_zone():
     assert [s.name for s in robot_stack(cfg)] == ["bridge", "heavy-lift"]
     with pytest.raises(BotlabError, match="unknown node"):
         robot_stack(StackConfig(lcm_url="udpm://x", nodes=("bridge", "lifter")))
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["demo", "heavy-lift", "--cubes", "9"], "--cubes must be 1 to 4"),
+    (["demo", "heavy-lift", "--direct-drive"], "drives through the bridge"),
+    (["heavy-lift", "--cubes", "0"], "--cubes must be at least 1"),
+])
+def test_bad_event_arguments_are_clear_errors(argv, message, capsys):
+    from botlab.cli import main
+
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_teleop_without_a_terminal_is_a_clear_error(capsys):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "botlab", "teleop", "--lcm-url", "memq://"], stdin=subprocess.DEVNULL,
+                       capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], timeout=60)
+    assert r.returncode == 2 and "needs a terminal" in r.stderr

@@ -71,14 +71,14 @@ def test_a_tag_gone_for_good_stops_with_a_clear_status(tmp_path):
             sensor.covered = True
             original = sensor.observe
             sensor.observe = lambda pose: [d for d in original(pose) if d[0] != 0]
-    r = _run(tmp_path, cover, behaviour={"viewpoint_spacing": 1.4})
+    r = _run(tmp_path, cover, behaviour={"search_timeout_s": 15.0})
     assert r.final_state == "FAILED" and r.stacked == 0
-    assert "0 of 1 cubes stacked" in r.reason
+    assert "0 of 1 cubes stacked" in r.reason and "vanished during the approach (3 attempts)" in r.reason
     _no_wall_contact(r)
 
 
 def test_an_unreachable_cube_is_given_up_with_the_reason(tmp_path):
-    r = _run(tmp_path, cube_positions=[(-1.38, -1.38)], cube_yaws=[0.0], behaviour={"viewpoint_spacing": 1.4})
+    r = _run(tmp_path, cube_positions=[(-1.38, -1.38)], cube_yaws=[0.0], behaviour={"search_timeout_s": 15.0})
     assert r.final_state == "FAILED"
     assert "cube 0 is not reachable" in r.reason, r.reason
     _no_wall_contact(r)

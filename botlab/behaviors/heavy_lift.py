@@ -80,6 +80,7 @@ class HeavyLiftNode(Node):
         self._spin_turned = 0.0
         self._spin_last = None
         self._aligning = False
+        self._search_since = 0
         self._viewpoints: list[tuple[float, float]] | None = None
         self._drop_yaw: float | None = None
         self.v = self.w = 0.0
@@ -156,6 +157,11 @@ class HeavyLiftNode(Node):
         self._set(S.STATE_SEARCHING, "spin", "looking around for cube tags")
 
     def _searching(self) -> None:
+        if self.now - self._search_since > self.params.search_timeout_s * 1e6:
+            self._stop_driving()
+            self._fail(f"no reachable cube found in {self.params.search_timeout_s:.0f} s of searching: "
+                       f"{len(self.placed)} of {self.params.cubes_wanted} cubes stacked" + self._given_up_text())
+            return
         target = self._choose_target()
         if target is not None:
             if self.phase == "leg":
@@ -653,6 +659,8 @@ class HeavyLiftNode(Node):
         return not self._pose_hist or self.now - self._pose_hist[-1][0] > self.params.pose_lag_s * 1e6
 
     def _set(self, state: int, phase: str, reason: str) -> None:
+        if state == S.STATE_SEARCHING and self.state != S.STATE_SEARCHING:
+            self._search_since = self.now
         if state != self.state or reason != self.reason:
             self._event(f"{STATE_NAMES[state]}: {reason}")
         self.state, self.phase, self.reason = state, phase, reason

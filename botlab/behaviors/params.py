@@ -60,6 +60,8 @@ class HeavyLiftParams:
     """An A* leg has arrived within this distance (m) and heading (rad) of its goal, the robot at rest."""
     spin_speed: float = 0.8
     """Turn rate while looking around for tags (rad/s)."""
+    search_timeout_s: float = 240.0
+    """Searching this long in one go without finding a cube to fetch: FAILED (with what was given up)."""
     viewpoint_spacing: float = 0.7
     """Search viewpoints lie on a lattice this coarse over the known free space (m)."""
     wall_margin: float = 0.02
