@@ -37,10 +37,10 @@ def test_one_cube_with_full_slam(tmp_path):
 def test_a_cube_pushed_away_mid_approach_is_found_again(tmp_path):
     done = {}
 
-    def push(sim, cubes, hl, sensor):
-        if hl.state == S.STATE_SERVOING and "pushed" not in done:
+    def push(run):
+        if run.behaviour.state == S.STATE_SERVOING and "pushed" not in done:
             done["pushed"] = True
-            cubes.x[0] += 0.35  # somebody kicks it away
+            run.cubes.x[0] += 0.35  # somebody kicks it away
     r = _run(tmp_path, push)
     assert done and r.completed and r.stacked == 1, "\n".join(e for _, e in r.events)
     assert any("pushed away" in e or "moved" in e for _, e in r.events)
@@ -50,15 +50,15 @@ def test_a_cube_pushed_away_mid_approach_is_found_again(tmp_path):
 def test_a_tag_that_vanishes_during_the_approach(tmp_path):
     hidden = {"until": None}
 
-    def cover(sim, cubes, hl, sensor):
-        if hidden["until"] is None and hl.state == S.STATE_SERVOING:
-            hidden["until"] = sim.board.utime + 2_500_000
-            original = sensor.observe
+    def cover(run):
+        if hidden["until"] is None and run.behaviour.state == S.STATE_SERVOING:
+            hidden["until"] = run.sim.board.utime + 2_500_000
+            original = run.sensor.observe
 
             def observe(pose):
                 shown = original(pose)
-                return shown if sim.board.utime > hidden["until"] else [d for d in shown if d[0] != 0]
-            sensor.observe = observe
+                return shown if run.sim.board.utime > hidden["until"] else [d for d in shown if d[0] != 0]
+            run.sensor.observe = observe
     r = _run(tmp_path, cover)
     assert r.completed and r.stacked == 1, "\n".join(e for _, e in r.events)
     assert any("vanished during the approach" in e for _, e in r.events)
@@ -66,11 +66,11 @@ def test_a_tag_that_vanishes_during_the_approach(tmp_path):
 
 
 def test_a_tag_gone_for_good_stops_with_a_clear_status(tmp_path):
-    def cover(sim, cubes, hl, sensor):
-        if hl.state == S.STATE_SERVOING and not getattr(sensor, "covered", False):
-            sensor.covered = True
-            original = sensor.observe
-            sensor.observe = lambda pose: [d for d in original(pose) if d[0] != 0]
+    def cover(run):
+        if run.behaviour.state == S.STATE_SERVOING and not getattr(run.sensor, "covered", False):
+            run.sensor.covered = True
+            original = run.sensor.observe
+            run.sensor.observe = lambda pose: [d for d in original(pose) if d[0] != 0]
     r = _run(tmp_path, cover, behaviour={"search_timeout_s": 15.0})
     assert r.final_state == "FAILED" and r.stacked == 0
     assert "0 of 1 cubes stacked" in r.reason and "vanished during the approach (3 attempts)" in r.reason
@@ -82,3 +82,14 @@ def test_an_unreachable_cube_is_given_up_with_the_reason(tmp_path):
     assert r.final_state == "FAILED"
     assert "cube 0 is not reachable" in r.reason, r.reason
     _no_wall_contact(r)
+
+
+def test_paths_sent_before_the_controller_listens_are_sent_again(tmp_path):
+    def deaf_controller(run):
+        if run.sim.board.utime < 8_000_000:  # a controller still starting: it drops every path it gets
+            run.controller.mode, run.controller.v, run.controller.w = "idle", 0.0, 0.0
+    r = _run(tmp_path, deaf_controller)
+    assert r.completed and r.stacked == 1, "\n".join(e for _, e in r.events)
+    assert any("sending the path again" in e for _, e in r.events)
+    assert not any("did not arrive" in e for _, e in r.events)
+

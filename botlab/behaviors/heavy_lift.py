@@ -81,6 +81,9 @@ class HeavyLiftNode(Node):
         self._spin_last = None
         self._aligning = False
         self._search_since = 0
+        self._leg_plan = None
+        self._leg_start_pose = None
+        self._leg_resends = 0
         self._viewpoints: list[tuple[float, float]] | None = None
         self._drop_yaw: float | None = None
         self.v = self.w = 0.0
@@ -544,8 +547,27 @@ class HeavyLiftNode(Node):
             self._drive(0.0, math.copysign(turn, heading_error))
             return False, False
         if rest and self.now - self._phase_start > p.leg_stall_s * 1e6:
+            if not self._moved_since_leg_start():
+                return self._resend_leg()
             return False, True
         return False, self.now - self._phase_start > p.leg_timeout_s * 1e6
+
+    def _moved_since_leg_start(self) -> bool:
+        x0, y0, t0 = self._leg_start_pose
+        x, y, theta = self.pose
+        return math.hypot(x - x0, y - y0) > 0.02 or abs(wrap_angle(theta - t0)) > 0.05
+
+    def _resend_leg(self) -> tuple[bool, bool]:
+        """The robot never moved on this leg: the path went unheard (a controller still starting). Send it
+        again rather than count it against the cube; give up only when the controller never answers."""
+        self._leg_resends += 1
+        if self._leg_resends > self.params.max_leg_resends:
+            self._fail("the controller does not follow CONTROLLER_PATH: is `botlab control` running?")
+            return False, False
+        self._event(f"no motion on the leg: sending the path again ({self._leg_resends})")
+        self._send_path(self._leg_plan)
+        self._phase_start = self.now
+        return False, False
 
     # ---- the lift -----------------------------------------------------------------------------
     def _lift_to(self, height: float) -> None:
@@ -633,6 +655,8 @@ class HeavyLiftNode(Node):
         return min(cube.face_normals(), key=lambda n: abs(wrap_angle(n - normal)))
 
     def _send_path(self, plan) -> None:
+        if plan is not self._leg_plan:
+            self._leg_plan, self._leg_start_pose, self._leg_resends = plan, self.pose, 0
         self.bus.publish(self.profile.controller_path, plan.to_message(self.now))
 
     def _send_stop(self) -> None:

@@ -55,6 +55,9 @@ class HeavyLiftParams:
     """A path leg or a servo that takes longer than this has failed."""
     leg_stall_s: float = 3.0
     """A leg at rest away from its goal this long after it started has ended short: it failed."""
+    max_leg_resends: int = 20
+    """A leg on which the robot never moves is sent again (a controller still starting) up to this many times,
+    leg_stall_s apart, before the behaviour fails for want of a controller."""
     arrive_distance: float = 0.06
     arrive_heading: float = 0.05
     """An A* leg has arrived within this distance (m) and heading (rad) of its goal, the robot at rest."""

@@ -12,7 +12,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -149,6 +149,16 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     return world, cubes, sim, slam, hl
 
 
+class RunView(NamedTuple):
+    """The parts of a running demo a test may look at or disturb."""
+
+    sim: object
+    cubes: object
+    behaviour: object
+    sensor: object        # the ground-truth tag sensor (None with vision)
+    controller: object
+
+
 class _TruthMapNode:
     """Without SLAM (a quick check on TRUE_POSE): the world's ground-truth map on SLAM_MAP once a second."""
 
@@ -171,8 +181,8 @@ class _TruthMapNode:
 
 def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
                    write_outputs: bool = True, on_step: Callable | None = None) -> HeavyLiftResult:
-    """Run the event until COMPLETED or FAILED (or max_sim_s); `on_step(sim, cubes, behaviour, sensor)` after
-    every step is for tests that disturb the run (a cube pushed away, a tag covered)."""
+    """Run the event until COMPLETED or FAILED (or max_sim_s); `on_step(RunView)` after every step is for
+    tests that disturb the run (a cube pushed away, a tag covered, a controller not listening yet)."""
     from botlab.behaviors import STATE_NAMES
     from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
 
@@ -187,7 +197,8 @@ def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callabl
         if writer is not None:
             rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
         world, cubes, sim, slam, hl = build_stack(rt, params)
-        sensor = next((n.sensor for n in rt.nodes if hasattr(n, "sensor")), None)
+        view = RunView(sim, cubes, hl, next((n.sensor for n in rt.nodes if hasattr(n, "sensor")), None),
+                       next(n for n in rt.nodes if n.name == "controller"))
         step_us = int(params.step_s * 1e6)
         done_at = None
         next_report = 0.0
@@ -195,7 +206,7 @@ def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callabl
             rt.advance_to(rt.utime + step_us)
             truth.append(tuple(sim.physics.pose))
             if on_step is not None:
-                on_step(sim, cubes, hl, sensor)
+                on_step(view)
             if len(hl.placed) > len(placed_at):
                 placed_at.append(rt.utime / 1e6)
             if done_at is None and hl.state in (S.STATE_COMPLETED, S.STATE_FAILED):
