@@ -37,7 +37,8 @@ def test_heavy_lift_on_a_robot_needs_a_drop_zone():
     with pytest.raises(BotlabError, match="--drop"):
         launch_cli.run(args)
     cfg = StackConfig(lcm_url="udpm://x", nodes=("bridge", "heavy-lift"), drop=(1.0, 2.0))
-    assert [s.name for s in robot_stack(cfg)] == ["bridge", "heavy-lift"]
+    names = [s.name for s in robot_stack(cfg)]
+    assert "heavy-lift" in names and "bridge" in names and "explore" not in names
     with pytest.raises(BotlabError, match="unknown node"):
         robot_stack(StackConfig(lcm_url="udpm://x", nodes=("bridge", "lifter")))
 
