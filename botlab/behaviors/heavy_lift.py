@@ -193,10 +193,12 @@ class HeavyLiftNode(Node):
         # the cube was moved (pushed away): plan again to where it is now
         if math.hypot(cube.x + self.params.pre_grasp_distance * math.cos(normal) - gx,
                       cube.y + self.params.pre_grasp_distance * math.sin(normal) - gy) > self.params.cube_jump:
-            self._send_stop()
-            self._event(f"cube {self.target} moved: planning again")
+            if self.phase != "replan":
+                self._send_stop()
+                self._event(f"cube {self.target} moved: planning again")
+                self.phase = "replan"
             if self._at_rest():
-                self._start_approach(self.target)
+                self._start_approach(self.target, counts=False)
             return
         arrived, failed = self._leg_progress()
         if arrived:
@@ -313,11 +315,12 @@ class HeavyLiftNode(Node):
                 best, best_d = tag_id, d
         return best
 
-    def _start_approach(self, tag_id: int) -> None:
+    def _start_approach(self, tag_id: int, counts: bool = True) -> None:
+        """Plan to the cube's best face; `counts`: a new attempt (not when only the cube has moved)."""
         p = self.params
         cube = self.tracker.cubes[tag_id]
         self.target = tag_id
-        self.attempts[tag_id] = self.attempts.get(tag_id, 0) + 1
+        self.attempts[tag_id] = self.attempts.get(tag_id, 0) + (1 if counts or tag_id not in self.attempts else 0)
         if self.attempts[tag_id] > p.max_attempts:
             return self._give_up(tag_id, f"cube {tag_id} not picked up in {p.max_attempts} attempts")
         planner = self._planner_now(exclude=tag_id)
