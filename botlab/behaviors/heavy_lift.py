@@ -35,6 +35,7 @@ from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
 from botlab.msgs.mbot_lcm_msgs import twist2D_t
 from botlab.runtime.node import Bus, Node
 from botlab.tag_messages import observations
+from botlab.vision.mount import CameraMount
 from firmware_bridge.lift_messages import lift_command
 
 STATE_NAMES = {S.STATE_INITIALIZING: "INITIALIZING", S.STATE_SEARCHING: "SEARCHING",
@@ -49,7 +50,7 @@ class HeavyLiftNode(Node):
     tick_us = 50_000
 
     def __init__(self, bus: Bus, params: HeavyLiftParams | None = None, profile: ChannelProfile = F24,
-                 pose_channel: str | None = None, mount=None):
+                 pose_channel: str | None = None, mount: CameraMount | None = None):
         super().__init__(bus)
         self.params = p = params or HeavyLiftParams()
         if p.cubes_wanted < 1 or not all(math.isfinite(v) for v in (p.drop_x, p.drop_y)):
@@ -635,13 +636,12 @@ class HeavyLiftNode(Node):
         if planner.is_safe_xy(x, y):
             return (x, y)
         mpc = planner.mpc
-        best = None
-        for r in np.arange(mpc, 0.3 + 1e-9, mpc):
+        for r in np.arange(mpc, 0.3 + 1e-9, mpc):  # the nearest safe spot within 0.3 m: plan from there
             for a in np.linspace(-math.pi, math.pi, 16, endpoint=False):
                 cx, cy = x + r * math.cos(a), y + r * math.sin(a)
                 if planner.is_safe_xy(cx, cy):
                     return (cx, cy)
-        return best
+        return None
 
     @staticmethod
     def _segment_clear(planner, a, b) -> bool:

@@ -19,6 +19,7 @@ import numpy as np
 from botlab.channels import F24
 from botlab.logs import LogWriter
 from botlab.runtime.inprocess import InProcessRuntime
+from botlab.runtime.node import Node
 
 
 @dataclass
@@ -159,24 +160,18 @@ class RunView(NamedTuple):
     controller: object
 
 
-class _TruthMapNode:
+class _TruthMapNode(Node):
     """Without SLAM (a quick check on TRUE_POSE): the world's ground-truth map on SLAM_MAP once a second."""
 
     name = "truth_map"
     tick_us = 1_000_000
 
     def __init__(self, bus, world):
-        self.bus = bus
+        super().__init__(bus)
         self.grid = world.rasterize(0.05, unknown_outside=True)
-
-    def subscriptions(self):
-        return {}
 
     def on_time(self, utime: int) -> None:
         self.bus.publish(F24.slam_map, self.grid.to_message(utime))
-
-    def shutdown(self) -> None:
-        pass
 
 
 def run_heavy_lift(params: HeavyLiftDemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
