@@ -36,7 +36,7 @@ class ChannelProfile:
     body_vel: str = "MBOT_VEL"
     apriltags: str = "MBOT_APRILTAG_ARRAY"              # tag poses in the camera frame (mbot_apriltag_array_t)
     apriltags_world: str = "MBOT_APRILTAG_ARRAY_WORLD"  # the same tags in the world (SLAM) frame
-    camera_jpeg: str = "MBOT_CAMERA_JPEG"              # optional JPEG frames for viewers
+    camera_jpeg: str = "MBOT_CAMERA_JPEG"              # JPEG frames for viewers (botlab_msgs.camera_jpeg_t)
     # The fork lift (motor index 2), botlab's own: point3D_t (z = fork height, m) to go to a height,
     # timestamp_t to home against the bottom stop, botlab_msgs.lift_state_t out of the bridge.
     lift_command: str = "MBOT_LIFT_CMD"

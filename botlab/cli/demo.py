@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="heavy-lift: tags from the vision node on the simulated camera (default: the "
                              "simulator's ground-truth tag sensor, much faster)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
+    parser.add_argument("--gui", action="store_true",
+                        help="watch and drive it in the browser (botlab gui): runs in real time, and on after "
+                             "exploration ends until Ctrl-C")
+    parser.add_argument("--gui-port", type=int, default=None, help="--gui: TCP port (default 8765)")
+    parser.add_argument("--gui-host", default=None, help="--gui: address to bind (default 127.0.0.1)")
+    parser.add_argument("--gui-speed", type=float, default=1.0, help="--gui: simulated seconds per wall second")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,12 +70,14 @@ def _explore(args: argparse.Namespace, progress) -> int:
     base = SPEED_RUN if args.event == "speed-run" else DemoParams()
     params = override(base, world=args.world, seed=args.seed, particles=args.particles,
                       max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
-    if args.event == "speed-run":
-        result = run_speed_run(params, args.out, progress)
-        text = speed_run_summary(result)
+    run_event = run_speed_run if args.event == "speed-run" else run_demo
+    if args.gui:
+        from botlab.gui.session import run_demo_with_gui
+
+        result = run_demo_with_gui(params, args, run_event, progress=progress)
     else:
-        result = run_demo(params, args.out, progress=progress)
-        text = result.summary()
+        result = run_event(params, args.out, progress=progress)
+    text = speed_run_summary(result) if args.event == "speed-run" else result.summary()
     _end_progress(args)
     print(text)
     ok = result.completed and not result.collided

@@ -41,6 +41,7 @@ class DemoParams:
     true_wheel_radius: float = 0.0421  # m (nominal 0.04185)
     true_half_wheel_base: float = 0.0790  # m (nominal 0.07786)
     slip_rate_hz: float = 0.1  # wheel-slip events per second
+    slam_map_m: float | None = None  # side of SLAM's square map (m); None: SlamParams' default (10 m)
 
 
 @dataclass
@@ -111,6 +112,10 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
 
         rt.add(BridgeNode(rt.bus, sim.board))
     slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
+    if params.slam_map_m is not None:
+        from dataclasses import replace
+
+        slam_params = replace(slam_params, map_width_m=params.slam_map_m, map_height_m=params.slam_map_m)
     start = world.start
     slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
                            seed=params.seed))
@@ -121,8 +126,11 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
 
 
 def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
-             stem: str = "demo") -> DemoResult:
-    """Explore, return home, and measure; writes <stem>.log, <stem>.map and <stem>.png into out_dir."""
+             stem: str = "demo", watch=None) -> DemoResult:
+    """Explore, return home, and measure; writes <stem>.log, <stem>.map and <stem>.png into out_dir.
+
+    watch (botlab.gui.DemoWatch, for `demo --gui`): attach(rt) adds its nodes, after_step(utime) paces the run
+    to the wall clock and returns False to stop; with watch.linger the stack runs on after exploration ends."""
     from botlab.maps import write_map
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -132,15 +140,19 @@ def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] 
     with LogWriter(log_path) as writer:
         rt.lc.subscribe(".*", lambda channel, data: writer.write(channel, rt.utime, data))
         world, sim, slam, explorer, controller, monitor = build_stack(rt, params)
+        if watch is not None:
+            watch.attach(rt)
         step_us = int(params.step_s * 1e6)
         t_end_us = int(params.max_sim_s * 1e6)
         done_at: int | None = None
         next_report = 0.0
         while rt.utime < t_end_us:
             rt.advance_to(rt.utime + step_us)
+            if watch is not None and not watch.after_step(rt.utime):
+                break
             if done_at is None and monitor.state in (COMPLETED, FAILED):
                 done_at = rt.utime
-            if done_at is not None and rt.utime - done_at >= params.settle_s * 1e6:
+            if done_at is not None and rt.utime - done_at >= params.settle_s * 1e6 and not getattr(watch, "linger", False):
                 break
             if progress and time.perf_counter() >= next_report:
                 next_report = time.perf_counter() + 1.0

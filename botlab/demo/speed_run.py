@@ -16,8 +16,9 @@ from botlab.demo.run import DemoParams, DemoResult, run_demo
 SPEED_RUN = replace(DemoParams(), world="arena", max_sim_s=900.0)
 
 
-def run_speed_run(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None) -> DemoResult:
-    return run_demo(params, out_dir, progress, stem="speed_run")
+def run_speed_run(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
+                  watch=None) -> DemoResult:
+    return run_demo(params, out_dir, progress, stem="speed_run", watch=watch)
 
 
 def speed_run_summary(result: DemoResult) -> str:

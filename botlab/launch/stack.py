@@ -18,7 +18,8 @@ from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
 OPTIONAL_NODES = ("heavy-lift",)  # started only when asked for (`--event heavy-lift`)
-RANK = {"explore": 0, "heavy-lift": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4, "record": 5}
+RANK = {"explore": 0, "heavy-lift": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4,
+        "record": 5, "gui": 0}
 # Where LIDAR comes from: botlab's RPLidar driver (robot default), the system's own driver, the
 # simulator straight on LCM (sim default), or the simulator's emulated RPLidar through botlab's driver.
 LIDAR_SOURCES = {"robot": ("driver", "system"), "sim": ("sim", "emulated")}
@@ -44,6 +45,8 @@ class StackConfig:
     extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
     cubes: int = 0  # simulator only: tagged cubes on the floor (heavy lift)
     drop: tuple[float, float] | None = None  # heavy-lift: the drop zone
+    camera: str | None = None  # a camera for the vision node: a device/pipeline (robot), "sim" (simulator)
+    camera_info: str | None = None  # its camera_info YAML (default: the report's K)
     lidar: str | None = None  # a LIDAR_SOURCES entry; None: the target's default
     lidar_port: str = "/dev/rplidar"  # the RPLidar's serial device (robot, lidar = driver)
 
@@ -77,6 +80,8 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
                           f"{', '.join(NODES + OPTIONAL_NODES)}")
     specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES + OPTIONAL_NODES
              if n in cfg.nodes]
+    if cfg.camera:
+        specs.append(ProcessSpec("vision", vision_argv(cfg, common) + cfg.extra.get("vision", []), RANK["vision"]))
     if cfg.record is not None:
         logger = lcm_logger()
         if logger is None:
@@ -86,6 +91,13 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         cfg.record.parent.mkdir(parents=True, exist_ok=True)
         specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
     return specs
+
+
+def vision_argv(cfg: StackConfig, common: list[str]) -> list[str]:
+    """The vision node: the simulator's camera for camera "sim", else a real one."""
+    source = ["--sim", "--world", cfg.world, "--seed", str(cfg.seed)] if cfg.camera == "sim" else ["--camera", cfg.camera]
+    info = ["--camera-info", cfg.camera_info] if cfg.camera_info else []
+    return _botlab("vision", "node", *source, *info, "--profile", cfg.profile, *common)
 
 
 def lidar_source(cfg: StackConfig, target: str) -> str:
@@ -103,6 +115,14 @@ def lidar_spec(cfg: StackConfig, port: str) -> ProcessSpec:
     argv = _botlab("lidar", "--port", port, "--profile", cfg.profile, "--lcm-url", cfg.lcm_url,
                    *(["--config", cfg.config] if cfg.config else []))
     return ProcessSpec("lidar", argv + cfg.extra.get("lidar", []), RANK["lidar"])
+
+
+def gui_spec(cfg: StackConfig, gui_args: list[str]) -> ProcessSpec:
+    """`botlab gui` on the stack's URL (stopped first, with the planners: no drive command after the stop)."""
+    argv = _botlab("gui", "--lcm-url", cfg.lcm_url, "--profile", cfg.profile, *gui_args)
+    if cfg.config:
+        argv += ["--config", cfg.config]
+    return ProcessSpec("gui", argv, RANK["gui"])
 
 
 def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
