@@ -126,15 +126,15 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
 
 
 def run_demo(params: DemoParams, out_dir: Path, progress: Callable[[str], None] | None = None,
-             watch=None) -> DemoResult:
-    """Explore, return home, and measure; writes demo.log, demo.map and demo.png into out_dir.
+             stem: str = "demo", watch=None) -> DemoResult:
+    """Explore, return home, and measure; writes <stem>.log, <stem>.map and <stem>.png into out_dir.
 
     watch (botlab.gui.DemoWatch, for `demo --gui`): attach(rt) adds its nodes, after_step(utime) paces the run
     to the wall clock and returns False to stop; with watch.linger the stack runs on after exploration ends."""
     from botlab.maps import write_map
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    log_path, map_path, png_path = out_dir / "demo.log", out_dir / "demo.map", out_dir / "demo.png"
+    log_path, map_path, png_path = out_dir / f"{stem}.log", out_dir / f"{stem}.map", out_dir / f"{stem}.png"
     rt = InProcessRuntime()
     wall0 = time.perf_counter()
     with LogWriter(log_path) as writer:

@@ -5,3 +5,5 @@ lcm-gen 1.5.3
 """
 
 from .camera_jpeg_t import camera_jpeg_t as camera_jpeg_t
+from .heavy_lift_status_t import heavy_lift_status_t as heavy_lift_status_t
+from .lift_state_t import lift_state_t as lift_state_t
