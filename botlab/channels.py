@@ -38,6 +38,12 @@ class ChannelProfile:
     apriltags: str = "MBOT_APRILTAG_ARRAY"              # tag poses in the camera frame (mbot_apriltag_array_t)
     apriltags_world: str = "MBOT_APRILTAG_ARRAY_WORLD"  # the same tags in the world (SLAM) frame
     camera_jpeg: str = "MBOT_CAMERA_JPEG"              # JPEG frames for viewers (botlab_msgs.camera_jpeg_t)
+    # The fork lift (motor index 2), botlab's own: point3D_t (z = fork height, m) to go to a height,
+    # timestamp_t to home against the bottom stop, botlab_msgs.lift_state_t out of the bridge.
+    lift_command: str = "MBOT_LIFT_CMD"
+    lift_home: str = "MBOT_LIFT_HOME"
+    lift_state: str = "MBOT_LIFT_STATE"
+    heavy_lift_status: str = "HEAVY_LIFT_STATUS"  # botlab_msgs.heavy_lift_status_t
     lidar_clockwise: bool = False
     """The generation's lidar convention (COMPAT.md): W20 ray angle = pose.theta - thetas[i], whatever order
     the thetas come in; F24 pose.theta + thetas[i]."""

@@ -6,7 +6,10 @@ for the current drive command, writes one PWM frame (topic MBOT_MOTOR_PWM_CMD) a
 publishes encoders, wheel speeds, duties and odometry. Safety: the motors go to
 zero when no drive command arrived for `command_timeout_s`, when the port is lost
 (and again on reconnect) and at shutdown; MBOT_TIMESYNC goes to the board every
-`timesync_period_s`. Time: `on_time` (the runtime's clock) for the watchdog and
+`timesync_period_s`. The fork lift on motor index 2 (firmware_bridge.lift) runs in the same
+step: heights from MBOT_LIFT_CMD, homing on MBOT_LIFT_HOME, its state on MBOT_LIFT_STATE;
+the drive watchdog leaves it holding (a held load is safe), a lost port or shutdown
+cuts it. Time: `on_time` (the runtime's clock) for the watchdog and
 timesync; the board's frame utimes for control steps and published stamps.
 """
 
@@ -19,8 +22,13 @@ from typing import Any
 from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
 from botlab.runtime.node import Node
+from botlab.safety import clamp_finite
 from firmware_bridge import payloads, topics as T
+from firmware_bridge.encoder_check import EncoderTracker
+from firmware_bridge.imu_check import ImuTracker
 from firmware_bridge.framing import FrameDecoder, encode_frame
+from firmware_bridge.lift import LiftController
+from firmware_bridge.lift_messages import lift_target, lift_state_message
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams
 from firmware_bridge.port import PortLink
@@ -42,6 +50,11 @@ class BridgeStats:
     bad_steps: int = 0  # encoder steps with an unusable delta_time (controller not run)
     payload_errors: int = 0
     reconnects: int = 0
+    commands_rejected: int = 0  # drive / PWM / odometry-reset commands with non-finite values
+    encoder_frames_rejected: int = 0  # checksum-passing frames faster than a wheel can turn, or out of time
+    encoder_resyncs: int = 0  # the board's ticks or clock jumped and the bridge followed
+    imu_frames_rejected: int = 0  # non-finite, beyond the gyro's range, or a rate that does not explain the yaw
+    stale_bytes_flushed: int = 0  # serial input waiting when the port (re)connected
 
 
 class BridgeNode(Node):
@@ -58,12 +71,16 @@ class BridgeNode(Node):
         cal = self.params.calibration
         self.controller = WheelController(self.params.control, self.params.geometry, cal)
         self.odometry = Odometry(self.params.geometry, self.params.odometry)
+        self.encoder_check = EncoderTracker(self.params.encoder_check, self.params.geometry.ticks_per_rev)
+        self.imu_check = ImuTracker(self.params.imu_check)
         self.stats = BridgeStats()
         self.now = 0  # runtime clock, us
         self.mode = MODE_STOP
         self.command = (0.0, 0.0)  # (vx, wz), wheel speeds or duties, by mode
         self.command_time: int | None = None
         self.duties = (0.0, 0.0)
+        self.lift = LiftController(self.params.lift.control) if self.params.lift.enabled else None
+        self.lift_duty = 0.0
         self._next_timesync = 0
         self._next_reconnect = 0
         self._last_encoder_utime: int | None = None
@@ -82,10 +99,13 @@ class BridgeNode(Node):
             p.motor_vel_cmd: self._on_wheel_speeds,
             p.motor_pwm_cmd: self._on_pwm,
             p.odometry_reset: self._on_odometry_reset,
+            p.lift_command: self._on_lift_command,
+            p.lift_home: self._on_lift_home,
         }
 
     def _set_command(self, mode: str, a: float, b: float) -> None:
         if not (math.isfinite(a) and math.isfinite(b)):
+            self.stats.commands_rejected += 1
             return  # a NaN command is dropped, the watchdog keeps counting
         if mode != self.mode:
             self.controller.reset()
@@ -103,11 +123,26 @@ class BridgeNode(Node):
         self._set_command(MODE_WHEELS, msg.velocity[0], msg.velocity[1])
 
     def _on_pwm(self, msg) -> None:
+        left, right = float(msg.pwm[0]), float(msg.pwm[1])
+        if not (math.isfinite(left) and math.isfinite(right)):
+            self.stats.commands_rejected += 1
+            return  # clamping NaN used to give full duty; a non-finite duty is no command
         lim = self.params.control.max_duty
-        self._set_command(MODE_RAW, max(-lim, min(lim, msg.pwm[0])), max(-lim, min(lim, msg.pwm[1])))
+        self._set_command(MODE_RAW, clamp_finite(left, lim), clamp_finite(right, lim))
         self._write_pwm(self.command)  # raw mode: pass through at once, and again every encoder frame
 
+    def _on_lift_command(self, msg) -> None:
+        if self.lift is not None:
+            self.lift.command(lift_target(msg))
+
+    def _on_lift_home(self, msg) -> None:
+        if self.lift is not None:
+            self.lift.home()
+
     def _on_odometry_reset(self, msg) -> None:
+        if not all(math.isfinite(float(v)) for v in (msg.x, msg.y, msg.theta)):
+            self.stats.commands_rejected += 1
+            return  # a NaN pose would make odometry NaN for good
         self.odometry.reset(msg.x, msg.y, msg.theta)
         pose = payloads.pose2D_t()
         pose.utime, pose.x, pose.y, pose.theta = self.now, float(msg.x), float(msg.y), float(msg.theta)
@@ -158,6 +193,11 @@ class BridgeNode(Node):
         self._was_connected = self._ever_connected = True
         self.decoder = FrameDecoder()
         self._last_encoder_utime = None
+        self.encoder_check.reset()
+        self.imu_check.reset()
+        # what the board sent while nobody listened is stale: replayed, it would run the controller
+        # through seconds of old frames at once
+        self.stats.stale_bytes_flushed += self.link.flush_input()
         self.controller.reset()
         self._write_pwm((0.0, 0.0))
         self._write(T.MBOT_TIMESYNC, payloads.timesync(self.now))
@@ -172,6 +212,7 @@ class BridgeNode(Node):
         self.mode = MODE_STOP
         self.command = (0.0, 0.0)
         self.controller.reset()
+        self._stop_lift()
         self._next_reconnect = self.now + int(self.params.reconnect_period_s * 1e6)
 
     def shutdown(self) -> None:
@@ -179,6 +220,7 @@ class BridgeNode(Node):
         self.mode = MODE_STOP
         if self._pending is not None:
             self._finish_step()
+        self._stop_lift()
         for _ in range(3):
             self._write_pwm((0.0, 0.0))
         port = self.link.port
@@ -196,9 +238,24 @@ class BridgeNode(Node):
 
     def _write_pwm(self, duties: tuple[float, float]) -> None:
         pol = self.params.calibration.motor_polarity
-        self.duties = (float(duties[0]), float(duties[1]))
-        if self._write(T.MBOT_MOTOR_PWM_CMD, payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1])):
+        lim = self.params.control.max_duty
+        self.duties = (clamp_finite(duties[0], lim), clamp_finite(duties[1], lim))  # the last gate to the motors
+        duties = self.duties
+        frame = payloads.motor_pwm(self.now, pol[0] * duties[0], pol[1] * duties[1], clamp_finite(self.lift_duty, 1.0))
+        if self._write(T.MBOT_MOTOR_PWM_CMD, frame):
             self.stats.pwm_frames_sent += 1
+
+    def _stop_lift(self) -> None:
+        self.lift_duty = 0.0
+        if self.lift is not None:
+            self.lift.stop()
+
+    def _lift_step(self, msg, dt: float, good: bool) -> None:
+        """The lift's control step on this encoder frame, and its state on MBOT_LIFT_STATE."""
+        if self.lift is None:
+            return
+        self.lift_duty = self.lift.step(int(msg.ticks[T.LIFT]), dt if good else 0.0)
+        self.bus.publish(self.profile.lift_state, lift_state_message(int(msg.utime), self.lift.status))
 
     def _on_frame(self, topic: int, payload: bytes) -> None:
         try:
@@ -219,7 +276,17 @@ class BridgeNode(Node):
         else:
             self.stats.other_frames += 1
 
+    def _imu_plausible(self, msg) -> bool:
+        utime = int(msg.utime)
+        last = self._last_encoder_utime
+        if last is not None and abs(utime - last) > self.params.max_step_s * 1e6:
+            return False  # a corrupt stamp: the board sends its IMU frame with its encoder frame
+        return self.imu_check.accept(utime, float(msg.gyro[2]), float(msg.angles_rpy[2]))
+
     def _on_imu(self, msg) -> None:
+        if not self._imu_plausible(msg):
+            self.stats.imu_frames_rejected += 1
+            return
         self._imu.append((int(msg.utime), float(msg.gyro[2]), float(msg.angles_rpy[2])))
         self._last_imu_utime = int(msg.utime)
         if self.w20:
@@ -254,11 +321,19 @@ class BridgeNode(Node):
         if self._pending is not None:
             self._finish_step()
         p = self.params
+        check = self.encoder_check
+        resyncs = check.resyncs
+        step = check.accept(msg)
+        self.stats.encoder_frames_rejected, self.stats.encoder_resyncs = check.rejected, check.resyncs
+        if check.resyncs != resyncs:
+            self._last_encoder_utime = None  # the board's clock may have jumped: no gyro window across it
+        if step is None:
+            if self.mode != MODE_STOP and not self.command_fresh():
+                self._stop()
+            return
         epol = p.calibration.encoder_polarity
-        dl, dr = epol[0] * msg.delta_ticks[T.LEFT], epol[1] * msg.delta_ticks[T.RIGHT]
-        dt = msg.delta_time * 1e-6
-        if not 0.0 < dt <= p.max_step_s and self._last_encoder_utime is not None:
-            dt = (msg.utime - self._last_encoder_utime) * 1e-6
+        dl, dr = epol[0] * step.dticks_left, epol[1] * step.dticks_right
+        dt = step.dt_s
         t_prev, self._last_encoder_utime = self._last_encoder_utime, int(msg.utime)
         good = 0.0 < dt <= p.max_step_s
         rad = p.geometry.radians_per_tick
@@ -278,6 +353,7 @@ class BridgeNode(Node):
         else:
             c = self.controller.step_body(self.command[0], self.command[1], wl, wr, dt)
             duties, cmd_speeds = (c.duty_left, c.duty_right), (c.speed_cmd_left, c.speed_cmd_right)
+        self._lift_step(msg, dt, good)
         self._write_pwm(duties)
         self._pending = (msg, t_prev, dt, good, (dl, dr), (wl, wr), cmd_speeds)
         # The board sends the IMU frame of the same instant after the encoders: wait for it,

@@ -15,13 +15,13 @@ import math
 import numpy as np
 import pytest
 
+from botlab.experiments.bridge_sim import BridgeSim, heading_error
 from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import mbot_motor_vel_t, twist2D_t
 from botlab.sim.params import SimParams
 from botlab.sim.physics import SlipParams
 from firmware_bridge.odometry import Odometry
 from firmware_bridge.params import BridgeParams, OdometryParams
-from bridge_sim import BridgeSim, heading_error
 
 TARGET = 2 * math.pi
 

@@ -14,15 +14,29 @@ import pytest
 from conftest import shared_path
 
 from botlab.errors import BotlabError
+from botlab.experiments.bridge_sim import OPEN_FLOOR
 from botlab.sim.board import BoardParams
 from botlab.sim.node import SimulatorNode
 from botlab.sim.params import SimParams
-from firmware_bridge.calibration import (Calibration, FitError, FitQuality, fit_direction, fit_line,
-                                         load_calibration, save_calibration)
-from firmware_bridge.calibration_routine import (CalibrateParams, CalibrationRoutine, check_consistency,
-                                                 run_routine, stats_table, summarize, to_calibration)
+from firmware_bridge.calibration import (
+    Calibration,
+    FitError,
+    FitQuality,
+    fit_direction,
+    fit_line,
+    load_calibration,
+    save_calibration,
+)
+from firmware_bridge.calibration_routine import (
+    CalibrateParams,
+    CalibrationRoutine,
+    check_consistency,
+    run_routine,
+    stats_table,
+    summarize,
+    to_calibration,
+)
 from firmware_bridge.fake_board import FakeBoard
-from bridge_sim import OPEN_FLOOR
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -14,17 +14,21 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: botlab's top-level modules: errors, configuration, geometry, channel profiles, robot description, package faces.
-CORE = {"botlab", "errors", "config", "geometry", "channels", "sensors", "robot", "faces"}
+#: botlab's top-level modules: errors, configuration, geometry, channel profiles, robot description, package faces,
+#: output-path checks, numeric guards, lift geometry, argument types.
+CORE = {"botlab", "errors", "config", "geometry", "channels", "sensors", "robot", "faces", "outputs", "safety",
+        "lift_geometry", "argtypes"}
 _BASE = CORE | {"msgs"}
-_ALGORITHMS = {"control", "planning", "slam", "vision", "evaluation", "datasets", "lidar", "launch"}
-_BELOW_TOOLS = _BASE | {"runtime", "maps", "logs", "viz", "spy", "firmware_bridge", "sim"} | _ALGORITHMS
+_ALGORITHMS = {"control", "planning", "slam", "vision", "evaluation", "datasets", "lidar", "behaviors", "teleop",
+               "tag_messages"}
+_BELOW_TOOLS = _BASE | {"wire", "runtime", "maps", "logs", "viz", "spy", "firmware_bridge", "sim", "launch"} | _ALGORITHMS
 
 #: unit -> the units it may import (besides itself). A unit is a botlab subpackage, a core module or the bridge.
 FLOORS: dict[str, set[str]] = {
     **{name: CORE for name in CORE},
     "msgs": CORE,
-    "runtime": _BASE,
+    "wire": _BASE,
+    "runtime": _BASE | {"wire"},
     "maps": _BASE,
     "logs": _BASE,
     "viz": CORE | {"maps"},
@@ -34,7 +38,10 @@ FLOORS: dict[str, set[str]] = {
     "control": _BASE | {"runtime"},
     "planning": _BASE | {"runtime", "maps"},
     "vision": _BASE | {"runtime"},
-    "launch": _BASE | {"runtime"},
+    "tag_messages": _BASE | {"vision"},
+    "teleop": _BASE | {"runtime"},
+    "behaviors": _BASE | {"runtime", "maps", "planning", "vision", "firmware_bridge", "tag_messages"},
+    "launch": _BASE | {"runtime", "wire", "control", "planning", "sim", "slam", "firmware_bridge"},
     "datasets": _BASE | {"logs"},
     "evaluation": _BASE | {"logs", "maps", "datasets"},
     "slam": _BASE | {"runtime", "logs", "maps", "evaluation", "viz"},

@@ -23,6 +23,8 @@ import argparse
 import os
 import sys
 
+from botlab.argtypes import nonnegative_float
+
 DEFAULT_PORT = "/dev/mbot_lcm"
 DEFAULT_CALIBRATION = "mbot_calibration.toml"
 
@@ -34,10 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, help="TOML file with a [bridge] table (see firmware_bridge.params)")
     parser.add_argument("--calibration", default=None,
                         help=f"calibration TOML from `botlab calibrate` (default ./{DEFAULT_CALIBRATION} if present)")
-    parser.add_argument("--lowpass-hz", type=float, default=None, help="wheel-speed command low-pass cutoff (0: off)")
+    parser.add_argument("--lowpass-hz", type=nonnegative_float, default=None, help="wheel-speed command low-pass cutoff (0: off)")
     parser.add_argument("--no-feed-forward", action="store_true", help="PID alone, without the calibrated feed-forward")
     parser.add_argument("--no-gyrodometry", action="store_true", help="heading from the encoders only")
-    parser.add_argument("--status", type=float, default=10.0, help="status line on stderr every N s (0: never)")
+    parser.add_argument("--status", type=nonnegative_float, default=10.0, help="status line on stderr every N s (0: never)")
     parser.add_argument("--odometry-from-log", nargs="+", metavar="LOG", default=None,
                         help="instead of running: recompute each log's odometry from its encoders and compare it "
                              "with the log's own ODOMETRY (fitting the robot's constants), then exit")
@@ -105,12 +107,15 @@ def run(args: argparse.Namespace) -> int:
                           f"pose=({self.odometry.x:+.2f}, {self.odometry.y:+.2f}, {self.odometry.theta:+.2f}) "
                           f"watchdog_stops={s.watchdog_stops} reconnects={s.reconnects} "
                           f"dropped: hdr={c.bad_header_checksum} cs={c.bad_payload_checksum} "
-                          f"topic={c.unknown_topic} size={c.wrong_size} cut={c.truncated}",
+                          f"topic={c.unknown_topic} size={c.wrong_size} cut={c.truncated} "
+                          f"rejected: enc={s.encoder_frames_rejected} imu={s.imu_frames_rejected} "
+                          f"cmd={s.commands_rejected} resyncs={s.encoder_resyncs} "
+                          f"wire: {self.wire.summary() if self.wire else '-'}",
                           file=sys.stderr, flush=True)
                 self.next_status = utime + int(args.status * 1e6)
 
     try:
-        node = run_node(lambda bus: StatusBridge(bus, link, params, profile), url)
+        node = run_node(lambda bus: StatusBridge(bus, link, params, profile), url, config=args.config)
     except RuntimeError as exc:  # lcm raises RuntimeError on a bad URL / no multicast route
         link.close()
         raise BotlabError(f"cannot open LCM at {url}: {exc}") from None
@@ -121,10 +126,16 @@ def run(args: argparse.Namespace) -> int:
 
 def _odometry_from_logs(paths) -> int:
     import math
-
-    from firmware_bridge.log_odometry import F22_GEOMETRY, F22_ODOMETRY, compare, fit_constants, read_log_odometry, recompute
     from dataclasses import replace
 
+    from firmware_bridge.log_odometry import (
+        F22_GEOMETRY,
+        F22_ODOMETRY,
+        compare,
+        fit_constants,
+        read_log_odometry,
+        recompute,
+    )
     from firmware_bridge.params import OdometryParams, RobotGeometry
 
     wrapped = replace(F22_ODOMETRY, gyro_yaw_unwrapped=False)  # botlab's own rule on the same constants

@@ -21,6 +21,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from botlab.argtypes import finite_float, positive_int
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", help="input LCM log")
@@ -32,12 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="poses for --mode mapping (default TRUE_POSE; SLAM_POSE means the log's own SLAM)")
     parser.add_argument("--backend", choices=["pf", "graph"],
                         help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
-    parser.add_argument("--particles", type=int, help="number of particles (default: SlamParams, 1000)")
+    parser.add_argument("--particles", type=positive_int, help="number of particles (default: SlamParams, 1000)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--profile", choices=["F24", "W20"], help="channel names (default: detected from the log)")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
                         help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
-    parser.add_argument("--reference-offset-ms", type=float,
+    parser.add_argument("--reference-offset-ms", type=finite_float,
                         help="shift of the --pose-channel utimes onto the lidar clock (default: estimated from the log)")
     parser.add_argument("--global", dest="global_localization", action="store_true",
                         help="localization: start with particles over the whole map's free space")
@@ -56,9 +58,16 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from botlab.channels import get_profile
+    from botlab.errors import BotlabError
+    from botlab.outputs import check_output
+    from botlab.slam.replay import default_outputs, replay, report_rms
     from botlab.slam.settings import backend_settings, map_configured, slam_settings
-    from botlab.slam.replay import replay, report_rms
 
+    if args.output and Path(args.output).is_dir():
+        raise BotlabError(f"--output {args.output} is a directory: give a file name, e.g. {Path(args.output) / 'run.log'}")
+    inputs = [args.log, args.map, args.compare_map, args.config]
+    for path in default_outputs(args.log, args.output):  # the log, .map and .png the replay writes
+        check_output(path, inputs, "output", create_parent=True)
     params, node_params, mode, grid = slam_settings(args, offline=True)
     sensor, graph_params = backend_settings(args)
     compare, compare_grid = _map_to_compare(args)  # every input checked before the replay writes anything

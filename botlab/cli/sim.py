@@ -9,6 +9,8 @@ examples:
   botlab sim --world maze
   botlab sim --world arena --speed 4 --seed 3 --lcm-url 'udpm://239.255.76.67:7667?ttl=0'
   botlab sim --world empty --direct-drive     (no board: MBOT_VEL_CMD in, perfect MBOT_ODOMETRY out)
+  botlab sim --world heavy_lift --cubes 3     (tagged cubes, and their tags on MBOT_APRILTAG_ARRAY from the
+                                               ground-truth tag sensor, for `botlab heavy-lift`)
   botlab sim --lidar emulated --lidar-link /tmp/rplidar   (an RPLidar on a pty for `botlab lidar`)
 """
 
@@ -17,20 +19,23 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
+
+from botlab.argtypes import nonnegative_float, positive_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="maze",
                         help="world name in maps/ (empty, arena, maze) or a .world file (default: maze)")
-    parser.add_argument("--speed", type=float, default=1.0,
+    parser.add_argument("--speed", type=nonnegative_float, default=1.0,
                         help="simulated seconds per wall second (default 1; 0 = as fast as possible)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (noise, slip) (default 0)")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
     parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params)")
     parser.add_argument("--profile", default="F24", help="channel names: F24 (default) or W20")
     parser.add_argument("--link", default=None, help="also make this symlink to the pty (e.g. /tmp/mbot_sim)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
-    parser.add_argument("--slip-rate", type=float, default=None, help="wheel-slip events per second (default 0: off)")
+    parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many simulated seconds")
+    parser.add_argument("--slip-rate", type=nonnegative_float, default=None, help="wheel-slip events per second (default 0: off)")
     parser.add_argument("--no-lidar", action="store_true", help="do not simulate the lidar")
     parser.add_argument("--lidar", choices=["lcm", "emulated"], default="lcm",
                         help="lcm: publish LIDAR (default); emulated: an RPLidar on a pty speaking the serial "
@@ -42,8 +47,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write what the simulator publishes to this LCM log (event times = simulated time)")
     parser.add_argument("--write-map", default=None, metavar="PATH",
                         help="write the world's ground-truth .map (walls +127, enclosed free -127, outside 0) and exit")
-    parser.add_argument("--resolution", type=float, default=0.05, help="cell size of --write-map, m (default 0.05)")
-    parser.add_argument("--status", type=float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
+    parser.add_argument("--resolution", type=positive_float, default=0.05, help="cell size of --write-map, m (default 0.05)")
+    parser.add_argument("--cubes", type=int, default=0,
+                        help="scatter this many tagged cubes (by --seed) and publish their tags on MBOT_APRILTAG_ARRAY "
+                             "from the simulator's ground-truth tag sensor (default 0)")
+    parser.add_argument("--status", type=nonnegative_float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,20 +60,20 @@ def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
     from botlab.config import load_section
     from botlab.errors import BotlabError
-    from botlab.msgs import registry
     from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
     from botlab.sim.params import SimParams
     from botlab.sim.pty_board import PtyBoard, PtyGroup, run_simulator
     from botlab.sim.world import load_world
+    from botlab.wire import TimeWindow, WireGuard, WireParams
 
     if args.speed < 0:
         raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
+    params = load_section(SimParams, args.config, "sim")  # checked first, also for --write-map
     world = load_world(args.world)
     if args.write_map:
         return _write_map(world, args.write_map, args.resolution)
     profile = get_profile(args.profile)
-    params = load_section(SimParams, args.config, "sim")
     if args.slip_rate is not None:
         slip = dataclasses.replace(params.physics.slip, rate_hz=args.slip_rate)
         params = dataclasses.replace(params, physics=dataclasses.replace(params.physics, slip=slip))
@@ -103,16 +111,16 @@ def run(args: argparse.Namespace) -> int:
         lidar_pty = PtyRPLidar(emulator, link=args.lidar_link)
     node = SimulatorNode(bus, world, params, seed=args.seed, profile=profile, direct_drive=args.direct_drive,
                          start_utime=start_utime, lidar_sink=emulator.feed if emulator else None)
+    # the simulator's own clock is the time window's: it stamps time, nothing it hears moves it
+    wire_params = load_section(WireParams, args.config, "wire")
+    node.wire = WireGuard(wire_params, window=TimeWindow(wire_params, lambda: node.board.utime),
+                          rate_clock=lambda: time.monotonic_ns() // 1000, node_name=node.name)
     for channel, handler in node.subscriptions().items():
-        def dispatch(_ch, data, handler=handler):
-            try:
-                msg = registry.decode(data)
-            except ValueError:
-                return
-            if msg is not None:
-                handler(msg)
-        lc.subscribe(channel, dispatch)
+        lc.subscribe(channel, node.wire.subscriber(handler))
 
+    on_time = node.on_time
+    if args.cubes:
+        on_time = _with_cubes(node, world, args, bus, profile)
     pty = None if args.direct_drive else PtyBoard(node.board, link=args.link)
     if pty is not None:
         print(f"pty: {pty.path}", flush=True)
@@ -140,16 +148,26 @@ def run(args: argparse.Namespace) -> int:
     def on_signal(_signum, _frame):
         stop["flag"] = True
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    from botlab.runtime.heartbeat import Heartbeat
+
+    heartbeat = Heartbeat()  # for `botlab launch`'s liveness watch
+
+    def poll() -> None:
+        _drain(lc)
+        heartbeat.beat()
+
+    # a supervised simulator inherits SIGINT ignored (the supervisor stops it in order): keep it so
+    signals = [signal.SIGTERM] + ([] if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else [signal.SIGINT])
+    old = {s: signal.signal(s, on_signal) for s in signals}
     try:
         def step(utime: int) -> None:
-            node.on_time(utime)
+            on_time(utime)
             if emulator is not None:
                 emulator.step_to(utime)
 
         final = run_simulator(step, node.tick_us, node.board.utime, args.speed, pty=PtyGroup(pty, lidar_pty)
                               if lidar_pty is not None else pty,
-                              poll=lambda: _drain(lc),
+                              poll=poll,
                               until=lambda t: stop["flag"] or (end_us is not None and t >= end_us),
                               status_every_s=args.status, status=status)
     finally:
@@ -165,6 +183,34 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(s, handler)
     print(status(final), file=sys.stderr, flush=True)
     return 0
+
+
+def _with_cubes(node, world, args, bus, profile):
+    """Cubes on the simulated floor, pushed and lifted by the robot; their tags from the ground-truth sensor."""
+    import numpy as np
+
+    from botlab.demo.heavy_lift import HeavyLiftDemoParams, build_world
+    from botlab.errors import BotlabError
+    from botlab.sim.cubes import attach
+    from botlab.sim.tag_sensor import GroundTruthTagSensor, TagSensorNode
+
+    if not 1 <= args.cubes <= 10:
+        raise BotlabError(f"--cubes must be 1 to 10, got {args.cubes}")
+    _, cubes = build_world(HeavyLiftDemoParams(world=args.world, seed=args.seed, cubes=args.cubes))
+    attach(cubes, node.board, node.physics.params.robot_radius)
+    sensor = GroundTruthTagSensor(world, cubes, rng=np.random.default_rng(np.random.SeedSequence([args.seed, 14])))
+    tags = TagSensorNode(bus, node, sensor, profile.apriltags)
+    due = {"next": node.board.utime}
+
+    def on_time(utime: int) -> None:
+        node.on_time(utime)
+        if node.board.utime >= due["next"]:
+            due["next"] += tags.tick_us
+            tags.on_time(node.board.utime)
+
+    print(f"botlab sim: {len(cubes)} cubes at " + ", ".join(f"{c.tag_id}: ({c.x:.2f}, {c.y:.2f})"
+                                                         for c in cubes.ground_truth()), file=sys.stderr)
+    return on_time
 
 
 def _write_map(world, path: str, resolution: float) -> int:

@@ -13,7 +13,12 @@ examples:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+
+from botlab.argtypes import positive_int
+
+
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pose-channel", metavar="CHANNEL", help="poses for --mode mapping (default TRUE_POSE)")
     parser.add_argument("--backend", choices=["pf", "graph"],
                         help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
-    parser.add_argument("--particles", type=int, help="number of particles (default 1000)")
+    parser.add_argument("--particles", type=positive_int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
     parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
@@ -40,12 +45,18 @@ def run(args: argparse.Namespace) -> int:
     from botlab.slam.settings import backend_settings, slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
-    from botlab.slam.node import SlamNode
+    from botlab.slam.node import LIVE_SCAN_POSES_KEPT, SlamNode, SlamNodeParams
     from botlab.slam.replay import warm_up
 
+    from botlab.outputs import check_output
+
     params, node_params, mode, grid = slam_settings(args)
+    if node_params.scan_poses_kept == SlamNodeParams().scan_poses_kept:
+        node_params = dataclasses.replace(node_params, scan_poses_kept=LIVE_SCAN_POSES_KEPT)  # nothing reads them live
     sensor, graph_params = backend_settings(args)
     profile = get_profile(args.profile)
+    if args.save_map:  # now, not after the run: a bad path must not cost the whole run's map
+        check_output(args.save_map, [args.map, args.config], "--save-map")
     if lcm_url(args.url).startswith("memq"):
         raise BotlabError("memq:// reaches only nodes inside one process; run botlab slam on udpm:// "
                           "(or use botlab replay / the in-process runtime)")
@@ -64,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         return made[0]
 
     try:
-        node = run_node(make, args.url)
+        node = run_node(make, args.url, config=args.config)
     except OSError as exc:
         # lcm's handle_timeout reports a signal (Ctrl-C, SIGTERM) arriving inside it as an error;
         # run_node has already shut the node down by then

@@ -33,6 +33,7 @@ from botlab.geometry import Pose2D, compose, interpolate_poses, inverse, wrap_an
 from botlab.msgs.mbot_classic.mbot_motor_command_t import mbot_motor_command_t
 from botlab.msgs.mbot_lcm_msgs.twist2D_t import twist2D_t
 from botlab.runtime.node import Bus, Node
+from botlab.safety import clamp_finite
 
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
 CONTROLLERS = ("auto", "pp", "rtr")
@@ -170,6 +171,22 @@ class ControllerNode(Node):
                 self._last_step = None  # the next step starts from standstill, not from a long dt
                 self._publish(self.now, 0.0, 0.0)
 
+    def save_state(self) -> dict | None:
+        """The path being followed (a restarted controller takes it up again), or None when idle."""
+        if self.mode != FOLLOW or self._path is None:
+            return None
+        p = self._path
+        return {"path": [[float(x), float(y), float(t)] for x, y, t in zip(p.xs, p.ys, p.thetas)]}
+
+    def restore_state(self, state: dict) -> str:
+        from botlab.control.path import to_message
+
+        poses = np.asarray(state["path"], dtype=np.float64).reshape(-1, 3)
+        self.on_path(to_message(poses[:, 0], poses[:, 1], poses[:, 2]))
+        if self.mode != FOLLOW:
+            return ""
+        return f"the last path ({len(poses)} poses, to ({poses[-1, 0]:.3f}, {poses[-1, 1]:.3f})), once a pose arrives"
+
     def shutdown(self) -> None:
         self.mode = IDLE
         self.v = self.w = 0.0
@@ -218,8 +235,10 @@ class ControllerNode(Node):
             self.owed_turn = 0.0  # an odometry reset or a jump of the pose, not a turn
             return
         self.owed_turn += self.w * dt - turned
-        if self.w == 0.0 and abs(self.owed_turn) < OWED_TURN_AT_REST:
-            self.owed_turn = 0.0  # at rest: what is left is measurement noise, not owed motion
+        if self.w == 0.0 and (self.mode == IDLE or abs(self.owed_turn) < OWED_TURN_AT_REST):
+            # at rest: what is left is measurement noise, not owed motion; and while idle the robot may be
+            # turned by another command source (teleop, a behaviour's own driving), which this controller owes nothing
+            self.owed_turn = 0.0
 
     @property
     def coast(self) -> float:
@@ -254,11 +273,16 @@ class ControllerNode(Node):
                 self.completed.append(utime)
         self.v = rate_limit(self.v, v_target, self.params.max_linear_accel, dt)
         self.w = rate_limit(self.w, w_target, self.params.max_angular_accel, dt)
+        if not (np.isfinite(self.v) and np.isfinite(self.w)):
+            self.v = self.w = 0.0  # a fault upstream: stop, and ramp from rest at the next step
         self._publish(utime, self.v, self.w)
         if self.mode == STOPPING and self.v == 0.0 and self.w == 0.0:
             self.mode = IDLE
 
     def _publish(self, utime: int, v: float, w: float) -> None:
+        # the last gate before the motors: a NaN from any controller state is a stop, not full speed
+        v = clamp_finite(v, self.params.max_linear_speed)
+        w = clamp_finite(w, self.params.max_angular_speed)
         if self.w20:
             msg = mbot_motor_command_t()
             msg.utime, msg.trans_v, msg.angular_v = int(utime), float(v), float(w)

@@ -8,7 +8,9 @@ motors to zero as it exits; SLAM, the simulator and the recorder last.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import sys
 import sysconfig
 from dataclasses import dataclass, field, replace
@@ -17,10 +19,18 @@ from pathlib import Path
 from botlab.launch.supervisor import ProcessSpec
 
 NODES = ("bridge", "slam", "control", "explore")
-RANK = {"explore": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4, "record": 5, "gui": 0}
+OPTIONAL_NODES = ("heavy-lift",)  # started only when asked for (`--event heavy-lift`)
+RANK = {"explore": 0, "heavy-lift": 0, "vision": 0, "control": 1, "bridge": 2, "slam": 3, "lidar": 3, "sim": 4,
+        "record": 5, "gui": 0}
 # Where LIDAR comes from: botlab's RPLidar driver (robot default), the system's own driver, the
 # simulator straight on LCM (sim default), or the simulator's emulated RPLidar through botlab's driver.
 LIDAR_SOURCES = {"robot": ("driver", "system"), "sim": ("sim", "emulated")}
+# The course's events: the nodes each runs and, in the simulator, its world and cubes.
+EVENTS = {
+    "speed-run": {"nodes": NODES, "world": "arena", "cubes": 0},
+    "heavy-lift": {"nodes": ("bridge", "slam", "control", "heavy-lift"), "world": "heavy_lift", "cubes": 3,
+                   "drop": (-0.9, 0.9)},
+}
 
 
 @dataclass
@@ -35,6 +45,8 @@ class StackConfig:
     speed: float = 1.0  # simulator only
     seed: int = 0  # simulator only
     extra: dict[str, list[str]] = field(default_factory=dict)  # per-node extra flags
+    cubes: int = 0  # simulator only: tagged cubes on the floor (heavy lift)
+    drop: tuple[float, float] | None = None  # heavy-lift: the drop zone
     camera: str | None = None  # a camera for the vision node: a device/pipeline (robot), "sim" (simulator)
     camera_info: str | None = None  # its camera_info YAML (default: the report's K)
     lidar: str | None = None  # a LIDAR_SOURCES entry; None: the target's default
@@ -46,7 +58,20 @@ def _botlab(*args: str) -> list[str]:
 
 
 def lcm_logger() -> str | None:
-    """The lcm-logger shipped with the lcm wheel (next to this Python), else one on PATH."""
+    """The lcm-logger binary of the lcm wheel, else the one next to this Python, else one on PATH.
+
+    The wheel's `bin/lcm-logger` script is a Python wrapper that runs the binary as its child: signals to
+    the wrapper (a clean stop, the parent-death signal) would not reach the binary, which would go on as an
+    orphan writing the log. So the binary itself is supervised.
+    """
+    try:
+        import lcm
+
+        binary = Path(lcm.__file__).resolve().parent.parent / "bin" / "lcm-logger"
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return str(binary)
+    except ImportError:
+        pass
     return shutil.which("lcm-logger", path=sysconfig.get_path("scripts")) or shutil.which("lcm-logger")
 
 
@@ -59,13 +84,17 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
         "slam": _botlab("slam", "--profile", cfg.profile, *common),
         "control": _botlab("control", "--profile", cfg.profile, *common),
         "explore": _botlab("explore", "--profile", cfg.profile, *common),
+        "heavy-lift": _botlab("heavy-lift", "--profile", cfg.profile, *common,
+                              *(["--drop", str(cfg.drop[0]), str(cfg.drop[1])] if cfg.drop else [])),
     }
     unknown = set(cfg.nodes) - set(argv)
     if unknown:
         from botlab.errors import BotlabError
 
-        raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from {', '.join(NODES)}")
-    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n]) for n in NODES if n in cfg.nodes]
+        raise BotlabError(f"unknown node(s) {', '.join(sorted(unknown))}; choose from "
+                          f"{', '.join(NODES + OPTIONAL_NODES)}")
+    specs = [ProcessSpec(n, argv[n] + cfg.extra.get(n, []), RANK[n], heartbeat=True) for n in NODES + OPTIONAL_NODES
+             if n in cfg.nodes]
     if cfg.camera:
         specs.append(ProcessSpec("vision", vision_argv(cfg, common) + cfg.extra.get("vision", []), RANK["vision"]))
     if cfg.record is not None:
@@ -74,9 +103,19 @@ def node_specs(cfg: StackConfig, port: str) -> list[ProcessSpec]:
             from botlab.errors import BotlabError
 
             raise BotlabError("lcm-logger not found: install the lcm wheel (pip install lcm)")
-        cfg.record.parent.mkdir(parents=True, exist_ok=True)
-        specs.append(ProcessSpec("record", [logger, "-q", "-f", "-l", cfg.lcm_url, str(cfg.record)], RANK["record"]))
+
+        def recorder(path: Path) -> list[str]:
+            return [logger, "-q", "-l", cfg.lcm_url, str(path)]  # no -f: never over an existing file
+
+        # lcm-logger stops as on Ctrl-C: it writes out what it holds and closes the log
+        specs.append(ProcessSpec("record", recorder(cfg.record), RANK["record"], stop_signal=signal.SIGINT,
+                                 restart_argv=lambda n: recorder(restart_log_path(cfg.record, n))))
     return specs
+
+
+def restart_log_path(record: Path, restart: int) -> Path:
+    """Where a restarted recorder writes (run.log -> run.restart1.log): the first file stays whole."""
+    return record.with_name(f"{record.stem}.restart{restart}{record.suffix}")
 
 
 def vision_argv(cfg: StackConfig, common: list[str]) -> list[str]:
@@ -122,11 +161,12 @@ def robot_stack(cfg: StackConfig) -> list[ProcessSpec]:
 def sim_stack(cfg: StackConfig, pty_link: Path) -> list[ProcessSpec]:
     """The simulator (a virtual board behind a pty, lidar, ground truth) plus the same nodes."""
     argv = _botlab("sim", "--world", cfg.world, "--speed", str(cfg.speed), "--seed", str(cfg.seed),
-                   "--link", str(pty_link), "--lcm-url", cfg.lcm_url)
+                   "--link", str(pty_link), "--lcm-url", cfg.lcm_url, *(["--config", cfg.config] if cfg.config else []),
+                   *(["--cubes", str(cfg.cubes)] if cfg.cubes else []))
     nodes = [replace(spec, wait_for=str(pty_link)) if spec.name == "bridge" else spec
              for spec in node_specs(cfg, str(pty_link))]
     if lidar_source(cfg, "sim") == "emulated":
         lidar_link = pty_link.with_name(pty_link.name + "_rplidar")
         argv += ["--lidar", "emulated", "--lidar-link", str(lidar_link)]
         nodes.append(replace(lidar_spec(cfg, str(lidar_link)), wait_for=str(lidar_link)))
-    return [ProcessSpec("sim", argv, RANK["sim"]), *nodes]
+    return [ProcessSpec("sim", argv, RANK["sim"], heartbeat=True), *nodes]

@@ -17,6 +17,7 @@ Time comes only from message utimes and on_time.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,7 @@ from botlab.planning.params import ExplorerParams
 from botlab.runtime.node import Bus, Node
 
 INITIALIZING, EXPLORING_MAP, RETURNING_HOME, COMPLETED, FAILED = 0, 1, 2, 3, 4
+STATUS_LOG_KEPT = 10_000
 IN_PROGRESS, COMPLETE, STATUS_FAILED = 0, 1, 2
 STATE_NAMES = {0: "INITIALIZING", 1: "EXPLORING_MAP", 2: "RETURNING_HOME", 3: "COMPLETED_EXPLORATION",
                4: "FAILED_EXPLORATION"}
@@ -91,7 +93,9 @@ class ExplorerNode(Node):
         self.blacklist: list[tuple[float, float]] = []
         self.reason = ""  # why exploration failed
         self.events: list[tuple[int, str]] = []  # (utime, what happened): for logs and tests
-        self.status_log: list[tuple[int, int, int]] = []  # (utime, state, status) published
+        # (utime, state, status) of each change of the published status (published at 10 Hz for ever: only the
+        # changes are kept, the last STATUS_LOG_KEPT of them, so memory stays flat)
+        self.status_log: deque[tuple[int, int, int]] = deque(maxlen=STATUS_LOG_KEPT)
         self.paths_sent = 0
         self.maps_received = 0
         self._planner: Planner | None = None
@@ -102,8 +106,28 @@ class ExplorerNode(Node):
         self._no_frontier_maps = 0
         self._last_update = -1
         self._path_msg_type = None
+        self._last_path = None  # (goal, message, utime sent) of the path being followed
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
+
+    # ---- restarts -----------------------------------------------------------------------------
+    def save_state(self) -> dict | None:
+        """Home, the state machine's state and the blacklist: a restarted explorer goes on, and home stays home."""
+        if self.home is None:
+            return None
+        return {"home": [float(v) for v in self.home], "state": int(self.state),
+                "blacklist": [[float(x), float(y)] for x, y in self.blacklist]}
+
+    def restore_state(self, state: dict) -> str:
+        home = tuple(float(v) for v in state["home"])
+        if len(home) != 3 or not all(math.isfinite(v) for v in home):
+            raise ValueError("home is not a finite pose")
+        self.home = home
+        self.blacklist = [(float(x), float(y)) for x, y in state.get("blacklist", [])]
+        saved = int(state.get("state", INITIALIZING))
+        if saved in (EXPLORING_MAP, RETURNING_HOME, COMPLETED):
+            self.state = saved  # no second initial wait
+        return f"home ({home[0]:.3f}, {home[1]:.3f}, {home[2]:.3f}), state {saved}, {len(self.blacklist)} blacklisted"
 
     # ---- wiring -------------------------------------------------------------------------------
     def subscriptions(self):
@@ -158,11 +182,13 @@ class ExplorerNode(Node):
             return
         if self._first_data_utime is None:
             self._first_data_utime = self.now
-            self.home = self.pose
-            self._event(f"home pose ({self.pose[0]:.3f}, {self.pose[1]:.3f})")
+            if self.home is None:  # a restarted explorer keeps the home it had (restore_state)
+                self.home = self.pose
+                self._event(f"home pose ({self.pose[0]:.3f}, {self.pose[1]:.3f})")
         if self.request is not None:
             self._follow_request()
             self._new_map = False
+            self._resend_path()
             return
         if not self.explore:
             self._new_map = False
@@ -182,6 +208,7 @@ class ExplorerNode(Node):
             if self.state == before:
                 break
         self._new_map = False
+        self._resend_path()
 
     def _initializing(self) -> None:
         if self.now - self._first_data_utime < self.params.initial_wait_us:
@@ -436,8 +463,24 @@ class ExplorerNode(Node):
         msg = PlanResult(True, goal.poses).to_message(self.now, self._path_type())
         self.bus.publish(self.profile.controller_path, msg)
         self.paths_sent += 1
+        self._last_path = (goal, msg, self.now)
+
+    def _resend_path(self) -> None:
+        """The path of the current goal again, every path_resend_us: one stray 'stop' path on the bus (or a
+        restarted controller) cannot leave the robot standing until the goal times out."""
+        if self._last_path is None:
+            return
+        goal, msg, sent = self._last_path
+        if goal is not self.request and (goal is not self.goal or self.state not in (EXPLORING_MAP, RETURNING_HOME)):
+            self._last_path = None  # that goal is over
+            return
+        if self.now - sent >= self.params.path_resend_us:
+            msg.utime = int(self.now)
+            self.bus.publish(self.profile.controller_path, msg)
+            self._last_path = (goal, msg, self.now)
 
     def _send_stop(self) -> None:
+        self._last_path = None
         if self.pose is not None:
             msg = PlanResult(False, np.array([self.pose])).to_message(self.now, self._path_type())
             self.bus.publish(self.profile.controller_path, msg)
@@ -463,7 +506,8 @@ class ExplorerNode(Node):
             msg = exploration_status_t()
         msg.utime, msg.state, msg.status = int(self.now), int(state), int(status)
         self.bus.publish(self.profile.exploration_status, msg)
-        self.status_log.append((int(self.now), int(state), int(status)))
+        if not self.status_log or self.status_log[-1][1:] != (int(state), int(status)):
+            self.status_log.append((int(self.now), int(state), int(status)))
 
     def _event(self, text: str) -> None:
         self.events.append((self.now, text))

@@ -26,6 +26,7 @@ class Node:
     """Base class for botlab processes (bridge, slam, controller, explorer, simulator)."""
 
     name = "node"
+    wire = None  # the runtime's WireGuard for this node (its drop counts), once it is wired to a bus
 
     def __init__(self, bus: Bus):
         self.bus = bus
@@ -41,6 +42,14 @@ class Node:
 
     def shutdown(self) -> None:
         """Called once when the runtime stops: leave hardware safe (motors to zero)."""
+
+    def save_state(self) -> dict | None:
+        """What a restarted process of this node should carry on from (JSON-able), or None (nothing)."""
+        return None
+
+    def restore_state(self, state: dict) -> str:
+        """Take up `save_state()`'s dict at start-up; returns what was resumed, for the log ('' for nothing)."""
+        return ""
 
 
 class RecordingBus:

@@ -12,6 +12,7 @@ import dataclasses
 from typing import Any
 
 from botlab.config import from_dict, load_toml, override
+from botlab.config import table as config_table
 from botlab.errors import BotlabError
 
 
@@ -22,24 +23,24 @@ def slam_settings(args: argparse.Namespace, offline: bool = False):
     config = load_toml(args.config) if args.config else {}
     return settings_from_config(config, particles=args.particles, lidar_direction=args.lidar_direction,
                                 global_localization=args.global_localization, mode=args.mode,
-                                map_path=args.map, offline=offline, backend=getattr(args, "backend", None))
+                                map_path=args.map, offline=offline, backend=getattr(args, "backend", None),
+                                config_path=args.config or "")
 
 
 def settings_from_config(config: dict[str, Any], *, particles: int | None = None, lidar_direction: str | None = None,
                          global_localization: bool = False, mode: str = "full", map_path: str | None = None,
-                         offline: bool = False, backend: str | None = None):
+                         offline: bool = False, backend: str | None = None, config_path: str = ""):
     """slam_settings on a config dict ([slam] and [slam_node] tables; other tables are left alone)."""
     from botlab.slam import params as slam_params
     from botlab.slam.node import SlamNodeParams, parse_mode
     from botlab.slam.params import SlamMode, SlamParams
 
-    table = config.get("slam", {})
-    table = table if isinstance(table, dict) else {}
+    table = config_table(config, "slam", config_path)
     params = override(from_dict(SlamParams, table, "[slam] "), num_particles=particles)
     if offline:
         params = slam_params.offline(params, set(table))  # unless the config set parallel_min_work itself
-    node_table = config.get("slam_node", {})
-    node_params = override(from_dict(SlamNodeParams, node_table if isinstance(node_table, dict) else {}, "[slam_node] "),
+    node_table = config_table(config, "slam_node", config_path)
+    node_params = override(from_dict(SlamNodeParams, node_table, "[slam_node] "),
                            lidar_direction=lidar_direction, backend=backend)
     if node_params.backend not in ("pf", "graph"):
         raise BotlabError(f"[slam_node] backend must be pf or graph, not {node_params.backend!r}")
