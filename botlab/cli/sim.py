@@ -157,7 +157,9 @@ def run(args: argparse.Namespace) -> int:
         heartbeat.beat()
 
     # a supervised simulator inherits SIGINT ignored (the supervisor stops it in order): keep it so
-    signals = [signal.SIGTERM] + ([] if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else [signal.SIGINT])
+    from botlab.runtime.stop_signals import stop_signals
+
+    signals = stop_signals()
     old = {s: signal.signal(s, on_signal) for s in signals}
     try:
         def step(utime: int) -> None:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence, TextIO
 
 from botlab.launch.children import child_preexec
+from botlab.runtime.stop_signals import SUPERVISED_ENV
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,7 @@ class Supervisor:
 
     def _spawn(self, child: _Child) -> None:
         env = dict(os.environ)
+        env[SUPERVISED_ENV] = "1"  # the child keeps SIGINT ignored: this supervisor stops it in order
         if child.spec.env:
             env.update(child.spec.env)
         if child.heartbeat_path:

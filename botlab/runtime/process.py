@@ -17,6 +17,7 @@ from typing import Any, Callable
 import lcm
 
 from botlab.runtime.heartbeat import Heartbeat
+from botlab.runtime.stop_signals import stop_signals
 from botlab.runtime.node import Node
 from botlab.runtime.state import StateFile, resume
 from botlab.wire import TimeWindow, WireGuard, WireParams
@@ -132,7 +133,7 @@ def run_node(make_node: Callable[[LcmBus], Node], url: str | None = None,
         stopping["flag"] = True
 
     # a supervised node inherits SIGINT ignored (the supervisor stops it in order): keep it so
-    signals = [signal.SIGTERM] + ([] if signal.getsignal(signal.SIGINT) == signal.SIG_IGN else [signal.SIGINT])
+    signals = stop_signals()
     old = {s: signal.signal(s, stop) for s in signals}
     heartbeat = Heartbeat()
     next_save = time.monotonic() + STATE_PERIOD_S
