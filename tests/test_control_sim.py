@@ -122,7 +122,11 @@ def test_cli_square_sim_prints_figures_and_writes_pngs(tmp_path, capsys):
 def test_cli_rejects_bad_square_size(capsys):
     from botlab.cli import main
 
-    assert main(["control", "square", "--size", "-1", "--sim"]) == 2
+    try:  # refused by argparse (SystemExit 2) or by the command (return 2): either way exit 2, naming --size
+        code = main(["control", "square", "--size", "-1", "--sim"])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
     assert "--size" in capsys.readouterr().err
 
 

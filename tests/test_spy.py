@@ -33,7 +33,7 @@ def test_the_jar_holds_every_type_with_its_fingerprint_and_lcm_spy_decodes_a_log
     from botlab.logs import LogWriter
 
     types = _every_type()
-    assert len(types) == len(java.sources()) == 35
+    assert len(types) == len(java.sources()) >= 35  # the MBot's 35 types plus botlab's own
     classes = {n[:-6].replace("/", ".") for n in zipfile.ZipFile(jar).namelist() if n.endswith(".class")}
     assert set(types) <= classes
     # one log with a message of every type, on a channel named after it, plus LCM's own self-test
