@@ -83,7 +83,7 @@ def _fill(rnd: random.Random, cls, utime: int, special: float | None, n_max: int
 # valid one by design (keeping strangers off the bus is ttl=0's and the GUI token's job), so they get every
 # hostile kind but "valid".
 COMMAND_ROLES = frozenset({"system_reset", "odometry_reset", "path_request", "controller_path", "drive_command",
-                           "motor_pwm_cmd", "motor_vel_cmd"})
+                           "motor_pwm_cmd", "motor_vel_cmd", "lift_command", "lift_home"})
 
 
 def hostile_event(rnd: random.Random, channels: list[str], now_us: int, kind: str | None = None):

@@ -35,6 +35,13 @@ ROLE_TYPES: dict[str, tuple[str, ...]] = {
     "motor_vel": ("mbot_lcm_msgs.mbot_motor_vel_t",),
     "motor_pwm": ("mbot_lcm_msgs.mbot_motor_pwm_t",),
     "body_vel": ("mbot_lcm_msgs.twist2D_t",),
+    "apriltags": ("mbot_lcm_msgs.mbot_apriltag_array_t",),
+    "apriltags_world": ("mbot_lcm_msgs.mbot_apriltag_array_t",),
+    "camera_jpeg": ("botlab_msgs.camera_jpeg_t",),
+    "lift_command": ("mbot_lcm_msgs.point3D_t",),
+    "lift_home": ("mbot_lcm_msgs.timestamp_t",),
+    "lift_state": ("botlab_msgs.lift_state_t",),
+    "heavy_lift_status": ("botlab_msgs.heavy_lift_status_t",),
 }
 
 
