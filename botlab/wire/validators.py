@@ -136,6 +136,11 @@ _BY_TYPE: dict[str, Callable[[Any, WireParams], str | None]] = {
 
 def problem(msg: Any, params: WireParams) -> str | None:
     """Why `msg` must not reach a node, or None when it is sound."""
+    # A planner request's NaN goal heading means "no final heading wanted" (the GUI sends it so):
+    # the rest of the message is checked as if it were 0, and the node gets the NaN back.
+    nan_heading = type(msg).__name__ == "planner_request_t" and _is_nan(getattr(msg.goal, "theta", 0.0))
+    if nan_heading:
+        msg.goal.theta = 0.0
     try:
         why = generic_problem(msg, params)
         if why is None:
@@ -143,4 +148,14 @@ def problem(msg: Any, params: WireParams) -> str | None:
             why = check(msg, params) if check else None
     except (TypeError, ValueError, AttributeError, OverflowError) as exc:
         why = f"malformed ({type(exc).__name__})"
+    finally:
+        if nan_heading:
+            msg.goal.theta = float("nan")
     return why
+
+
+def _is_nan(value: Any) -> bool:
+    try:
+        return math.isnan(float(value))
+    except (TypeError, ValueError):
+        return False
