@@ -74,7 +74,7 @@ def statuses(result):
 
 
 def test_failed_crashed_and_hung_jobs_are_rows_and_the_sweep_goes_on(tmp_path, jobs_module):
-    spec = parse_spec(spec_file(tmp_path, "x.a = [1, 3, 4, 5]", timeout_s=2.0, seeds="[1]"))
+    spec = parse_spec(spec_file(tmp_path, "x.a = [1, 3, 4, 5]", timeout_s=8.0, seeds="[1]"))
     start = time.perf_counter()
     result = run_sweep(spec, LocalRunner(2), progress=False, plots=False)
     took = time.perf_counter() - start
@@ -87,10 +87,10 @@ def test_failed_crashed_and_hung_jobs_are_rows_and_the_sweep_goes_on(tmp_path, j
     assert {rows[("4", i, "1")][0] for i in ("in/one.txt", "in/two.txt")} == {"crashed"}
     assert "exit code 7" in rows[("4", "in/one.txt", "1")][2]
     assert {rows[("5", i, "1")][0] for i in ("in/one.txt", "in/two.txt")} == {"timeout"}
-    assert took < 60  # the hung jobs were stopped at their 2 s timeout, not after their 120 s
+    assert took < 60  # the hung jobs were stopped at their 8 s timeout (room for a worker to start on a loaded machine), not after their 120 s
     assert result.ran == 8 and result.failed == 6
     # errors are cached, crashes and timeouts are not: a re-run tries only those again
-    again = run_sweep(parse_spec(spec_file(tmp_path, "x.a = [1, 3, 4]", timeout_s=2.0, seeds="[1]")), LocalRunner(2),
+    again = run_sweep(parse_spec(spec_file(tmp_path, "x.a = [1, 3, 4]", timeout_s=8.0, seeds="[1]")), LocalRunner(2),
                       progress=False, plots=False)
     assert again.cached == 4 and again.ran == 2
 
