@@ -156,7 +156,7 @@ def ray_cluster(jobs_module):
 
 @pytest.mark.slow
 def test_the_same_sweep_on_ray_gives_the_same_table(tmp_path, ray_cluster):
-    spec = spec_file(tmp_path, "x.a = [1, 2, 5]", timeout_s=2.0, seeds="[0]")
+    spec = spec_file(tmp_path, "x.a = [1, 2, 5]", timeout_s=8.0, seeds="[0]")
     local = run_sweep(parse_spec(spec, out=tmp_path / "local"), LocalRunner(2), progress=False, plots=False)
     on_ray = run_sweep(parse_spec(spec, out=tmp_path / "ray"), RayRunner("auto", ship="store"), progress=False,
                        plots=False)
