@@ -11,8 +11,7 @@ from typing import Callable
 
 import lcm
 
-from botlab.msgs import registry
-from botlab.runtime.process import LcmBus, lcm_url
+from botlab.runtime.process import LcmBus, MessageClock, lcm_url, wire_guard
 from botlab.vision.node import VisionNode
 
 
@@ -47,13 +46,10 @@ def serve(make_node: Callable[[LcmBus], VisionNode], next_frame: Callable[[Visio
     (utime, image, t_frame_wall), None (no frame yet) or STOP."""
     lc = lcm.LCM(lcm_url(url))
     node = make_node(LcmBus(lc))
-    dropped = {"n": 0}
-
-    def count_drop() -> None:
-        dropped["n"] += 1
-
+    # the same guard as every other node: type by fingerprint, finite values, a plausible time window
+    guard = node.wire = wire_guard(node, MessageClock())
     for channel, handler in node.subscriptions().items():
-        lc.subscribe(channel, registry.decoding(handler, count_drop))
+        lc.subscribe(channel, guard.subscriber(handler))
     stats = FrameStats()
     stopping = {"flag": False}
 
@@ -82,6 +78,6 @@ def serve(make_node: Callable[[LcmBus], VisionNode], next_frame: Callable[[Visio
         node.shutdown()
         for s, h in old.items():
             signal.signal(s, h)
-        print(stats.summary() + (f", {dropped['n']} undecodable messages" if dropped["n"] else ""),
+        print(stats.summary() + (f"; {guard.summary()}" if guard.dropped else ""),
               file=sys.stderr, flush=True)
     return stats
