@@ -200,3 +200,17 @@ def test_the_in_process_runtime_puts_every_node_behind_the_guard():
     rt.drain()
     assert [m.x for m in node.got] == [1.0]
     assert rt.dropped == 4 and node.wire.dropped == 4
+
+
+def test_a_planner_request_may_leave_its_heading_unset_but_not_infinite():
+    from botlab.msgs.mbot_lcm_msgs.planner_request_t import planner_request_t
+    from botlab.wire.params import WireParams
+    from botlab.wire.validators import problem
+
+    msg = planner_request_t()
+    msg.goal.x, msg.goal.y, msg.goal.theta = 1.0, 2.0, float("nan")  # NaN: no final heading wanted
+    assert problem(msg, WireParams()) is None
+    msg.goal.theta = float("inf")
+    assert "goal.theta" in (problem(msg, WireParams()) or "")
+    msg.goal.theta, msg.goal.x = 0.0, float("nan")  # only the heading may be unset
+    assert "goal.x" in (problem(msg, WireParams()) or "")

@@ -36,13 +36,21 @@ def _float_problem(name: str, value: Any, limit: float) -> str | None:
     return None
 
 
-def generic_problem(msg: Any, p: WireParams, prefix: str = "") -> str | None:
-    """Every float finite and bounded, every array no longer than max_array_length, recursing into nested types."""
+# Fields where NaN is the message's own "not set" (the GUI's goal without a final heading), by type.
+NAN_MEANS_UNSET: dict[str, frozenset[str]] = {"planner_request_t": frozenset({"goal.theta"})}
+
+
+def generic_problem(msg: Any, p: WireParams, prefix: str = "", allow_nan: frozenset[str] = frozenset()) -> str | None:
+    """Every float finite and bounded, every array no longer than max_array_length, recursing into nested types.
+
+    A scalar field named in `allow_nan` (dotted path) may be NaN; inf is still refused there."""
     for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
         value = getattr(msg, name)
         if dims is not None and len(value) > p.max_array_length:
             return f"{prefix}{name} has {len(value)} elements"
         if typename in _FLOATS:
+            if prefix + name in allow_nan and dims is None and math.isnan(float(value)):
+                continue
             why = _float_problem(prefix + name, value, p.max_abs_value)
             if why:
                 return why
@@ -52,7 +60,8 @@ def generic_problem(msg: Any, p: WireParams, prefix: str = "") -> str | None:
         elif "." in typename:  # a nested LCM type
             items = value if dims is not None else [value]
             for i, item in enumerate(items):
-                why = generic_problem(item, p, f"{prefix}{name}[{i}].")
+                path = f"{prefix}{name}." if dims is None else f"{prefix}{name}[{i}]."
+                why = generic_problem(item, p, path, allow_nan)
                 if why:
                     return why
     return None
@@ -136,26 +145,12 @@ _BY_TYPE: dict[str, Callable[[Any, WireParams], str | None]] = {
 
 def problem(msg: Any, params: WireParams) -> str | None:
     """Why `msg` must not reach a node, or None when it is sound."""
-    # A planner request's NaN goal heading means "no final heading wanted" (the GUI sends it so):
-    # the rest of the message is checked as if it were 0, and the node gets the NaN back.
-    nan_heading = type(msg).__name__ == "planner_request_t" and _is_nan(getattr(msg.goal, "theta", 0.0))
-    if nan_heading:
-        msg.goal.theta = 0.0
     try:
-        why = generic_problem(msg, params)
+        why = generic_problem(msg, params, allow_nan=NAN_MEANS_UNSET.get(type(msg).__name__, frozenset()))
         if why is None:
             check = _BY_TYPE.get(type(msg).__name__)
             why = check(msg, params) if check else None
     except (TypeError, ValueError, AttributeError, OverflowError) as exc:
         why = f"malformed ({type(exc).__name__})"
-    finally:
-        if nan_heading:
-            msg.goal.theta = float("nan")
     return why
 
-
-def _is_nan(value: Any) -> bool:
-    try:
-        return math.isnan(float(value))
-    except (TypeError, ValueError):
-        return False
