@@ -1,4 +1,4 @@
-"""Hypothesis strategies for hostile LCM traffic: for a channel, events of every kind an attacker or bad luck sends.
+"""Hostile LCM traffic: for a channel, events of every kind an attacker or bad luck sends.
 
 Kinds: a valid message of the channel's own type (random but plausible fields; not on command channels,
 see COMMAND_ROLES), a valid message of another type, one with NaN / inf / huge fields, one stamped far in the future or past, and raw garbage
@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 import random
-
-from hypothesis import strategies as st
 
 from botlab.msgs import registry
 from botlab.wire.types import ROLE_TYPES, roles_of
@@ -31,15 +29,14 @@ _INT_RANGES = {"int8_t": (-128, 127), "int16_t": (-2**15, 2**15 - 1), "int32_t":
                "int64_t": (-2**63, 2**63 - 1), "byte": (0, 255)}
 
 
-def _fill(rnd: random.Random, cls, utime: int, special: float | None, n_max: int = 40):
-    """An instance of LCM class `cls` with random fields; `special` (NaN, inf, 1e30) goes into one float field."""
+def _fill(rnd: random.Random, cls, utime: int, n_min: int = 0, n_max: int = 40):
+    """An instance of LCM class `cls` with random fields (arrays of n_min to n_max elements)."""
     msg = cls()
     counts: dict[str, int] = {}
     for name, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
         if dims is None and typename in ("int32_t", "int16_t") and any(
                 d is not None and name in d for d in cls.__dimensions__):
-            counts[name] = rnd.randint(0, n_max)
-    floats = []
+            counts[name] = rnd.randint(n_min, max(n_min, n_max))
     for name, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
         if name in counts:
             setattr(msg, name, counts[name])
@@ -60,23 +57,37 @@ def _fill(rnd: random.Random, cls, utime: int, special: float | None, n_max: int
                 lo, hi = _INT_RANGES[typename]
                 return rnd.randint(max(lo, -1000), min(hi, 1000))
             nested = registry.type_named(typename.rsplit(".", 2)[-2] + "." + typename.rsplit(".", 1)[-1])
-            return _fill(rnd, nested, utime, None, 4)
+            return _fill(rnd, nested, utime, n_min, 4)
 
         value = [one() for _ in range(n)] if n is not None else one()
         if name == "utime":
             value = utime
         setattr(msg, name, value)
-        if typename in ("float", "double"):
-            floats.append((name, n))
-    if special is not None and floats:
-        name, n = rnd.choice(floats)
-        if n:
-            values = list(getattr(msg, name))
-            values[rnd.randrange(n)] = special
-            setattr(msg, name, values)
-        elif n is None:
-            setattr(msg, name, special)
     return msg
+
+
+def _poison(rnd: random.Random, msg, special: float) -> bool:
+    """Put `special` into one float of `msg`, nested structs included (a path's poses); False when it has none."""
+    slots = []
+    for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
+        value = getattr(msg, name)
+        if typename in ("float", "double"):
+            slots += [(name, None)] if dims is None else [(name, i) for i in range(len(value))]
+        elif hasattr(value, "__slots__") or (isinstance(value, list) and value and hasattr(value[0], "__slots__")):
+            slots += [(name, -1)]
+    rnd.shuffle(slots)
+    for name, i in slots:
+        value = getattr(msg, name)
+        if i is None:
+            setattr(msg, name, special)
+        elif i >= 0:
+            values = list(value)
+            values[i] = special
+            setattr(msg, name, values)
+        elif not any(_poison(rnd, v, special) for v in (value if isinstance(value, list) else [value])):
+            continue
+        return True
+    return False
 
 
 # Channels whose valid messages are commands (reset SLAM, reset odometry, go there, drive): the stack obeys a
@@ -98,16 +109,14 @@ def hostile_event(rnd: random.Random, channels: list[str], now_us: int, kind: st
     if kind == "wrong-type":
         own = set(own_types(channel))
         cls = rnd.choice([c for c in _all_types() if c not in own])
-        return channel, kind, _fill(rnd, cls, near, None).encode()
+        return channel, kind, _fill(rnd, cls, near).encode()
     cls = rnd.choice(own_types(channel))
     special = {"nan": math.nan, "inf": rnd.choice([math.inf, -math.inf]), "huge": 1e30}.get(kind)
     utime = {"future": now_us + 10**12, "past": now_us - 10**12}.get(kind, near)
-    data = _fill(rnd, cls, utime, special).encode()
+    msg = _fill(rnd, cls, utime, n_min=1 if special is not None else 0)
+    if special is not None and not _poison(rnd, msg, special):
+        kind = "truncated"  # a type without a float: the "bad value" would be a valid message, a command maybe
+    data = msg.encode()
     if kind == "truncated":
         data = data[: rnd.randint(0, max(0, len(data) - 1))]
     return channel, kind, data
-
-
-def bursts(seed_strategy=None):
-    """A hypothesis strategy of (random.Random, size) pairs: each example is one seeded burst."""
-    return st.tuples(st.randoms(use_true_random=False), st.integers(20, 80))

@@ -198,6 +198,24 @@ def test_path_request_is_planned_and_followed_first():
     assert h.paths()[-1].path_length == 1
 
 
+def test_exploration_drives_on_after_an_unreachable_request_replaced_its_path():
+    """A request during exploration replaces the explorer's path at the controller; once the request is over
+    (here: no path), exploration sends a path of its own again instead of waiting out its stuck timeout."""
+    h = Harness(ExplorerParams(initial_wait_us=0))
+    grid = room(60)
+    for _ in range(3):
+        h.step(grid, (0.5, 1.0))
+    assert h.node.state == EXPLORING_MAP and h.paths()[-1].path_length > 1
+    req = planner_request_t()
+    req.utime = h.t
+    req.goal.x, req.goal.y, req.goal.theta = 9.0, 9.0, 0.0
+    req.require_plan = True
+    h.node.on_request(req)
+    assert h.paths()[-1].path_length == 1 and h.node.request is None  # "no path": the controller stops
+    h.step(grid, (0.5, 1.0), dt=1.0)
+    assert h.paths()[-1].path_length > 1  # exploring again, on the next update
+
+
 def test_w20_profile_sends_classic_types_with_team_number():
     params = dataclasses.replace(ExplorerParams(initial_wait_us=0), team_number=11)
     h = Harness(params, W20)

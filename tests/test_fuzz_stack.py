@@ -1,7 +1,7 @@
 """Fuzzing the whole stack in one process (memq): hostile traffic on every channel a node subscribes to.
 
 Simulator + bridge + full SLAM + explorer + pure pursuit explore the maze, as in `botlab demo`. Each
-hypothesis example is one burst of seeded random events of every kind (fuzz_messages.KINDS) on every
+seeded example is one burst of seeded random events of every kind (fuzz_messages.KINDS) on every
 channel the nodes listen on, sent into the running stack, which then carries on for 2.5 s. After each
 burst: no node raised, no step hung, SLAM's error against the simulator's truth is within its normal
 band. At the end: the robot kept driving, and every PWM frame the board ever received was finite and
@@ -11,12 +11,13 @@ within [-1, 1].
 from __future__ import annotations
 
 import math
+import os
+import random
 import time
 from collections import Counter
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
 
 from botlab.channels import F24
 from botlab.control.node import ControllerNode
@@ -31,9 +32,10 @@ from firmware_bridge import payloads, topics as T
 from firmware_bridge.framing import FrameDecoder
 from firmware_bridge.node import BridgeNode
 
-from fuzz_messages import bursts, hostile_event
+from fuzz_messages import hostile_event
 
 BURSTS = 10
+SEED_BASE = int(os.environ.get("BOTLAB_FUZZ_SEED", "0"))  # another base fuzzes other bursts (CI runs 0)
 # a hang (a FIFO opened, a loop on a huge message) never ends; a cold numba cache on a loaded 2-core machine
 # compiles a kernel in up to ~30 s the first time a code path runs
 HANG_S = 60.0
@@ -115,11 +117,12 @@ def stack():
     return s
 
 
-@settings(max_examples=BURSTS, deadline=None, database=None, derandomize=True,
-          suppress_health_check=list(HealthCheck))
-@given(burst=bursts())
+@pytest.mark.parametrize("burst", range(BURSTS))
 def test_a_hostile_burst_crashes_hangs_and_misleads_nothing(stack, burst):
-    rnd, size = burst
+    # seeded bursts, not hypothesis examples: the stack is one long-running state, and hypothesis' adaptive
+    # generation draws other bursts whenever the set of collected tests changes
+    rnd = random.Random(SEED_BASE + burst)
+    size = rnd.randint(20, 80)
     channels = stack.channels()
     stack.phase = f"burst of {size}"
     for _ in range(size):
@@ -135,8 +138,6 @@ def test_a_hostile_burst_crashes_hangs_and_misleads_nothing(stack, burst):
 
 def test_a_flood_of_future_and_fake_scans(stack):
     """2000 scans at once, half from the far future, half plausible fakes: rate-limited, the clock never moves."""
-    import random
-
     rnd = random.Random(7)
     stack.phase = "flood"
     for i in range(2000):

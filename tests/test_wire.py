@@ -177,6 +177,47 @@ def test_a_flood_beside_live_traffic_never_reanchors():
     assert g.window.reanchors == 0 and abs(clock.now() - t) < 100_000
 
 
+def _window(follow_restarts=True):
+    wall = {"s": 0.0}
+    now = {"u": 1_000_000_000}
+    w = TimeWindow(WireParams(), lambda: now["u"], wall=lambda: wall["s"], wall_utime=lambda: now["u"],
+                   follow_restarts=follow_restarts)
+    assert w.check(now["u"]) == "ok"
+    return w, wall, now
+
+
+def test_a_burst_after_the_node_was_busy_for_seconds_is_no_restarted_clock():
+    """A node stalled 5 wall seconds (a slow step on a loaded machine), then a burst from the far future arrives over
+    0.3 s: that is no source that restarted with another clock, and must never become the clock."""
+    w, wall, now = _window()
+    wall["s"] += 5.0
+    for i in range(30):
+        wall["s"] += 0.01
+        assert w.check(now["u"] + 10**12 + i) == FUTURE
+    assert w.reanchors == 0
+
+
+def test_a_clock_that_is_the_authority_never_follows_another():
+    """In one process (and in the simulator) the node's clock is the authority: even a source that agrees with
+    itself for 10 s while nothing in-window arrives is dropped."""
+    w, wall, now = _window(follow_restarts=False)
+    for i in range(500):
+        wall["s"] += 0.02
+        assert w.check(now["u"] - 10**9 + 20_000 * i) == PAST
+    assert w.reanchors == 0
+    follower, wall, now = _window()
+    for i in range(500):
+        wall["s"] += 0.02
+        follower.check(now["u"] - 10**9 + 20_000 * i)
+    assert follower.reanchors >= 1  # the same traffic is followed by a node whose clock is only what it hears
+
+
+def test_the_in_process_runtime_never_follows_a_far_future_clock():
+    rt = InProcessRuntime()
+    node = rt.add(Node(rt.bus))
+    assert node.wire.window.follow_restarts is False
+
+
 class _Recorder(Node):
     name = "recorder"
 

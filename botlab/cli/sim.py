@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
                          start_utime=start_utime, lidar_sink=emulator.feed if emulator else None)
     # the simulator's own clock is the time window's: it stamps time, nothing it hears moves it
     wire_params = load_section(WireParams, args.config, "wire")
-    node.wire = WireGuard(wire_params, window=TimeWindow(wire_params, lambda: node.board.utime),
+    node.wire = WireGuard(wire_params, window=TimeWindow(wire_params, lambda: node.board.utime, follow_restarts=False),
                           rate_clock=lambda: time.monotonic_ns() // 1000, node_name=node.name)
     for channel, handler in node.subscriptions().items():
         lc.subscribe(channel, node.wire.subscriber(handler))

@@ -432,15 +432,14 @@ class ExplorerNode(Node):
         x, y, _ = self.pose
         if math.hypot(x - goal.x, y - goal.y) <= self.params.goal_tolerance:
             self._event(f"requested goal ({goal.x:.2f}, {goal.y:.2f}) reached")
-            self.request = None
-            self.goal = None  # exploration picks its goal again
+            self._end_request()
             return
         if goal.poses is None:
             result = self._plan(planner, goal)
             if not result.ok:
                 self._event(f"no path to requested goal ({goal.x:.2f}, {goal.y:.2f}): {result.reason}")
                 self._send(goal, np.array([self.pose]))  # one pose: "no path", the controller stops
-                self.request = None
+                self._end_request()
                 return
             goal.last_progress_utime = self.now
             self._send(goal, result.poses)
@@ -449,7 +448,13 @@ class ExplorerNode(Node):
         if self._check_goal(goal, planner, 0.0, frontier=False):
             self._event(f"requested goal abandoned: {self.reason}")
             self.reason = reason_before
-            self.request = None
+            self._end_request()
+
+    def _end_request(self) -> None:
+        """A request is over (reached, unreachable, abandoned): exploration plans its own goal again and sends its
+        path, since the request's path replaced it at the controller."""
+        self.request = None
+        self.goal = None
 
     # ---- helpers ------------------------------------------------------------------------------
     def _current_planner(self) -> Planner:

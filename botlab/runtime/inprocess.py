@@ -44,8 +44,8 @@ class InProcessRuntime:
     def add(self, node: Node) -> Node:
         """Subscribe `node`'s handlers behind its own wire guard (the simulated clock is its clock); returns it."""
         clock = lambda: self.utime  # noqa: E731
-        node.wire = WireGuard(self.wire_params, window=TimeWindow(self.wire_params, clock), rate_clock=clock,
-                              node_name=node.name)
+        window = TimeWindow(self.wire_params, clock, follow_restarts=False)  # the simulated clock is the authority
+        node.wire = WireGuard(self.wire_params, window=window, rate_clock=clock, node_name=node.name)
         for channel, handler in node.subscriptions().items():
             self.lc.subscribe(channel, node.wire.subscriber(handler))
         self.nodes.append(node)

@@ -10,8 +10,9 @@ several such clocks it takes the one nearest its own wall clock; so a message (o
 flood) from 10^12 us in the future never becomes its clock, even as the first thing a
 restarted node hears. If the whole bus moves to another clock (the simulator was
 restarted) the node follows once no in-window message arrived for `reanchor_after_s`
-wall seconds while agreeing out-of-window ones kept coming; a flood next to live
-traffic never meets that condition.
+wall seconds while agreeing out-of-window ones kept coming, for that long too; a flood next to live
+traffic never meets that condition, nor does a burst heard after the node itself was busy for seconds. A
+node whose clock is the authority (one process, the simulator's own) never follows (`follow_restarts=False`).
 """
 
 from __future__ import annotations
@@ -38,8 +39,9 @@ class TimeWindow:
 
     def __init__(self, params: WireParams, now: Callable[[], int], anchored: bool = True,
                  on_anchor: Callable[[int], None] | None = None, wall: Callable[[], float] = time.monotonic,
-                 wall_utime: Callable[[], int] = lambda: time.time_ns() // 1000):
+                 wall_utime: Callable[[], int] = lambda: time.time_ns() // 1000, follow_restarts: bool = True):
         self.params = params
+        self.follow_restarts = follow_restarts
         self._now = now
         self.anchored = anchored
         self._on_anchor = on_anchor
@@ -64,6 +66,12 @@ class TimeWindow:
         if len(self._clusters) > self.MAX_CLUSTERS:
             self._clusters.remove(min(self._clusters[:-1], key=lambda k: (k.count, k.wall)))
         return c
+
+    def _restarted(self, cluster: _Cluster, wall: float) -> bool:
+        """The bus moved to another clock: nothing in-window for reanchor_after_s and the new clock heard over as
+        long (a burst heard at once after a busy stretch of the node's own is not a restarted source)."""
+        quiet = self.params.reanchor_after_s
+        return self.follow_restarts and wall - self._last_in_window >= quiet and cluster.wall - cluster.since >= quiet
 
     def _choice(self, wall: float) -> _Cluster | None:
         """The clock to anchor on: of the clusters heard long and often enough, the one nearest the wall clock
@@ -95,7 +103,7 @@ class TimeWindow:
                 return self._anchor(utime, wall)  # near this host's own clock (a robot, a sim at 1x): trusted
             verdict = UNANCHORED
         cluster = self._note(utime, wall)
-        if self.anchored and wall - self._last_in_window < self.params.reanchor_after_s:
+        if self.anchored and not self._restarted(cluster, wall):
             return verdict
         choice = self._choice(wall)
         if choice is None or choice is not cluster:
