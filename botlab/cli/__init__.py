@@ -77,6 +77,31 @@ _USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES,
 
 
 def main(argv: list[str] | None = None) -> int:
+    code = _main(argv)
+    from botlab.runtime.stop_signals import supervised
+
+    if supervised():
+        _exit_at_once(code)
+    return code
+
+
+def _exit_at_once(code: int) -> None:
+    """A node under `botlab launch` leaves without the interpreter's teardown: freeing numba's and numpy's
+    modules takes 0.2-0.4 s per process, and the supervisor stops the nodes one rank after another within its
+    3 s budget. The node has shut down and its output is flushed; nothing of it runs at exit."""
+    import logging
+    import os
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):

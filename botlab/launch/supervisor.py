@@ -205,7 +205,10 @@ class Supervisor:
                 _signal(child.proc, child.spec.stop_signal)
             # Each rank gets its share of the time left, so later ranks are reached too.
             share = (deadline - self._clock()) / max(1, len([r for r in ranks if r >= rank]))
-            self._wait(group, self._clock() + max(0.2, share))
+            t_rank = self._clock()
+            self._wait(group, t_rank + max(0.2, share))
+            if group:
+                self.log(f"stop rank {rank} ({', '.join(c.spec.name for c in group)}): {self._clock() - t_rank:.2f} s")
         for child in self.children.values():
             if child.proc is not None and child.proc.poll() is None:
                 self.log(f"{child.spec.name} ignored SIGTERM; killing it")
