@@ -25,6 +25,7 @@ from typing import TextIO
 from collections.abc import Callable, Sequence
 
 from botlab.launch.children import child_preexec
+from botlab.runtime.stop_signals import SUPERVISED_ENV
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,7 @@ class Supervisor:
 
     def _spawn(self, child: _Child) -> None:
         env = dict(os.environ)
+        env[SUPERVISED_ENV] = "1"  # the child keeps SIGINT ignored: this supervisor stops it in order
         if child.spec.env:
             env.update(child.spec.env)
         if child.heartbeat_path:
@@ -204,7 +206,10 @@ class Supervisor:
                 _signal(child.proc, child.spec.stop_signal)
             # Each rank gets its share of the time left, so later ranks are reached too.
             share = (deadline - self._clock()) / max(1, len([r for r in ranks if r >= rank]))
-            self._wait(group, self._clock() + max(0.2, share))
+            t_rank = self._clock()
+            self._wait(group, t_rank + max(0.2, share))
+            if group:
+                self.log(f"stop rank {rank} ({', '.join(c.spec.name for c in group)}): {self._clock() - t_rank:.2f} s")
         for child in self.children.values():
             if child.proc is not None and child.proc.poll() is None:
                 self.log(f"{child.spec.name} ignored SIGTERM; killing it")

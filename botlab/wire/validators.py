@@ -37,13 +37,21 @@ def _float_problem(name: str, value: Any, limit: float) -> str | None:
     return None
 
 
-def generic_problem(msg: Any, p: WireParams, prefix: str = "") -> str | None:
-    """Every float finite and bounded, every array no longer than max_array_length, recursing into nested types."""
+# Fields where NaN is the message's own "not set" (the GUI's goal without a final heading), by type.
+NAN_MEANS_UNSET: dict[str, frozenset[str]] = {"planner_request_t": frozenset({"goal.theta"})}
+
+
+def generic_problem(msg: Any, p: WireParams, prefix: str = "", allow_nan: frozenset[str] = frozenset()) -> str | None:
+    """Every float finite and bounded, every array no longer than max_array_length, recursing into nested types.
+
+    A scalar field named in `allow_nan` (dotted path) may be NaN; inf is still refused there."""
     for name, typename, dims in zip(msg.__slots__, msg.__typenames__, msg.__dimensions__):
         value = getattr(msg, name)
         if dims is not None and len(value) > p.max_array_length:
             return f"{prefix}{name} has {len(value)} elements"
         if typename in _FLOATS:
+            if prefix + name in allow_nan and dims is None and math.isnan(float(value)):
+                continue
             why = _float_problem(prefix + name, value, p.max_abs_value)
             if why:
                 return why
@@ -53,7 +61,8 @@ def generic_problem(msg: Any, p: WireParams, prefix: str = "") -> str | None:
         elif "." in typename:  # a nested LCM type
             items = value if dims is not None else [value]
             for i, item in enumerate(items):
-                why = generic_problem(item, p, f"{prefix}{name}[{i}].")
+                path = f"{prefix}{name}." if dims is None else f"{prefix}{name}[{i}]."
+                why = generic_problem(item, p, path, allow_nan)
                 if why:
                     return why
     return None
@@ -138,10 +147,11 @@ _BY_TYPE: dict[str, Callable[[Any, WireParams], str | None]] = {
 def problem(msg: Any, params: WireParams) -> str | None:
     """Why `msg` must not reach a node, or None when it is sound."""
     try:
-        why = generic_problem(msg, params)
+        why = generic_problem(msg, params, allow_nan=NAN_MEANS_UNSET.get(type(msg).__name__, frozenset()))
         if why is None:
             check = _BY_TYPE.get(type(msg).__name__)
             why = check(msg, params) if check else None
     except (TypeError, ValueError, AttributeError, OverflowError) as exc:
         why = f"malformed ({type(exc).__name__})"
     return why
+
