@@ -9,8 +9,11 @@ the robot behave alike.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    from botlab.wire.guard import WireGuard
 
 
 class Bus(Protocol):
@@ -26,7 +29,7 @@ class Node:
     """Base class for botlab processes (bridge, slam, controller, explorer, simulator)."""
 
     name = "node"
-    wire = None  # the runtime's WireGuard for this node (its drop counts), once it is wired to a bus
+    wire: WireGuard | None = None  # the runtime's WireGuard for this node (its drop counts), once it is wired to a bus
 
     def __init__(self, bus: Bus):
         self.bus = bus
