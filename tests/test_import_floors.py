@@ -118,13 +118,17 @@ def test_packages_import_only_the_floors_below():
 
 def test_the_floors_have_no_circles():
     """The rule itself is a ladder: no unit may reach back to itself through the allowed edges."""
-    def reaches(start: str, goal: str, seen: set[str]) -> bool:
-        for nxt in FLOORS.get(start, set()) - {start}:
-            if nxt == goal or (nxt not in seen and reaches(nxt, goal, seen | {nxt})):
-                return True
+    def reaches(start: str, goal: str) -> bool:
+        seen, todo = set(), [start]
+        while todo:  # each unit visited once: a walk over every path would take exponential time
+            for nxt in FLOORS.get(todo.pop(), set()) - seen:
+                if nxt == goal:
+                    return True
+                seen.add(nxt)
+                todo.append(nxt)
         return False
 
-    circles = [u for u in FLOORS if u not in CORE and reaches(u, u, {u})]
+    circles = [u for u in FLOORS if u not in CORE and reaches(u, u)]
     assert circles == []
 
 
