@@ -154,6 +154,24 @@ def test_a_flood_of_future_and_fake_scans(stack):
     assert stack.errors[-1] < SLAM_BAND_M
 
 
+def test_valid_lift_commands_move_the_lift_and_never_stop_the_driving(stack):
+    """The lift's channels are commands the stack obeys: the forks move, homing runs, exploring drives on."""
+    from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
+    from firmware_bridge.lift_messages import lift_command
+
+    stack.phase = "lift"
+    before = stack.travelled
+    stack.rt.lc.publish("MBOT_LIFT_CMD", lift_command(stack.rt.utime, 0.05).encode())
+    stack.run(4.0)
+    assert abs(stack.bridge.lift.status.height - 0.05) < 0.005
+    home = timestamp_t()
+    home.utime = stack.rt.utime
+    stack.rt.lc.publish("MBOT_LIFT_HOME", home.encode())
+    stack.run(4.0)
+    assert stack.bridge.lift.status.homed and abs(stack.bridge.lift.status.height) < 0.005
+    assert stack.travelled - before > 0.5 or stack.explorer.state >= 2
+
+
 def test_after_the_fuzzing_the_stack_drove_on_and_the_motors_never_saw_a_bad_duty(stack, capsys):
     before = stack.travelled
     stack.phase = "after"
