@@ -215,6 +215,20 @@ class BridgeNode(Node):
         self._stop_lift()
         self._next_reconnect = self.now + int(self.params.reconnect_period_s * 1e6)
 
+    def save_state(self) -> dict | None:
+        """The odometry pose: a restarted bridge carries its odometry on from there instead of from (0, 0, 0), so
+        SLAM, the controller and the GUI see no jump (the motors stood still while it was down: the board's
+        watchdog zeroes them)."""
+        o = self.odometry
+        return {"utime": int(self.now), "odometry": [float(o.x), float(o.y), float(o.theta)]}
+
+    def restore_state(self, state: dict) -> str:
+        x, y, theta = (float(v) for v in state["odometry"])
+        if not all(math.isfinite(v) for v in (x, y, theta)):
+            raise ValueError("non-finite odometry pose")
+        self.odometry.reset(x, y, theta)
+        return f"odometry ({x:.3f}, {y:.3f}, {theta:.3f})"
+
     def shutdown(self) -> None:
         """Motors to zero, then close the port if we opened it (run_node calls this on SIGINT/SIGTERM and at exit)."""
         self.mode = MODE_STOP

@@ -144,6 +144,28 @@ def test_shutdown_writes_zero():
     assert board.pwm_log[-1][1:] == (0.0, 0.0)
 
 
+def test_a_restarted_bridge_carries_its_odometry_on_from_the_saved_state(tmp_path, monkeypatch):
+    """Killed and restarted by the supervisor, the bridge resumes its odometry pose: SLAM sees no jump to (0, 0, 0)."""
+    from botlab.runtime.state import StateFile, resume
+
+    monkeypatch.setenv("BOTLAB_STATE_DIR", str(tmp_path))
+    board = FakeBoard()
+    first = BridgeNode(RecordingBus(), board)
+    first.now = 0
+    t = 0
+    for _ in range(4):
+        first._on_drive(_drive(0.3, 0.5))
+        t = _run(first, board, t, t + 200_000)
+    assert math.hypot(first.odometry.x, first.odometry.y) > 0.1
+    StateFile.for_node(first.name).save(first.save_state())
+    second = BridgeNode(RecordingBus(), FakeBoard())
+    resume(second, StateFile.for_node(second.name))
+    assert (second.odometry.x, second.odometry.y, second.odometry.theta) == pytest.approx(
+        (first.odometry.x, first.odometry.y, first.odometry.theta))
+    with pytest.raises(ValueError):
+        second.restore_state({"odometry": [float("nan"), 0.0, 0.0]})
+
+
 def test_odometry_reset_and_published_channels_f24():
     rt = InProcessRuntime()
     board = FakeBoard()
