@@ -23,6 +23,7 @@ from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
 from botlab.runtime.node import Node
 from botlab.safety import clamp_finite
+from botlab.wire.generations import WheelState, generation
 from firmware_bridge import payloads, topics as T
 from firmware_bridge.encoder_check import EncoderTracker
 from firmware_bridge.imu_check import ImuTracker
@@ -65,7 +66,7 @@ class BridgeNode(Node):
         super().__init__(bus)
         self.params = params or BridgeParams()
         self.profile = profile
-        self.w20 = profile.name.upper() == "W20"
+        self.gen = generation(profile)
         self.link = port if isinstance(port, PortLink) else PortLink(port, self.params.baudrate)
         self.decoder = FrameDecoder()
         cal = self.params.calibration
@@ -114,10 +115,7 @@ class BridgeNode(Node):
         self.command_time = self.now
 
     def _on_drive(self, msg) -> None:
-        if hasattr(msg, "trans_v"):  # W20 mbot_motor_command_t
-            self._set_command(MODE_BODY, msg.trans_v, msg.angular_v)
-        else:
-            self._set_command(MODE_BODY, msg.vx, msg.wz)
+        self._set_command(MODE_BODY, *self.gen.drive_of(msg))
 
     def _on_wheel_speeds(self, msg) -> None:
         self._set_command(MODE_WHEELS, msg.velocity[0], msg.velocity[1])
@@ -303,15 +301,7 @@ class BridgeNode(Node):
             return
         self._imu.append((int(msg.utime), float(msg.gyro[2]), float(msg.angles_rpy[2])))
         self._last_imu_utime = int(msg.utime)
-        if self.w20:
-            from botlab.msgs.mbot_classic import mbot_imu_t
-
-            out = mbot_imu_t()
-            out.utime, out.gyro, out.accel, out.mag = msg.utime, list(msg.gyro), list(msg.accel), list(msg.mag)
-            out.tb_angles, out.temp = list(msg.angles_rpy), msg.temp
-            self.bus.publish(self.profile.imu, out)
-        else:
-            self.bus.publish(self.profile.imu, msg)
+        self.bus.publish(self.profile.imu, self.gen.imu(msg))
         if self._pending is not None and msg.utime >= self._pending[0].utime:
             self._finish_step()
 
@@ -385,41 +375,10 @@ class BridgeNode(Node):
         self._publish_state(msg, dticks, speeds, cmd_speeds, (x, y, theta))
 
     def _publish_state(self, enc, dticks, speeds, cmd_speeds, pose) -> None:
-        utime = enc.utime
-        prof = self.profile
-        if self.w20:
-            from botlab.msgs.mbot_classic import mbot_encoder_t, mbot_wheel_ctrl_t, odometry_t
-
-            e = mbot_encoder_t()
-            epol = self.params.calibration.encoder_polarity
-            e.utime = utime
-            e.leftticks, e.rightticks = int(epol[0] * enc.ticks[0]), int(epol[1] * enc.ticks[1])
-            e.left_delta, e.right_delta = (max(-32768, min(32767, int(d))) for d in dticks)
-            self.bus.publish(prof.encoders, e)
-            r = self.params.geometry.wheel_radius
-            w = mbot_wheel_ctrl_t()
-            w.utime = utime
-            w.left_motor_pwm, w.right_motor_pwm = self.duties
-            w.left_motor_vel_cmd, w.right_motor_vel_cmd = cmd_speeds[0] * r, cmd_speeds[1] * r
-            w.left_motor_vel, w.right_motor_vel = speeds[0] * r, speeds[1] * r
-            self.bus.publish("MBOT_WHEEL_CTRL", w)
-            o = odometry_t()
-            o.utime, o.x, o.y, o.theta = utime, *pose
-            self.bus.publish(prof.odometry, o)
-            return
-        from botlab.msgs.mbot_lcm_msgs import mbot_motor_pwm_t, mbot_motor_vel_t, pose2D_t, twist2D_t
-
-        self.bus.publish(prof.encoders, enc)
-        v = mbot_motor_vel_t()
-        v.utime, v.velocity = utime, [speeds[0], speeds[1], 0.0]
-        self.bus.publish(prof.motor_vel, v)
-        m = mbot_motor_pwm_t()
-        m.utime, m.pwm = utime, [self.duties[0], self.duties[1], 0.0]
-        self.bus.publish(prof.motor_pwm, m)
-        vx, wz = wheels_to_body(speeds[0], speeds[1], self.params.geometry)
-        b = twist2D_t()
-        b.utime, b.vx, b.vy, b.wz = utime, vx, 0.0, wz
-        self.bus.publish(prof.body_vel, b)
-        o = pose2D_t()
-        o.utime, o.x, o.y, o.theta = utime, *pose
-        self.bus.publish(prof.odometry, o)
+        epol = self.params.calibration.encoder_polarity
+        state = WheelState(enc, (int(epol[0] * enc.ticks[0]), int(epol[1] * enc.ticks[1])), tuple(dticks),
+                           tuple(speeds), tuple(cmd_speeds), self.duties,
+                           wheels_to_body(speeds[0], speeds[1], self.params.geometry), tuple(pose),
+                           self.params.geometry.wheel_radius)
+        for channel, msg in self.gen.wheel_state(self.profile, state):
+            self.bus.publish(channel, msg)

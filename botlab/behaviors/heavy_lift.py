@@ -32,10 +32,10 @@ from botlab.channels import F24, ChannelProfile
 from botlab.geometry import wrap_angle
 from botlab.lift_geometry import LIFT
 from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
-from botlab.msgs.mbot_lcm_msgs import twist2D_t
 from botlab.runtime.node import Bus, Node
 from botlab.tag_messages import observations
 from botlab.vision.mount import CameraMount
+from botlab.wire.generations import generation
 from firmware_bridge.lift_messages import lift_command
 
 STATE_NAMES = {S.STATE_INITIALIZING: "INITIALIZING", S.STATE_SEARCHING: "SEARCHING",
@@ -514,9 +514,7 @@ class HeavyLiftNode(Node):
             self._publish_drive(0.0, 0.0)
 
     def _publish_drive(self, v: float, w: float) -> None:
-        msg = twist2D_t()
-        msg.utime, msg.vx, msg.vy, msg.wz = int(self.now), float(v), 0.0, float(w)
-        self.bus.publish(self.profile.drive_command, msg)
+        self.bus.publish(self.profile.drive_command, generation(self.profile).drive_command(self.now, v, w))
 
     def _at_rest(self) -> bool:
         """No motion over the last 0.3 s of poses (of pose time: SLAM may run behind the other messages)."""
@@ -660,13 +658,11 @@ class HeavyLiftNode(Node):
     def _send_path(self, plan) -> None:
         if plan is not self._leg_plan:
             self._leg_plan, self._leg_start_pose, self._leg_resends = plan, self.pose, 0
-        self.bus.publish(self.profile.controller_path, plan.to_message(self.now))
+        self.bus.publish(self.profile.controller_path, plan.to_message(self.now, generation(self.profile)))
 
     def _send_stop(self) -> None:
         if self.pose is not None:
-            from botlab.planning.astar import PlanResult
-
-            self.bus.publish(self.profile.controller_path, PlanResult(False, np.array([self.pose])).to_message(self.now))
+            self.bus.publish(self.profile.controller_path, generation(self.profile).path(self.now, [self.pose]))
 
     # ---- bookkeeping --------------------------------------------------------------------------
     def _pose_at(self, utime: int):

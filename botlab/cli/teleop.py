@@ -36,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from botlab.msgs import registry
     from botlab.runtime.process import lcm_url
     from botlab.teleop import HELP, KeyTeleop, RawTerminal, TeleopParams
+    from botlab.wire.generations import generation
     from firmware_bridge.lift_messages import lift_command, lift_home_request
 
     params = override(load_section(TeleopParams, args.config, "teleop"), speed=args.speed, turn_rate=args.turn_rate)
@@ -62,17 +63,10 @@ def run(args: argparse.Namespace) -> int:
     def utime() -> int:
         return time.time_ns() // 1000
 
+    gen = generation(profile)
+
     def send_drive(vx: float, wz: float) -> None:
-        if profile.name == "W20":
-            from botlab.msgs.mbot_classic import mbot_motor_command_t
-
-            msg = mbot_motor_command_t()
-            msg.utime, msg.trans_v, msg.angular_v = utime(), vx, wz
-        else:
-            from botlab.msgs.mbot_lcm_msgs import twist2D_t
-
-            msg = twist2D_t()
-            msg.utime, msg.vx, msg.vy, msg.wz = utime(), vx, 0.0, wz
+        msg = gen.drive_command(utime(), vx, wz)
         lc.publish(profile.drive_command, msg.encode())
 
     fd = sys.stdin.fileno()

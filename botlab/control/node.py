@@ -30,9 +30,8 @@ from botlab.control.path import Path
 from botlab.control.pure_pursuit import PurePursuitController
 from botlab.control.rtr import RTRController
 from botlab.geometry import Pose2D, compose, interpolate_poses, inverse, wrap_angle
-from botlab.msgs.mbot_classic.mbot_motor_command_t import mbot_motor_command_t
-from botlab.msgs.mbot_lcm_msgs.twist2D_t import twist2D_t
 from botlab.runtime.node import Bus, Node
+from botlab.wire.generations import generation
 from botlab.safety import clamp_finite
 
 IDLE, FOLLOW, STOPPING = "idle", "follow", "stopping"
@@ -57,7 +56,7 @@ class ControllerNode(Node):
             raise BotlabError(f"unknown controller {self.params.controller!r}; choose one of {', '.join(CONTROLLERS)}")
         self.profile = profile
         self.pose_channel = self.params.pose_channel or profile.slam_pose
-        self.w20 = profile.name == "W20"
+        self.gen = generation(profile)
         self.mode = IDLE
         self.controller: RTRController | PurePursuitController | None = None
         self._path: Path | None = None
@@ -283,11 +282,6 @@ class ControllerNode(Node):
         # the last gate before the motors: a NaN from any controller state is a stop, not full speed
         v = clamp_finite(v, self.params.max_linear_speed)
         w = clamp_finite(w, self.params.max_angular_speed)
-        if self.w20:
-            msg = mbot_motor_command_t()
-            msg.utime, msg.trans_v, msg.angular_v = int(utime), float(v), float(w)
-        else:
-            msg = twist2D_t()
-            msg.utime, msg.vx, msg.vy, msg.wz = int(utime), float(v), 0.0, float(w)
+        msg = self.gen.drive_command(utime, v, w)
         self.bus.publish(self.profile.drive_command, msg)
         self.published += 1

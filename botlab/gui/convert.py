@@ -17,6 +17,7 @@ import struct
 import numpy as np
 
 from botlab.channels import ChannelProfile
+from botlab.wire.generations import generation
 
 _HEADER_LEN = struct.Struct("<I")
 Frame = tuple[dict, bytes]  # a binary frame before encoding: (header, payload)
@@ -189,52 +190,17 @@ def camera_frame(msg) -> Frame | None:
 # ---- page -> LCM ---------------------------------------------------------------------------------
 def drive_message(profile: ChannelProfile, utime: int, vx: float, wz: float):
     """The drive command in the profile's own type (twist2D_t for F24, mbot_motor_command_t for W20)."""
-    from botlab.launch.zero_drive import zero_drive_message
-
-    msg = zero_drive_message(profile.name, int(utime))
-    if profile.name == "W20":
-        msg.trans_v, msg.angular_v = float(vx), float(wz)
-    else:
-        msg.vx, msg.wz = float(vx), float(wz)
-    return msg
+    return generation(profile).drive_command(utime, vx, wz)
 
 
 def goal_message(profile: ChannelProfile, utime: int, x: float, y: float, theta: float | None):
     """PATH_REQUEST (planner_request_t, planned) for F24; BOTGUI_GOAL (a bare pose) for W20."""
-    if profile.name == "W20":
-        from botlab.msgs.mbot_classic.pose_xyt_t import pose_xyt_t
-
-        msg = pose_xyt_t()
-        msg.utime, msg.x, msg.y, msg.theta = int(utime), float(x), float(y), float(theta or 0.0)
-        return msg
-    from botlab.msgs.mbot_lcm_msgs.planner_request_t import planner_request_t
-    from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
-
-    goal = pose2D_t()
-    goal.utime, goal.x, goal.y = int(utime), float(x), float(y)
-    goal.theta = float(theta) if theta is not None else float("nan")  # NaN: no final heading wanted
-    msg = planner_request_t()
-    msg.utime, msg.goal, msg.require_plan = int(utime), goal, True
-    return msg
+    return generation(profile).goal_request(utime, x, y, theta)
 
 
 def path_message(profile: ChannelProfile, utime: int, poses: np.ndarray):
     """A CONTROLLER_PATH of the given (n, 3) poses; one pose means "no path": the controller stops."""
-    if profile.name == "W20":
-        from botlab.msgs.mbot_classic.pose_xyt_t import pose_xyt_t as pose_t
-        from botlab.msgs.mbot_classic.robot_path_t import robot_path_t as path_t
-    else:
-        from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as path_t
-        from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t as pose_t
-    msg = path_t()
-    msg.utime = int(utime)
-    msg.path = []
-    for x, y, theta in np.asarray(poses, dtype=np.float64).reshape(-1, 3):
-        p = pose_t()
-        p.utime, p.x, p.y, p.theta = int(utime), float(x), float(y), float(theta)
-        msg.path.append(p)
-    msg.path_length = len(msg.path)
-    return msg
+    return generation(profile).path(utime, np.asarray(poses, dtype=np.float64).reshape(-1, 3))
 
 
 SLAM_MODE_VALUES = {"mapping": 0, "localization": 2, "full": 3}

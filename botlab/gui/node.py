@@ -155,7 +155,7 @@ class GuiNode(Node):
 
         clockwise = thetas_clockwise(msg.thetas)
         if clockwise is None:
-            clockwise = self.profile.name == "W20"
+            clockwise = self.profile.lidar_clockwise
         frame = convert.lidar_frame(msg, self.pose, clockwise)
         if frame is not None:
             self.hub.publish("lidar", *frame)

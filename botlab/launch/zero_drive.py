@@ -5,22 +5,12 @@ from __future__ import annotations
 import lcm
 
 from botlab.channels import get_profile
+from botlab.wire.generations import generation
 
 
 def zero_drive_message(profile_name: str, utime: int):
     """The stop command in the profile's own type (twist2D_t for F24, mbot_motor_command_t for W20)."""
-    if get_profile(profile_name).name == "W20":
-        from botlab.msgs.mbot_classic import mbot_motor_command_t
-
-        msg = mbot_motor_command_t()
-        msg.trans_v = msg.angular_v = 0.0
-    else:
-        from botlab.msgs.mbot_lcm_msgs import twist2D_t
-
-        msg = twist2D_t()
-        msg.vx = msg.vy = msg.wz = 0.0
-    msg.utime = utime
-    return msg
+    return generation(get_profile(profile_name)).drive_command(utime, 0.0, 0.0)
 
 
 def publish_zero_drive(url: str, profile_name: str, repeats: int = 3) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from botlab.channels import ChannelProfile, W20
+from botlab.channels import ChannelProfile
 from botlab.lidar.stream import Measurement
 from botlab.msgs.mbot_lcm_msgs import lidar_t
 
@@ -40,7 +40,7 @@ def lidar_message(angles_deg, distances_mm, qualities, times_us, profile: Channe
     times = np.asarray(times_us, dtype=np.int64)
     msg = lidar_t()
     msg.utime = int(times[0]) if times.size else 0
-    if profile is W20:
+    if profile.lidar_clockwise:  # W20: clockwise thetas, one stamp per scan
         order = np.argsort(-cw, kind="stable")
         thetas = cw[order]
         times = np.full(order.size, msg.utime, dtype=np.int64)

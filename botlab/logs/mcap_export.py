@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from botlab.channels import W20, ChannelProfile, detect_profile
+from botlab.channels import ChannelProfile, detect_profile
 from botlab.errors import BotlabError
 from botlab.logs import foxglove
 from botlab.logs import lcm_protobuf as lp
@@ -93,7 +93,7 @@ def export_mcap(log_path: str, out_path: str, profile: ChannelProfile | None = N
         if cls is None:
             result.skipped[channel] += len(idx)
             continue
-        _add_channel(out, result, channel, cls, [events[i] for i in idx], profile is W20)
+        _add_channel(out, result, channel, cls, [events[i] for i in idx], profile.lidar_clockwise)
     try:
         stream = open(out_path, "wb")
     except OSError as exc:

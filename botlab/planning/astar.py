@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
 from botlab.planning import astar_kernels, bucket_kernels, cost_kernels, heap_kernels, line_kernels
 from botlab.planning import distance_kernels as dk
 from botlab.planning import grid_kernels as gk
@@ -28,6 +27,7 @@ from botlab.planning.distances import DistanceGrid as _DG
 from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
+from botlab.wire.generations import Generation, generation
 
 SQRT2 = math.sqrt(2.0)
 SAFETY_EPS = 1e-6  # meters: distances are float32, radii are decimal; d <= r + eps is unsafe (the original planner's
@@ -66,26 +66,9 @@ class PlanResult:
     def __bool__(self) -> bool:
         return self.ok
 
-    def to_message(self, utime: int = 0, msg_type=None):
-        """path2D_t (or `msg_type`, e.g. the W20 robot_path_t); a failed plan sends its start pose only."""
-        if msg_type is None:
-            from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as msg_type
-
-        msg = msg_type()
-        msg.utime = int(utime)
-        poses = []
-        pose_type = pose2D_t
-        slots = getattr(msg_type, "__typenames__", [])
-        if len(slots) >= 3 and "pose_xyt_t" in slots[2]:
-            from botlab.msgs.mbot_classic.pose_xyt_t import pose_xyt_t as pose_type
-        for x, y, t in self.poses:
-            p = pose_type()
-            p.utime = int(utime)
-            p.x, p.y, p.theta = float(x), float(y), float(t)
-            poses.append(p)
-        msg.path = poses
-        msg.path_length = len(poses)
-        return msg
+    def to_message(self, utime: int = 0, gen: Generation | None = None):
+        """CONTROLLER_PATH in `gen`'s type (F24 path2D_t by default); a failed plan sends its start pose only."""
+        return (gen or generation("F24")).path(utime, self.poses)
 
 
 def padded_width(width: int) -> int:

@@ -29,6 +29,7 @@ from botlab.planning.astar import Planner, PlanResult, with_headings
 from botlab.planning.frontiers import find_frontiers
 from botlab.planning.params import ExplorerParams
 from botlab.runtime.node import Bus, Node
+from botlab.wire.generations import generation
 
 INITIALIZING, EXPLORING_MAP, RETURNING_HOME, COMPLETED, FAILED = 0, 1, 2, 3, 4
 STATUS_LOG_KEPT = 10_000
@@ -82,7 +83,7 @@ class ExplorerNode(Node):
         self.profile = profile
         self.explore = explore
         self.pose_channel = pose_channel or profile.slam_pose
-        self.w20 = profile.name == "W20"
+        self.gen = generation(profile)
         self.state = INITIALIZING
         self.now = 0
         self.grid = None
@@ -105,7 +106,6 @@ class ExplorerNode(Node):
         self._failures = 0
         self._no_frontier_maps = 0
         self._last_update = -1
-        self._path_msg_type = None
         self._last_path = None  # (goal, message, utime sent) of the path being followed
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
@@ -465,7 +465,7 @@ class ExplorerNode(Node):
         goal.poses = np.asarray(poses, dtype=np.float64)
         goal.best_remaining = remaining_length(goal.poses, *self.pose[:2]) if len(goal.poses) > 1 else math.inf
         goal.last_progress_utime = self.now
-        msg = PlanResult(True, goal.poses).to_message(self.now, self._path_type())
+        msg = self.gen.path(self.now, goal.poses)
         self.bus.publish(self.profile.controller_path, msg)
         self.paths_sent += 1
         self._last_path = (goal, msg, self.now)
@@ -487,29 +487,11 @@ class ExplorerNode(Node):
     def _send_stop(self) -> None:
         self._last_path = None
         if self.pose is not None:
-            msg = PlanResult(False, np.array([self.pose])).to_message(self.now, self._path_type())
+            msg = self.gen.path(self.now, [self.pose])
             self.bus.publish(self.profile.controller_path, msg)
 
-    def _path_type(self):
-        if self._path_msg_type is None:
-            if self.w20:
-                from botlab.msgs.mbot_classic.robot_path_t import robot_path_t as t
-            else:
-                from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as t
-            self._path_msg_type = t
-        return self._path_msg_type
-
     def _publish_status(self, state: int, status: int) -> None:
-        if self.w20:
-            from botlab.msgs.mbot_classic.exploration_status_t import exploration_status_t
-
-            msg = exploration_status_t()
-            msg.team_number = int(self.params.team_number)
-        else:
-            from botlab.msgs.mbot_lcm_msgs.exploration_status_t import exploration_status_t
-
-            msg = exploration_status_t()
-        msg.utime, msg.state, msg.status = int(self.now), int(state), int(status)
+        msg = self.gen.exploration_status(self.now, state, status, self.params.team_number)
         self.bus.publish(self.profile.exploration_status, msg)
         if not self.status_log or self.status_log[-1][1:] != (int(state), int(status)):
             self.status_log.append((int(self.now), int(state), int(status)))
