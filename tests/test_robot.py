@@ -23,7 +23,7 @@ def test_the_mbot_classic_defaults():
 
 
 def test_every_part_takes_its_defaults_from_the_description():
-    from botlab.cli.control import ROBOT_RADIUS
+    from botlab.experiments.control_checks import ROBOT_RADIUS
     from botlab.demo.run import DemoParams
     from botlab.planning.params import PlannerParams
     from botlab.sim.physics import TICKS_PER_REV, PhysicsParams

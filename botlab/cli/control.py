@@ -16,11 +16,7 @@ import argparse
 import sys
 
 from botlab.argtypes import finite_float, positive_float, positive_int
-from botlab.robot import MBOT
 
-ROBOT_RADIUS = MBOT.radius  # m, the MBot's footprint, for the clearance check
-MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route (the figure)
-MAX_CROSS_TRACK_RMS = 0.05  # m
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -214,32 +210,9 @@ def run(args: argparse.Namespace) -> int:
         replan = _replanner(world, ref[-1])
     label = f"maze_{args.route}" + (f"_replan{args.replan:g}s" if replan else "")
     results = _run_sim(args, ref, label, world, start=tuple(world.start), replan=replan)
-    return _maze_verdict(results)
+    from botlab.experiments.control_checks import maze_verdict
 
-
-def _maze_verdict(results) -> int:
-    by = {r.controller: r for r in results}
-    ok = True
-    for r in results:
-        if r.completion_time is None:
-            print(f"FAIL: {r.controller} did not complete")
-            ok = False
-        elif not r.min_clearance > ROBOT_RADIUS:
-            print(f"FAIL: {r.controller} came within {r.min_clearance:.3f} m of a wall (robot radius {ROBOT_RADIUS})")
-            ok = False
-    if "pp" in by and by["pp"].completion_time is not None:
-        pp = by["pp"]
-        if pp.cross_track_rms >= MAX_CROSS_TRACK_RMS:
-            print(f"FAIL: pure pursuit cross-track RMS {pp.cross_track_rms:.3f} m >= {MAX_CROSS_TRACK_RMS}")
-            ok = False
-        if "rtr" in by and by["rtr"].completion_time is not None:
-            speedup = by["rtr"].completion_time / pp.completion_time
-            verdict = "ok" if speedup >= MIN_SPEEDUP else "FAIL"
-            print(f"{verdict}: pure pursuit is {speedup:.2f}x faster than RTR (wanted >= {MIN_SPEEDUP})")
-            ok = ok and speedup >= MIN_SPEEDUP
-    if ok:
-        print(f"ok: every run completed with clearance above the robot radius ({ROBOT_RADIUS} m)")
-    return 0 if ok else 1
+    return maze_verdict(results)
 
 
 def _run_node(args) -> int:
