@@ -164,7 +164,7 @@ class LiftController:
         self._stall_since, self._stall_ticks, self._homing_time = None, self._ticks, 0.0
 
     def _homing_step(self, dt: float) -> float:
-        p, s = self.params, self.status
+        p = self.params
         self._homing_time += dt
         self._setpoint -= p.homing_speed * dt
         measured = self.geometry.height_of(self._ticks, self._home_ticks)

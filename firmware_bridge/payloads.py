@@ -8,7 +8,8 @@ one mbot_lcm_msgs type; `pack(topic, msg)` and `unpack(topic, payload)` convert.
 from __future__ import annotations
 
 import struct
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
+from collections.abc import Callable
 
 from botlab.msgs.mbot_lcm_msgs import (
     mbot_analog_t,
@@ -156,10 +157,6 @@ def unpack(topic: int, payload: bytes) -> Any:
     if len(payload) != layout.struct.size:
         raise PayloadError(f"topic {topic} payload is {len(payload)} bytes, expected {layout.struct.size}")
     return layout.from_tuple(layout.struct.unpack(payload))
-
-
-def message_type(topic: int) -> type:
-    return _layout(topic).msg_type
 
 
 # Convenience builders used by the bridge and the simulator.

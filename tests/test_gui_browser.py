@@ -97,7 +97,9 @@ def test_the_map_fills_as_the_robot_explores(stack, page):
         cells = stack.slam.core.grid.cells
         known_now = int(np.count_nonzero(cells))
     assert abs(page.evaluate("botgui.knownCells()") - known_now) < 0.1 * known_now
-    white = lambda img: int(np.count_nonzero((img[:, :980] > 240).all(axis=2)))  # free cells drawn white
+    def white(img):  # free cells drawn white
+        return int(np.count_nonzero((img[:, :980] > 240).all(axis=2)))
+
     assert white(shot2) > white(shot1) > 0
 
 

@@ -7,18 +7,18 @@ import math
 
 import numpy as np
 import pytest
+from test_bridge import SinkPort, _drive, _run
 
+from botlab.experiments.bridge_sim import BridgeSim
 from botlab.msgs.mbot_lcm_msgs import mbot_motor_pwm_t, pose2D_t, twist2D_t
 from botlab.runtime.node import RecordingBus
 from botlab.safety import clamp_finite
-from firmware_bridge import payloads, topics as T
+from firmware_bridge import payloads
+from firmware_bridge import topics as T
 from firmware_bridge.encoder_check import EncoderCheckParams, EncoderTracker
 from firmware_bridge.fake_board import FakeBoard
 from firmware_bridge.framing import FrameDecoder, encode_frame
 from firmware_bridge.node import BridgeNode
-from firmware_bridge.sim_harness import BridgeSim
-
-from test_bridge import SinkPort, _drive, _run
 
 
 def test_clamp_finite_never_passes_a_nan():

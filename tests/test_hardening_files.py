@@ -11,7 +11,6 @@ from pathlib import Path
 import pytest
 
 from botlab.cli import main
-from botlab.maps import read_map
 
 from test_replay import write_log
 

@@ -7,12 +7,12 @@ import math
 import pytest
 
 from botlab.channels import F24
+from botlab.experiments.bridge_sim import BridgeSim
+from botlab.experiments.lift_step import home, step
 from botlab.lift_geometry import LIFT
 from botlab.msgs import registry
 from firmware_bridge import lift as L
 from firmware_bridge.lift_messages import lift_command, lift_home_request
-from firmware_bridge.lift_step import home, step
-from firmware_bridge.sim_harness import BridgeSim
 
 
 @pytest.fixture()

@@ -249,7 +249,7 @@ def test_offline_runs_score_in_parallel_from_fewer_particles_unless_configured(t
     rounding; a config's own parallel_min_work wins."""
     import argparse
 
-    from botlab.cli.slam_settings import slam_settings
+    from botlab.slam.settings import slam_settings
     from botlab.slam.params import OFFLINE_PARALLEL_MIN_WORK, offline
 
     base = SlamParams()

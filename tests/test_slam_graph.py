@@ -11,9 +11,9 @@ import pytest
 from botlab.errors import BotlabError
 from botlab.maps import OccupancyGrid
 from botlab.runtime import RecordingBus
-from botlab.sensors import LidarSensor
+from botlab.sensors import MBOT_LIDAR, LidarSensor
 from botlab.slam.graph import Edge, GraphParams, GraphSlam, PoseGraph
-from botlab.slam.graph.matching import ScanPoints, build_grid, match, scan_points
+from botlab.slam.graph.matching import build_grid, match, scan_points
 from botlab.slam.graph.matching_kernels import bnb_search, pyramid, refine_pose, splat_segments
 from botlab.slam.map_output import MapPublisher, apply_delta
 from botlab.slam.node import SlamNode, SlamNodeParams
@@ -165,7 +165,7 @@ def test_pose_graph_closes_a_loop_and_shrugs_off_a_false_closure():
     assert chi2[-1] > 100 * np.median(chi2)  # and it stands out
 
 
-def _maze_run(sensor=LidarSensor(), steps=140):
+def _maze_run(sensor=MBOT_LIDAR, steps=140):
     """Scans of the simulated arena along a loop, odometry with a scale and heading drift."""
     from botlab.sim.world import load_world
 

@@ -15,7 +15,8 @@ from botlab.vision.camera_model import report_camera, save_camera_info
 from botlab.vision.mount import CameraMount, load_mount
 
 
-def _tag_image(tmp_path, mount=CameraMount(), name="tag.png"):
+def _tag_image(tmp_path, mount: CameraMount | None = None, name="tag.png"):
+    mount = mount or CameraMount()
     cam = SimCamera(seed=0)
     tag = TagPlacement.upright(5, 0.6, 0.05, 0.1, math.pi - 0.2, 0.06)
     frame = cam.render(world_from_camera(0.0, 0.0, 0.0, mount.robot_from_camera()), [tag])

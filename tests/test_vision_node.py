@@ -12,7 +12,7 @@ from botlab.runtime.node import RecordingBus
 from botlab.sim.world import parse_world
 from botlab.vision.messages import apriltag_array_msg, poses_from_array
 from botlab.vision.node import VisionNode, VisionParams
-from botlab.vision.sim_feed import SimVisionNode
+from botlab.sim.vision_feed import SimVisionNode
 from botlab.vision.transforms import make_transform, rpy_matrix
 
 WORLD = parse_world("box -2 -2 2 2\ntag 3 1.0 0.1 0.1 3.14159 0.06\ntag 9 1.0 -0.3 0.1 2.8 0.06\nstart 0 0 0\n")

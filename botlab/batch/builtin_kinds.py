@@ -9,7 +9,8 @@ from __future__ import annotations
 import importlib
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from botlab.batch.kinds import JobKind, Metric, register
 from botlab.errors import BotlabError
@@ -33,14 +34,14 @@ class ReplayKind(JobKind):
         return path.suffix == ".log" and not path.stem.endswith("_botlab")  # not a replay's own output
 
     def check(self, config, options):
-        from botlab.cli.slam_settings import settings_from_config
+        from botlab.slam.settings import settings_from_config
 
         if options["mode"] == "localization":
             raise BotlabError("replay jobs: mode localization needs a map per log, which a sweep does not give")
         settings_from_config(config, mode=options["mode"], offline=True)
 
     def run(self, path, config, seed, options, workdir):
-        from botlab.cli.slam_settings import settings_from_config
+        from botlab.slam.settings import settings_from_config
         from botlab.evaluation import evaluate_log
         from botlab.slam.replay import replay
 
@@ -88,7 +89,7 @@ class PlanKind(JobKind):
         import numpy as np
 
         from botlab.config import from_dict
-        from botlab.planning import harness
+        from botlab.experiments import plan_cases as harness
         from botlab.planning.params import PlannerParams
 
         params = from_dict(PlannerParams, config.get("planner", {}), "[planner] ")
@@ -170,7 +171,7 @@ class RelationsKind(JobKind):
     input_suffixes = (".clf", ".gz", ".carmen")
 
     def check(self, config, options):
-        from botlab.cli.slam_settings import settings_from_config
+        from botlab.slam.settings import settings_from_config
 
         if not options["relations"]:
             raise BotlabError('relations jobs need relations = "FILE.relations" (relative to the spec)')
@@ -179,7 +180,7 @@ class RelationsKind(JobKind):
         settings_from_config(config, offline=True)
 
     def run(self, path, config, seed, options, workdir):
-        from botlab.cli.slam_settings import settings_from_config
+        from botlab.slam.settings import settings_from_config
         from botlab.datasets import convert_carmen
         from botlab.evaluation.relations import read_estimate_log, read_relations, relations_error
         from botlab.sensors import write_sidecar

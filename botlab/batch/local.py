@@ -12,7 +12,8 @@ import multiprocessing
 import os
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures import as_completed
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from botlab.batch.jobs import Job
 from botlab.batch.worker import SINGLE_THREAD_ENV, init_worker, run_job

@@ -59,7 +59,7 @@ class Range:
     choices: tuple | None = None
 
     @classmethod
-    def parse(cls, key: str, spec: Any) -> "Range":
+    def parse(cls, key: str, spec: Any) -> Range:
         where = f"[random.space] {key}"
         if isinstance(spec, list):
             spec = {"choices": spec}
@@ -106,7 +106,7 @@ class ParamSpace:
     seed: int = 0
 
     @classmethod
-    def parse(cls, fixed: dict | None, grid: dict | None, random: dict | None) -> "ParamSpace":
+    def parse(cls, fixed: dict | None, grid: dict | None, random: dict | None) -> ParamSpace:
         fixed_flat = flatten(fixed or {}, "[params]")
         grid_flat = flatten(grid or {}, "[grid]")
         for key, values in grid_flat.items():

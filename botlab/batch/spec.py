@@ -129,7 +129,7 @@ def _entry(raw: Any, k: int, base: Path, seeds: list[int], timeout_s: float) -> 
         inputs = [InputRef(*found) for entry in inputs_raw for found in kind.expand(entry, base)]
         labels = [i.label for i in inputs]
         if len(set(labels)) != len(labels):
-            raise BotlabError(f"{where}: an input is named twice ({', '.join(sorted({l for l in labels if labels.count(l) > 1}))})")
+            raise BotlabError(f"{where}: an input is named twice ({', '.join(sorted({label for label in labels if labels.count(label) > 1}))})")
     return JobEntry(kind, inputs, _seeds(raw["seeds"], where) if "seeds" in raw else seeds,
                     _timeout(raw["timeout_s"], where) if "timeout_s" in raw else timeout_s, options)
 

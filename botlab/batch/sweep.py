@@ -13,7 +13,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from botlab.batch.cache import ResultCache
 from botlab.batch.jobs import Job, expand_jobs

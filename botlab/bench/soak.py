@@ -13,7 +13,7 @@ import argparse
 import gc
 import time
 
-from botlab.cli.argtypes import positive_float, positive_int
+from botlab.argtypes import positive_float, positive_int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,7 +33,7 @@ def rss_mb() -> float:
 
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import F24
-    from botlab.cli.slam import LIVE_SCAN_POSES_KEPT
+    from botlab.slam.node import LIVE_SCAN_POSES_KEPT
     from botlab.control.node import ControllerNode
     from botlab.errors import BotlabError
     from botlab.planning.explorer import ExplorerNode

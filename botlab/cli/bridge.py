@@ -23,10 +23,10 @@ import argparse
 import os
 import sys
 
+from botlab.argtypes import nonnegative_float
+
 DEFAULT_PORT = "/dev/mbot_lcm"
 DEFAULT_CALIBRATION = "mbot_calibration.toml"
-
-from botlab.cli.argtypes import nonnegative_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -126,10 +126,16 @@ def run(args: argparse.Namespace) -> int:
 
 def _odometry_from_logs(paths) -> int:
     import math
-
-    from firmware_bridge.log_odometry import F22_GEOMETRY, F22_ODOMETRY, compare, fit_constants, read_log_odometry, recompute
     from dataclasses import replace
 
+    from firmware_bridge.log_odometry import (
+        F22_GEOMETRY,
+        F22_ODOMETRY,
+        compare,
+        fit_constants,
+        read_log_odometry,
+        recompute,
+    )
     from firmware_bridge.params import OdometryParams, RobotGeometry
 
     wrapped = replace(F22_ODOMETRY, gyro_yaw_unwrapped=False)  # botlab's own rule on the same constants

@@ -23,9 +23,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-DEFAULT_OUTPUT = "mbot_calibration.toml"
+from botlab.argtypes import positive_float, positive_int
 
-from botlab.cli.argtypes import positive_float, positive_int
+DEFAULT_OUTPUT = "mbot_calibration.toml"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,9 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.errors import BotlabError
-
     from botlab.config import load_toml
+    from botlab.errors import BotlabError
     from botlab.outputs import check_output
 
     if args.trials is not None and args.trials < 1:
@@ -76,8 +75,15 @@ def _from_port(args) -> int:
     import time
 
     from botlab.errors import BotlabError
-    from firmware_bridge.calibration_routine import (CalibrateParams, CalibrationRoutine, check_consistency,
-                                                     run_routine, stats_table, summarize, to_calibration)
+    from firmware_bridge.calibration_routine import (
+        CalibrateParams,
+        CalibrationRoutine,
+        check_consistency,
+        run_routine,
+        stats_table,
+        summarize,
+        to_calibration,
+    )
     from firmware_bridge.port import PortError, open_port
 
     try:
@@ -136,12 +142,16 @@ def _report(args, trials, motor_pol, enc_pol, params, stats_table, summarize, ch
 
 
 def _from_log(args) -> int:
-    from botlab.errors import BotlabError
-    from firmware_bridge.calibration import (Calibration, FitError, WheelCalibration, calibration_to_toml,
-                                             save_calibration)
-    from firmware_bridge.log_calibration import LogFitParams, fit_from_logs
-
     from botlab.config import load_section
+    from botlab.errors import BotlabError
+    from firmware_bridge.calibration import (
+        Calibration,
+        FitError,
+        WheelCalibration,
+        calibration_to_toml,
+        save_calibration,
+    )
+    from firmware_bridge.log_calibration import LogFitParams, fit_from_logs
 
     params = load_section(LogFitParams, args.config, "calibrate_log")  # [calibrate_log]: LogFitParams
     if args.wheel_radius is not None:

@@ -15,11 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-ROBOT_RADIUS = 0.1  # m, the MBot's footprint, for the clearance check
-MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route (the issue's figure)
-MAX_CROSS_TRACK_RMS = 0.05  # m
+from botlab.argtypes import finite_float, positive_float, positive_int
 
-from botlab.cli.argtypes import finite_float, positive_float, positive_int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        choices=("both", "pp", "rtr"), help="controller(s) to run with --sim (default both)")
         p.add_argument("--backend", default="auto", choices=("auto", "bridge", "direct", "kinematic"),
                        help="simulated robot: bridge (simulator + firmware bridge), direct (simulator, "
-                            "ideal wheels), kinematic (a unicycle, no walls); auto = the first available")
+                            "ideal wheels), kinematic (a unicycle, no walls); auto = bridge")
         p.add_argument("--pose", dest="pose_source", choices=("true", "odometry"), default="true",
                        help="pose given to the controller: true (TRUE_POSE, default) or odometry "
                             "(dead reckoning; errors are still measured on TRUE_POSE)")
@@ -96,25 +93,16 @@ def _length(ref) -> float:
 
 
 def _backend(requested: str) -> str:
-    if requested != "auto":
-        return requested
-    try:
-        from botlab.sim.node import SimulatorNode  # noqa: F401
-    except ImportError:
-        return "kinematic"
-    try:
-        from firmware_bridge.node import BridgeNode  # noqa: F401
-    except ImportError:
-        return "direct"
-    return "bridge"
+    """auto is the full simulator behind the bridge (all three backends are always installed)."""
+    return "bridge" if requested == "auto" else requested
 
 
 def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:
     from pathlib import Path
 
     from botlab.channels import get_profile
-    from botlab.control.plots import plot_runs
-    from botlab.control.simrun import run_path
+    from botlab.experiments.control_plots import plot_runs
+    from botlab.experiments.simrun import run_path
 
     backend = _backend(args.backend)
     if world is None and backend != "kinematic":
@@ -165,11 +153,11 @@ def _print_table(results, label, ref) -> None:
 def _maze_route(route: str, world):
     import numpy as np
 
-    from botlab.control.routes import MAZE_TOUR_XY, maze_tour, with_headings
+    from botlab.experiments.routes import MAZE_TOUR_XY, maze_tour, with_headings
 
     if route != "astar":
         return maze_tour(turns_only=route == "turns")
-    from botlab.control.astar_route import plan_route
+    from botlab.experiments.astar_route import plan_route
 
     poses = plan_route(world, MAZE_TOUR_XY[0], MAZE_TOUR_XY[-1])
     return with_headings(np.asarray(poses)[:, :2])
@@ -179,10 +167,9 @@ def _replanner(world, goal):
     """A* from the robot's pose to the goal, as the explorer would replan."""
     import numpy as np
 
-    from botlab.control.astar_route import plan_route
-    from botlab.control.routes import with_headings
-
     from botlab.errors import BotlabError
+    from botlab.experiments.astar_route import plan_route
+    from botlab.experiments.routes import with_headings
 
     def replan(pose):
         try:
@@ -202,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "square":
         if args.size <= 0 or args.loops < 1:
             raise BotlabError("--size must be positive and --loops at least 1")
-        from botlab.control.routes import square
+        from botlab.experiments.routes import square
 
         ref = square(args.size, args.loops, tuple(args.start))
         if not args.sim:
@@ -223,32 +210,9 @@ def run(args: argparse.Namespace) -> int:
         replan = _replanner(world, ref[-1])
     label = f"maze_{args.route}" + (f"_replan{args.replan:g}s" if replan else "")
     results = _run_sim(args, ref, label, world, start=tuple(world.start), replan=replan)
-    return _maze_verdict(results)
+    from botlab.experiments.control_checks import maze_verdict
 
-
-def _maze_verdict(results) -> int:
-    by = {r.controller: r for r in results}
-    ok = True
-    for r in results:
-        if r.completion_time is None:
-            print(f"FAIL: {r.controller} did not complete")
-            ok = False
-        elif not r.min_clearance > ROBOT_RADIUS:
-            print(f"FAIL: {r.controller} came within {r.min_clearance:.3f} m of a wall (robot radius {ROBOT_RADIUS})")
-            ok = False
-    if "pp" in by and by["pp"].completion_time is not None:
-        pp = by["pp"]
-        if pp.cross_track_rms >= MAX_CROSS_TRACK_RMS:
-            print(f"FAIL: pure pursuit cross-track RMS {pp.cross_track_rms:.3f} m >= {MAX_CROSS_TRACK_RMS}")
-            ok = False
-        if "rtr" in by and by["rtr"].completion_time is not None:
-            speedup = by["rtr"].completion_time / pp.completion_time
-            verdict = "ok" if speedup >= MIN_SPEEDUP else "FAIL"
-            print(f"{verdict}: pure pursuit is {speedup:.2f}x faster than RTR (wanted >= {MIN_SPEEDUP})")
-            ok = ok and speedup >= MIN_SPEEDUP
-    if ok:
-        print(f"ok: every run completed with clearance above the robot radius ({ROBOT_RADIUS} m)")
-    return 0 if ok else 1
+    return maze_verdict(results)
 
 
 def _run_node(args) -> int:

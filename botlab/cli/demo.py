@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from botlab.cli.argtypes import positive_float, positive_int
+from botlab.argtypes import positive_float, positive_int
 
 EVENTS = ("maze", "heavy-lift", "speed-run")
 # what each event names its log, map and picture

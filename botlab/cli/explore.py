@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from botlab.cli.argtypes import nonnegative_float, positive_float
+from botlab.argtypes import nonnegative_float, positive_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

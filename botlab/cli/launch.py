@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from botlab.cli.argtypes import nonnegative_float, positive_float
+from botlab.argtypes import nonnegative_float, positive_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

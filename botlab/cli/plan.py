@@ -14,9 +14,9 @@ import argparse
 import sys
 from pathlib import Path
 
-DEFAULT_CASES = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "astar"
+from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
 
-from botlab.cli.argtypes import finite_float, nonnegative_float, positive_int
+from botlab.argtypes import finite_float, nonnegative_float, positive_int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -80,7 +80,7 @@ def _run_one(args) -> int:
 
 def _run_tests(args) -> int:
     from botlab.errors import BotlabError
-    from botlab.planning import harness
+    from botlab.experiments import plan_cases as harness
 
     directory = Path(args.dir) if args.dir else DEFAULT_CASES
     if args.repeats < 1:

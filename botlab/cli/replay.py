@@ -21,7 +21,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from botlab.cli.argtypes import finite_float, positive_int
+from botlab.argtypes import finite_float, positive_int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,10 +58,10 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import backend_settings, map_configured, slam_settings
     from botlab.errors import BotlabError
     from botlab.outputs import check_output
     from botlab.slam.replay import default_outputs, replay, report_rms
+    from botlab.slam.settings import backend_settings, map_configured, slam_settings
 
     if args.output and Path(args.output).is_dir():
         raise BotlabError(f"--output {args.output} is a directory: give a file name, e.g. {Path(args.output) / 'run.log'}")

@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from botlab.cli.argtypes import finite_float, positive_float
+from botlab.argtypes import finite_float, positive_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -21,7 +21,7 @@ import dataclasses
 import sys
 import time
 
-from botlab.cli.argtypes import nonnegative_float, positive_float
+from botlab.argtypes import nonnegative_float, positive_float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

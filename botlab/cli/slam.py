@@ -16,10 +16,9 @@ import argparse
 import dataclasses
 import sys
 
-from botlab.cli.argtypes import positive_int
+from botlab.argtypes import positive_int
 
 
-LIVE_SCAN_POSES_KEPT = 1000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,10 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
-    from botlab.cli.slam_settings import backend_settings, slam_settings
+    from botlab.slam.settings import backend_settings, slam_settings
     from botlab.errors import BotlabError
     from botlab.runtime.process import lcm_url, run_node
-    from botlab.slam.node import SlamNode, SlamNodeParams
+    from botlab.slam.node import LIVE_SCAN_POSES_KEPT, SlamNode, SlamNodeParams
     from botlab.slam.replay import warm_up
 
     from botlab.outputs import check_output

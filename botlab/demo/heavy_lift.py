@@ -12,7 +12,8 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import NamedTuple
+from collections.abc import Callable
 
 import numpy as np
 
@@ -127,7 +128,7 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     if params.vision:
         from botlab.sim.cubes import camera_tags
         from botlab.vision.node import VisionParams
-        from botlab.vision.sim_feed import SimVisionNode
+        from botlab.sim.vision_feed import SimVisionNode
 
         rt.add(SimVisionNode(rt.bus, world, params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
                              extra_tags=lambda: camera_tags(cubes)))

@@ -8,10 +8,13 @@ not the reader's.
 from __future__ import annotations
 
 import os
-from typing import Iterable, NamedTuple
+from collections.abc import Iterable
+from typing import NamedTuple
 
 import numpy as np
 
+from botlab.evaluation.metrics import sorted_unique
+from botlab.geometry import interpolate_poses
 from botlab.logs import LogFormatError, read_events
 from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import lidar_t, pose2D_t
@@ -33,7 +36,7 @@ class PoseTrack(NamedTuple):
         return int(self.utimes.size)
 
     @staticmethod
-    def from_lists(channel: str, event_times, utimes, poses) -> "PoseTrack":
+    def from_lists(channel: str, event_times, utimes, poses) -> PoseTrack:
         return PoseTrack(
             channel,
             np.asarray(event_times, dtype=np.int64).reshape(-1),
@@ -41,7 +44,7 @@ class PoseTrack(NamedTuple):
             np.asarray(poses, dtype=np.float64).reshape(-1, 3),
         )
 
-    def select(self, mask: np.ndarray) -> "PoseTrack":
+    def select(self, mask: np.ndarray) -> PoseTrack:
         return PoseTrack(self.channel, self.event_times[mask], self.utimes[mask], self.poses[mask])
 
 
@@ -58,7 +61,7 @@ class ScanTimes(NamedTuple):
         return int(self.utimes.size)
 
     @staticmethod
-    def from_lists(event_times, utimes, first_ray=None, last_ray=None) -> "ScanTimes":
+    def from_lists(event_times, utimes, first_ray=None, last_ray=None) -> ScanTimes:
         utimes = np.asarray(utimes, dtype=np.int64).reshape(-1)
         return ScanTimes(
             np.asarray(event_times, dtype=np.int64).reshape(-1),
@@ -146,9 +149,6 @@ def at_scans(track: PoseTrack, scans: ScanTimes, name: str | None = None) -> Pos
     like a per-scan SLAM pose ("odometry the same way"). Scans outside the track's time
     span are left out.
     """
-    from botlab.evaluation.metrics import sorted_unique
-    from botlab.geometry import interpolate_poses
-
     t, p = sorted_unique(track.utimes, track.poses)
     if t.size == 0:
         return PoseTrack.from_lists(name or track.channel, [], [], np.empty((0, 3)))

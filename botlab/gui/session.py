@@ -114,12 +114,13 @@ def run_demo_with_gui(params, args, run_demo, progress=None):
     import dataclasses
     import signal
 
-    from botlab.cli.gui import gui_params
+    from botlab.config import load_section, override
     from botlab.errors import BotlabError
+    from botlab.gui.params import GuiParams
 
     if not 0.05 <= args.gui_speed <= 50:
         raise BotlabError(f"--gui-speed must be within 0.05..50, not {args.gui_speed}")
-    gp = gui_params(argparse_namespace(config=None, host=args.gui_host, port=args.gui_port))
+    gp = override(load_section(GuiParams, None, "gui"), host=args.gui_host, port=args.gui_port)
     session = GuiSession(gp)
     watch = DemoWatch(session, args.gui_speed)
     if args.max_sim_s is None:
@@ -138,9 +139,3 @@ def run_demo_with_gui(params, args, run_demo, progress=None):
         for s, handler in old.items():
             signal.signal(s, handler)
         session.stop()
-
-
-def argparse_namespace(**values):
-    import argparse
-
-    return argparse.Namespace(**values)

@@ -21,7 +21,8 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence, TextIO
+from typing import TextIO
+from collections.abc import Callable, Sequence
 
 from botlab.launch.children import child_preexec
 from botlab.runtime.stop_signals import SUPERVISED_ENV

@@ -14,15 +14,20 @@ path they replace, so way-points do not cluster; each pose heads along the path.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from botlab.planning import search_kernels as kern
+from botlab.planning import astar_kernels, bucket_kernels, cost_kernels, heap_kernels, line_kernels
+from botlab.planning import distance_kernels as dk
+from botlab.planning import grid_kernels as gk
 from botlab.planning.distances import DistanceGrid
+from botlab.planning.distances import DistanceGrid as _DG
 from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
+from botlab.wire.generations import Generation, generation
 
 SQRT2 = math.sqrt(2.0)
 SAFETY_EPS = 1e-6  # meters: distances are float32, radii are decimal; d <= r + eps is unsafe (the original planner's
@@ -61,27 +66,9 @@ class PlanResult:
     def __bool__(self) -> bool:
         return self.ok
 
-    def to_message(self, utime: int = 0, msg_type=None):
-        """path2D_t (or `msg_type`, e.g. the W20 robot_path_t); a failed plan sends its start pose only."""
-        if msg_type is None:
-            from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as msg_type
-        from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
-
-        msg = msg_type()
-        msg.utime = int(utime)
-        poses = []
-        pose_type = pose2D_t
-        slots = getattr(msg_type, "__typenames__", [])
-        if len(slots) >= 3 and "pose_xyt_t" in slots[2]:
-            from botlab.msgs.mbot_classic.pose_xyt_t import pose_xyt_t as pose_type
-        for x, y, t in self.poses:
-            p = pose_type()
-            p.utime = int(utime)
-            p.x, p.y, p.theta = float(x), float(y), float(t)
-            poses.append(p)
-        msg.path = poses
-        msg.path_length = len(poses)
-        return msg
+    def to_message(self, utime: int = 0, gen: Generation | None = None):
+        """CONTROLLER_PATH in `gen`'s type (F24 path2D_t by default); a failed plan sends its start pose only."""
+        return (gen or generation("F24")).path(utime, self.poses)
 
 
 def padded_width(width: int) -> int:
@@ -93,8 +80,6 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None)
     of a map: one bounded pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact
     transform then cost_grid() when the limit is too wide for it."""
-    from botlab.planning import distance_kernels as dk
-    from botlab.planning import grid_kernels as gk
 
     cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
     h, w = cells.shape
@@ -103,7 +88,7 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     box = gk.known_bbox(cells)
     if limit_cells > dk.MAX_LIMIT_CELLS:
         dg = DistanceGrid.from_grid(grid)
-        cost = kern.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
+        cost = cost_kernels.cost_grid(dg.distances, safe_threshold, params.robot_radius, params.max_distance_with_cost,
                               params.obstacle_cost_weight, params.distance_cost_exponent, mpc)
         return dg, cost, box, None
     meters, step = dk.distance_luts(limit_cells, mpc, safe_threshold, params.robot_radius,
@@ -115,21 +100,6 @@ def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
     dk.bounded_distance_costs(cells, *box, limit_cells, meters, step, dist, cost, safe)
     dg = DistanceGrid(dist, float(grid.origin_x), float(grid.origin_y), mpc, limit_cells * mpc)
     return dg, cost, box, safe
-
-
-def cost_per_meter(distances: np.ndarray, params: PlannerParams) -> np.ndarray:
-    """float64 cost of one meter of travel in each cell; +inf where forbidden (within the robot radius)."""
-    d = np.asarray(distances, dtype=np.float64)
-    r = params.robot_radius
-    dmax = params.max_distance_with_cost
-    out = np.ones(d.shape, np.float64)
-    span = dmax - r
-    if span > 0 and params.obstacle_cost_weight > 0:
-        near = d < dmax
-        frac = np.clip((dmax - d[near]) / span, 0.0, 1.0)
-        out[near] += params.obstacle_cost_weight * frac ** params.distance_cost_exponent
-    out[d <= r + SAFETY_EPS] = np.inf
-    return out
 
 
 class SearchWork:
@@ -146,7 +116,7 @@ class SearchWork:
 
     def next_gen(self) -> int:
         self.gen += 1
-        if self.gen > kern.MAX_GEN:
+        if self.gen > heap_kernels.MAX_GEN:
             self.stamp[:] = 0
             self.gen = 1
         return self.gen
@@ -164,7 +134,7 @@ class Planner:
         if isinstance(grid_or_distances, DistanceGrid):
             dg = grid_or_distances
             # cost of entering each cell with a straight step (padded with a +inf border for the kernels)
-            cost = kern.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
+            cost = cost_kernels.cost_grid(np.ascontiguousarray(dg.distances, dtype=np.float32), self.safe_threshold,
                                   p.robot_radius, p.max_distance_with_cost, p.obstacle_cost_weight,
                                   p.distance_cost_exponent, dg.meters_per_cell)
         else:
@@ -175,7 +145,7 @@ class Planner:
         self.mpc = dg.meters_per_cell
         self.dist_flat = np.ascontiguousarray(dg.distances, dtype=np.float32).ravel()
         self.pw = self.width + 2
-        self._neighbour_offsets = kern.DY * self.pw + kern.DX
+        self._neighbour_offsets = heap_kernels.DY * self.pw + heap_kernels.DX
         # the cheapest step as stored (float32 of one cell at cost 1 per meter): the heuristic's scale and the
         # sweep's bucket width; exactly the stored value, so f stays constant along straight free runs (ties)
         self.min_step = float(np.float32(self.mpc))
@@ -244,7 +214,7 @@ class Planner:
             if not self.dgrid.in_bounds(cx, cy):
                 return False
         for (ax, ay), (bx, by) in zip(cells[:-1], cells[1:]):
-            if kern.line_min_distance(self.dist_flat, self.width, ax, ay, bx, by) <= self.safe_threshold:
+            if line_kernels.line_min_distance(self.dist_flat, self.width, ax, ay, bx, by) <= self.safe_threshold:
                 return False
         if len(cells) == 1:
             return self.is_safe_cell(*cells[0])
@@ -269,7 +239,7 @@ class Planner:
         delta = self.min_step
         dearest = self.mpc * (1.0 + max(0.0, self.params.obstacle_cost_weight)) * SQRT2
         nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
-        settled = kern.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
+        settled = bucket_kernels.dijkstra_buckets(self.cost_padded, self.pw, self.padded_index(*start_cell), SQRT2, delta, nbuckets,
                                         w.g, w.parent, w.pos, w.items, w.stamp, gen)
         self._swept_gen = gen
         return settled
@@ -288,7 +258,7 @@ class Planner:
 
     def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
         """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""
-        return kern.trace_back(self._work.parent, self.padded_index(*cell), self.pw)
+        return astar_kernels.trace_back(self._work.parent, self.padded_index(*cell), self.pw)
 
     # --- planning --------------------------------------------------------------------------
     def plan(self, start_xy, goal_xy, goal_theta: float | None = None, prune: bool = True) -> PlanResult:
@@ -323,12 +293,12 @@ class Planner:
         goal = self.padded_index(gcx, gcy)
         start = self.padded_index(scx, scy)
         active, lm_goal = active_landmarks(lm, start, goal, self.params.active_landmarks, self._neighbour_offsets)
-        cost, expanded = kern.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
+        cost, expanded = astar_kernels.astar_landmarks(self.cost_padded, self.pw, start, goal, SQRT2, self.min_step, lm,
                                               active, lm_goal, w.g, w.parent, w.pos, w.stamp, w.next_gen(),
                                               w.keys, w.items)
         if not math.isfinite(cost):
             return PlanResult(False, start_pose, UNREACHABLE, expanded=expanded)
-        cells = kern.trace_back(w.parent, goal, self.pw)
+        cells = astar_kernels.trace_back(w.parent, goal, self.pw)
         if escape is None:
             return PlanResult(True, self.poses_from_cells(cells, (sx, sy), (gx, gy), goal_theta, prune), "",
                               float(cost), cells, expanded)
@@ -369,7 +339,7 @@ class Planner:
         the root, as the original planner never tests its start, when a neighbour lies in the goal's region."""
         if not self.start_safe_by_original(cx, cy):
             return False
-        for dx, dy in zip(kern.DX, kern.DY):
+        for dx, dy in zip(heap_kernels.DX, heap_kernels.DY):
             nx, ny = cx + int(dx), cy + int(dy)
             if self.is_safe_cell(nx, ny) and self.region_flat[ny * self.width + nx] == goal_region:
                 return True
@@ -393,7 +363,7 @@ class Planner:
                 break
             if region is not None and self.region_flat[ys[i] * self.width + xs[i]] != region:
                 continue
-            if kern.line_min_distance(self.dist_flat, self.width, cx, cy, int(xs[i]), int(ys[i])) > 0.0:
+            if line_kernels.line_min_distance(self.dist_flat, self.width, cx, cy, int(xs[i]), int(ys[i])) > 0.0:
                 return int(xs[i]), int(ys[i])
         return None
 
@@ -402,7 +372,7 @@ class Planner:
         cx = np.ascontiguousarray(cells[:, 0], dtype=np.int64)
         cy = np.ascontiguousarray(cells[:, 1], dtype=np.int64)
         if prune and len(cells) > 2:
-            keep = kern.prune_path(cx, cy, self.dist_flat, self.width, self.safe_threshold,
+            keep = line_kernels.prune_path(cx, cy, self.dist_flat, self.width, self.safe_threshold,
                                    self.params.prune_clearance_tolerance * self.mpc, self.params.prune_clearance,
                                    self.params.min_waypoint_spacing / self.mpc)
         else:
@@ -451,10 +421,6 @@ def cell_path_cost(cost_flat: np.ndarray, width: int, cells, diag_factor: float)
 
 def warm_up() -> float:
     """Compile (or load from the numba cache) the search kernels on a tiny map; returns the seconds it took."""
-    import time
-
-    from botlab.planning.distances import DistanceGrid as _DG
-
     t0 = time.perf_counter()
     d = np.full((8, 8), 1.0, np.float32)
     d[0, :] = 0.0

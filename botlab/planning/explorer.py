@@ -23,10 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from botlab.channels import F24, ChannelProfile
+from botlab.maps.grid import OccupancyGrid
+from botlab.planning import frontier_kernels as fk
 from botlab.planning.astar import Planner, PlanResult, with_headings
 from botlab.planning.frontiers import find_frontiers
 from botlab.planning.params import ExplorerParams
 from botlab.runtime.node import Bus, Node
+from botlab.wire.generations import generation
 
 INITIALIZING, EXPLORING_MAP, RETURNING_HOME, COMPLETED, FAILED = 0, 1, 2, 3, 4
 STATUS_LOG_KEPT = 10_000
@@ -80,7 +83,7 @@ class ExplorerNode(Node):
         self.profile = profile
         self.explore = explore
         self.pose_channel = pose_channel or profile.slam_pose
-        self.w20 = profile.name == "W20"
+        self.gen = generation(profile)
         self.state = INITIALIZING
         self.now = 0
         self.grid = None
@@ -103,7 +106,6 @@ class ExplorerNode(Node):
         self._failures = 0
         self._no_frontier_maps = 0
         self._last_update = -1
-        self._path_msg_type = None
         self._last_path = None  # (goal, message, utime sent) of the path being followed
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
@@ -134,8 +136,6 @@ class ExplorerNode(Node):
         return subs
 
     def on_map(self, msg) -> None:
-        from botlab.maps.grid import OccupancyGrid
-
         try:
             grid = OccupancyGrid.from_message(msg)
         except ValueError as exc:
@@ -334,8 +334,6 @@ class ExplorerNode(Node):
 
     def _frontier_near(self, goal: Goal) -> bool:
         """Whether frontier cells remain within frontier_keep_radius of the goal (it is still worth going)."""
-        from botlab.planning import frontier_kernels as fk
-
         g = self.grid
         r = int(math.ceil(self.params.frontier_keep_radius / g.meters_per_cell))
         cx, cy = g.world_to_cell(goal.x, goal.y)
@@ -467,7 +465,7 @@ class ExplorerNode(Node):
         goal.poses = np.asarray(poses, dtype=np.float64)
         goal.best_remaining = remaining_length(goal.poses, *self.pose[:2]) if len(goal.poses) > 1 else math.inf
         goal.last_progress_utime = self.now
-        msg = PlanResult(True, goal.poses).to_message(self.now, self._path_type())
+        msg = self.gen.path(self.now, goal.poses)
         self.bus.publish(self.profile.controller_path, msg)
         self.paths_sent += 1
         self._last_path = (goal, msg, self.now)
@@ -489,29 +487,11 @@ class ExplorerNode(Node):
     def _send_stop(self) -> None:
         self._last_path = None
         if self.pose is not None:
-            msg = PlanResult(False, np.array([self.pose])).to_message(self.now, self._path_type())
+            msg = self.gen.path(self.now, [self.pose])
             self.bus.publish(self.profile.controller_path, msg)
 
-    def _path_type(self):
-        if self._path_msg_type is None:
-            if self.w20:
-                from botlab.msgs.mbot_classic.robot_path_t import robot_path_t as t
-            else:
-                from botlab.msgs.mbot_lcm_msgs.path2D_t import path2D_t as t
-            self._path_msg_type = t
-        return self._path_msg_type
-
     def _publish_status(self, state: int, status: int) -> None:
-        if self.w20:
-            from botlab.msgs.mbot_classic.exploration_status_t import exploration_status_t
-
-            msg = exploration_status_t()
-            msg.team_number = int(self.params.team_number)
-        else:
-            from botlab.msgs.mbot_lcm_msgs.exploration_status_t import exploration_status_t
-
-            msg = exploration_status_t()
-        msg.utime, msg.state, msg.status = int(self.now), int(state), int(status)
+        msg = self.gen.exploration_status(self.now, state, status, self.params.team_number)
         self.bus.publish(self.profile.exploration_status, msg)
         if not self.status_log or self.status_log[-1][1:] != (int(state), int(status)):
             self.status_log.append((int(self.now), int(state), int(status)))
@@ -522,11 +502,3 @@ class ExplorerNode(Node):
     def _touch(self, utime) -> None:
         self.now = max(self.now, int(utime))
 
-    def status_sequence(self) -> list[tuple[str, str]]:
-        """The published (state, status) names with consecutive repeats removed."""
-        out: list[tuple[str, str]] = []
-        for _, state, status in self.status_log:
-            item = (STATE_NAMES[state], STATUS_NAMES[status])
-            if not out or out[-1] != item:
-                out.append(item)
-        return out

@@ -7,7 +7,7 @@ the caller steps: usually the simulator node, which stamps sensor messages with 
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any
 
 import lcm
 
@@ -51,10 +51,6 @@ class InProcessRuntime:
         self.nodes.append(node)
         self._next_tick[id(node)] = self.utime
         return node
-
-    def add_all(self, nodes: Iterable[Node]) -> None:
-        for node in nodes:
-            self.add(node)
 
     def drain(self) -> int:
         """Dispatch every queued message (including ones published while dispatching)."""

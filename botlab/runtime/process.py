@@ -12,7 +12,8 @@ import logging
 import os
 import signal
 import time
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import lcm
 

@@ -23,7 +23,7 @@ class StateFile:
         self.path = path
 
     @classmethod
-    def for_node(cls, name: str) -> "StateFile":
+    def for_node(cls, name: str) -> StateFile:
         folder = os.environ.get("BOTLAB_STATE_DIR") or None
         return cls(os.path.join(folder, f"{name}.json") if folder else None)
 

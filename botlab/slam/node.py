@@ -62,6 +62,10 @@ def parse_mode(name: str | int | SlamMode) -> SlamMode:
 MAX_SCAN_POSES_KEPT = 1_000_000
 
 
+#: scan poses a live SlamNode keeps (`botlab slam`: nothing reads them live, so memory stays bounded)
+LIVE_SCAN_POSES_KEPT = 1000
+
+
 @dataclass
 class SlamNodeParams:
     """How the node talks to the bus (TOML section [slam_node]); the algorithm's are SlamParams."""

@@ -44,7 +44,7 @@ class RawTerminal:
         self.fd = fd
         self._saved = None
 
-    def __enter__(self) -> "RawTerminal":
+    def __enter__(self) -> RawTerminal:
         if os.isatty(self.fd):
             self._saved = termios.tcgetattr(self.fd)
             tty.setraw(self.fd)

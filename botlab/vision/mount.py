@@ -13,8 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from botlab.errors import BotlabError
+from botlab.robot import MBOT
 from botlab.vision.transforms import CAMERA_AXES_IN_BODY, make_transform, matrix_rpy, rpy_matrix
 
 
@@ -25,12 +27,12 @@ class CameraMount:
     roll/pitch/yaw rotate a camera that looks straight ahead (pitch > 0 tilts it down).
     """
 
-    x: float = 0.08      # ahead of the robot's centre (between the wheels)
-    y: float = 0.0
-    z: float = 0.10      # above the floor
-    roll: float = 0.0
-    pitch: float = math.radians(10.0)
-    yaw: float = 0.0
+    x: float = MBOT.camera.x          # ahead of the robot's centre (between the wheels)
+    y: float = MBOT.camera.y
+    z: float = MBOT.camera.z          # above the floor
+    roll: float = MBOT.camera.roll
+    pitch: float = MBOT.camera.pitch  # 10 degrees down
+    yaw: float = MBOT.camera.yaw
 
     def __post_init__(self) -> None:
         if not all(math.isfinite(v) for v in (self.x, self.y, self.z, self.roll, self.pitch, self.yaw)):
@@ -42,7 +44,7 @@ class CameraMount:
         return make_transform(R, (self.x, self.y, self.z))
 
     @classmethod
-    def from_transform(cls, T: np.ndarray) -> "CameraMount":
+    def from_transform(cls, T: np.ndarray) -> CameraMount:
         """The mount of a robot-from-camera transform (what extrinsics calibration finds)."""
         R_body = np.asarray(T[:3, :3]) @ CAMERA_AXES_IN_BODY.T
         roll, pitch, yaw = matrix_rpy(R_body)
@@ -57,8 +59,6 @@ def extrinsics_path(camera_info: str | Path) -> Path:
 
 def save_mount(mount: CameraMount, path: str | Path, extra: dict | None = None) -> Path:
     """Write the mount as YAML: the position/tilt and the 3x4 [R|t] robot-from-camera matrix."""
-    import yaml
-
     path = Path(path)
     T = mount.robot_from_camera()
     data = {"frame": "robot_from_camera",
@@ -75,8 +75,6 @@ def save_mount(mount: CameraMount, path: str | Path, extra: dict | None = None) 
 
 def load_mount(path: str | Path) -> CameraMount:
     """A mount written by save_mount; BotlabError (exit 2) when the file is malformed."""
-    import yaml
-
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())

@@ -7,13 +7,13 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import lcm
+import numpy as np
 
 from botlab.runtime.process import LcmBus, MessageClock, lcm_url, wire_guard
 from botlab.vision.node import VisionNode
-
 
 STOP = object()  # what next_frame returns when the source has ended (a video file)
 
@@ -29,8 +29,6 @@ class FrameStats:
         self.latencies_ms.append(ms)
 
     def summary(self) -> str:
-        import numpy as np
-
         n = len(self.latencies_ms)
         wall = time.monotonic() - self.started
         if not n:

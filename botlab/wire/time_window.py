@@ -18,7 +18,7 @@ node whose clock is the authority (one process, the simulator's own) never follo
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from botlab.wire.params import WireParams
 

@@ -7,7 +7,7 @@ layer drops it. A channel with no role (a custom pose channel) takes any known t
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from botlab.channels import PROFILES
 from botlab.msgs import registry
@@ -50,7 +50,7 @@ def roles_of(channel: str) -> set[str]:
     return {role for p in PROFILES.values() if (role := p.role_of(channel)) is not None}
 
 
-@lru_cache(maxsize=None)
+@cache
 def accepted_fingerprints(channel: str) -> frozenset[bytes] | None:
     """Fingerprints a channel may carry, or None when any known type will do (a channel with no role)."""
     roles = roles_of(channel)

@@ -9,7 +9,8 @@ finite poses, a map path of sane length. Returns why a message is bad, or None.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 

@@ -8,7 +8,6 @@ closures), by iteratively reweighted Gauss-Newton, the first node held fixed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

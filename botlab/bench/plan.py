@@ -23,12 +23,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+from botlab.errors import BotlabError
+from botlab.experiments import plan_cases as harness
+from botlab.experiments.shared_data import ASTAR_CASES as DEFAULT_CASES
+from botlab.maps.grid import OccupancyGrid
+from botlab.planning import astar_kernels, heap_kernels
+from botlab.planning.astar import Planner, cell_path_cost, warm_up
+from botlab.planning.frontiers import FrontierFinder
+from botlab.planning.landmarks import active_landmarks, place_landmarks
+from botlab.planning.mapio import load_map
+from botlab.planning.params import FrontierParams, PlannerParams
+
 WEIGHT_SCALE = 10.0  # integer weights: sums are exact in pyastar2d's float32
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from botlab.cli.plan import DEFAULT_CASES
-
     parser.add_argument("dir", nargs="?", default=str(DEFAULT_CASES), help="folder of <map>.map and <map>_poses.txt")
     parser.add_argument("--repeats", type=int, default=30, help="plans per case and planner (default 30)")
     parser.add_argument("--no-pyastar", action="store_true", help="skip the pyastar2d comparison")
@@ -55,13 +64,6 @@ def _time(fn, repeats):
 
 
 def run(args: argparse.Namespace) -> int:
-    from botlab.errors import BotlabError
-    from botlab.planning import harness
-    from botlab.planning import search_kernels as kern
-    from botlab.planning.astar import Planner, cell_path_cost, warm_up
-    from botlab.planning.mapio import load_map
-    from botlab.planning.params import PlannerParams
-
     pyastar = None
     if not args.no_pyastar:
         try:
@@ -90,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         planner = Planner(grid, params)
         w = race_weights(planner)
         w_flat = np.ascontiguousarray(w.astype(np.float64))
-        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_padded = heap_kernels.pad_grid(w.reshape(planner.height, planner.width))
         h_scale = float(w[np.isfinite(w)].min())
         w2d = w.reshape(planner.height, planner.width)
         work = planner._work
@@ -103,9 +105,9 @@ def run(args: argparse.Namespace) -> int:
             sp, gp = planner.padded_index(*s), planner.padded_index(*g)
 
             def ours(sp=sp, gp=gp):
-                cost, _ = kern.astar(w_padded, planner.pw, sp, gp, 1.0, h_scale, work.g, work.parent, work.pos,
+                cost, _ = astar_kernels.astar(w_padded, planner.pw, sp, gp, 1.0, h_scale, work.g, work.parent, work.pos,
                                      work.stamp, work.next_gen(), work.keys, work.items)
-                return cost, kern.trace_back(work.parent, gp, planner.pw)
+                return cost, astar_kernels.trace_back(work.parent, gp, planner.pw)
 
             runs = {"plan": lambda c=c: planner.plan(c.start, c.goal), "ours": ours}
             if pyastar is not None:
@@ -160,11 +162,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _bench_generated(args, pyastar) -> bool:
     """Per case, not per map: the worst A* case (edge gap), the float boundary and the escape starts."""
-    from botlab.planning import search_kernels as kern
-    from botlab.planning.astar import Planner, cell_path_cost
-    from botlab.planning.landmarks import active_landmarks, place_landmarks
-    from botlab.planning.params import PlannerParams
-
     params = PlannerParams()
     print("\nGenerated cases (bench.edge_gap_map, bench.fine_boundary_map), each case on its own, microseconds per "
           "plan: mean (median) / max")
@@ -174,7 +171,7 @@ def _bench_generated(args, pyastar) -> bool:
         planner = Planner(grid, params)
         planner.prepare()  # setting the map: distances, costs and the landmarks' sweeps
         w = race_weights(planner)
-        w_padded = kern.pad_grid(w.reshape(planner.height, planner.width))
+        w_padded = heap_kernels.pad_grid(w.reshape(planner.height, planner.width))
         w_flat = np.ascontiguousarray(w.astype(np.float64))
         h_scale = float(w[np.isfinite(w)].min())
         work = planner._work
@@ -193,10 +190,10 @@ def _bench_generated(args, pyastar) -> bool:
             def ours(sp=sp, gp=gp):
                 active, at_goal = active_landmarks(race_table, sp, gp, params.active_landmarks,
                                                    planner._neighbour_offsets)
-                cost, _ = kern.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
+                cost, _ = astar_kernels.astar_landmarks(w_padded, planner.pw, sp, gp, 1.0, h_scale, race_table, active, at_goal,
                                                work.g, work.parent, work.pos, work.stamp, work.next_gen(), work.keys,
                                                work.items)
-                return cost, kern.trace_back(work.parent, gp, planner.pw)
+                return cost, astar_kernels.trace_back(work.parent, gp, planner.pw)
 
             (race_cost, cells), t_ours = _time(ours, args.repeats)
             diff, t_theirs = math.nan, []
@@ -237,7 +234,6 @@ def edge_gap_map(size: int = 300, gap_cells: int = 12):
     the wall for the boundary and escape starts. Cases: start and goal on either side of the wall, far from
     the gap; a start exactly 2 cells (0.100 m) from the pillar, which the original harness passes; a start
     1 cell from it, inside the robot radius, which escapes."""
-    from botlab.maps.grid import OccupancyGrid
 
     cells = np.full((size, size), -127, np.int8)
     mid = size // 2
@@ -259,7 +255,6 @@ def edge_gap_map(size: int = 300, gap_cells: int = 12):
 def fine_boundary_map(size: int = 150):
     """The other side of the float boundary: 0.02 m cells, where 5 * 0.02f = 0.0999999978 <= 0.1, so an
     obstacle exactly 5 cells (0.100 m) away is counted: that start is inside the radius and escapes."""
-    from botlab.maps.grid import OccupancyGrid
 
     cells = np.full((size, size), -127, np.int8)
     pillar = (size // 2, size // 2)
@@ -273,7 +268,6 @@ def fine_boundary_map(size: int = 150):
 def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: float = 0.35):
     """A size x size grid at 0.05 m that looks mid-exploration: a grid of 4 m rooms with doors, known within a
     disc around the centre of radius known_fraction * size (the rest unknown)."""
-    from botlab.maps.grid import OccupancyGrid
 
     rng = np.random.default_rng(seed)
     cells = np.zeros((size, size), np.int8)
@@ -296,10 +290,6 @@ def synthetic_exploration_grid(size: int = 400, seed: int = 0, known_fraction: f
 
 
 def _bench_frontiers(args) -> None:
-    from botlab.planning.astar import Planner
-    from botlab.planning.frontiers import FrontierFinder
-    from botlab.planning.params import FrontierParams, PlannerParams
-
     default = FrontierParams()
     exact = FrontierParams(ranking_downsample=1)
     print("\nFrontier detection + ranking (one Dijkstra sweep) on a 400 x 400 grid at 0.05 m, microseconds: "
@@ -316,7 +306,7 @@ def _bench_frontiers(args) -> None:
         grid = synthetic_exploration_grid(known_fraction=frac)
         times = {"default": ([], [], []), "exact": ([], [], [])}
         results = {}
-        for key, fp in (("default", default), ("exact", exact)):
+        for fp in (default, exact):
             finder.find(grid, robot, PlannerParams(), fp)  # warm
         for _ in range(max(1, args.frontier_repeats)):
             for key, fp in (("default", default), ("exact", exact)):  # interleaved: both see the same machine load

@@ -1,12 +1,21 @@
 """Simulator speed: how much faster than real time it runs, ray casting rate, JIT start-up.
 
-Run as `python -m botlab.sim.bench` (or `botlab bench sim` where the bench command lists it).
+Run as `python -m botlab.bench.sim` (or `botlab bench sim` where the bench command lists it).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+
+import numpy as np
+
+from botlab.runtime.node import RecordingBus
+from botlab.sim.node import SimulatorNode
+from botlab.sim.params import SimParams
+from botlab.sim.world import load_world
+from firmware_bridge import payloads, topics
+from firmware_bridge.framing import encode_frame
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,14 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    import numpy as np
 
-    from botlab.runtime.node import RecordingBus
-    from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
-    from botlab.sim.world import load_world
-    from firmware_bridge import payloads, topics
-    from firmware_bridge.framing import encode_frame
 
     world = load_world(args.world)
     world.raycast(0.0, 0.0, np.zeros(4), 1.0)

@@ -2,7 +2,7 @@
 
 The controller gets the ground-truth pose (TRUE_POSE) as its global pose, so what
 is measured is the controller, not the localization. Robots ("backends"):
-- "kinematic": botlab.control.kinematic's ideal unicycle (no walls);
+- "kinematic": botlab.sim.kinematic's ideal unicycle (no walls);
 - "direct": botlab.sim's SimulatorNode with direct_drive=True (commands are ideal wheel speeds);
 - "bridge": SimulatorNode's virtual board driven by firmware_bridge's BridgeNode (wheel PID, filter).
 """
@@ -21,9 +21,11 @@ from botlab.control.node import ControllerNode
 from botlab.control.params import ControllerParams
 from botlab.control.path import to_message
 from botlab.errors import BotlabError
-from botlab.geometry import angle_diff
+from botlab.geometry import Pose2D, angle_diff
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
+from botlab.sim.node import SimulatorNode
+from botlab.sim.params import SimParams
 
 BACKENDS = ("kinematic", "direct", "bridge")
 
@@ -113,17 +115,10 @@ class RunResult:
 def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelProfile, seed: int):
     """Add the simulated robot (and bridge) to the runtime."""
     if backend == "kinematic":
-        from botlab.control.kinematic import UnicycleSimNode
+        from botlab.sim.kinematic import UnicycleSimNode
 
         rt.add(UnicycleSimNode(rt.bus, start=start, profile=profile))
         return
-    try:
-        from botlab.sim.node import SimulatorNode
-        from botlab.sim.params import SimParams
-    except ImportError as exc:
-        raise BotlabError(f"backend {backend!r} needs botlab.sim's SimulatorNode, which is not available ({exc}); "
-                          "use --backend kinematic") from None
-    from botlab.geometry import Pose2D
 
     if world is None:
         from botlab.sim import load_world
@@ -134,11 +129,8 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
     node = SimulatorNode(rt.bus, world, sim_params, seed, profile=profile, direct_drive=backend == "direct")
     rt.add(node)
     if backend == "bridge":
-        try:
-            from firmware_bridge.node import BridgeNode
-        except ImportError as exc:
-            raise BotlabError(f"backend 'bridge' needs firmware_bridge's BridgeNode ({exc}); "
-                              "use --backend direct") from None
+        from firmware_bridge.node import BridgeNode
+
         rt.add(BridgeNode(rt.bus, node.board, None, profile))
 
 

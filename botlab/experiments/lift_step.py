@@ -52,7 +52,7 @@ def step(sim, target: float, load_kg: float = 0.0, seconds: float = 2.5, band: f
 
 def main() -> int:
     """Print the lift's figures: homing from three heights, the 0 -> 100 mm step unloaded and loaded, a clamp."""
-    from firmware_bridge.sim_harness import BridgeSim
+    from botlab.experiments.bridge_sim import BridgeSim
 
     print("lift through the bridge and the simulator's board (simulated time, true carriage height)")
     for start in (0.0, 0.045, 0.11):

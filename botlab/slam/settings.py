@@ -1,6 +1,6 @@
-"""The SLAM settings that `botlab slam` and `botlab replay` share: parameters, mode and map from flags.
+"""The SLAM settings that `botlab slam`, `botlab replay` and batch evaluation share: parameters, mode and map.
 
-Not a command (the CLI loader lists commands by name); a helper both commands call inside run().
+`slam_settings` reads them from the command flags (both commands call it inside run()).
 `settings_from_config` is the same logic on an already-read config table, for callers that hold
 parameters rather than a file (batch evaluation).
 """
