@@ -2,8 +2,10 @@
 
   botlab bench vision                      every section but launch
   botlab bench vision --section detect     the shared photographs: recall, extras, corner error, time
+  botlab bench vision --section tracking   tracking between frames against a whole-frame search, CPU per frame
   botlab bench vision --section calibration  simulated views of each board: K error and reprojection error
-  botlab bench vision --section pose       simulated camera: pose error by distance (0.3 .. 1.5 m)
+  botlab bench vision --section pose [--trials 200] [--supersample 1]
+                                           simulated camera: pose error by distance (0.3 .. 1.5 m)
   botlab bench vision --section table4     simulated drive backwards 0.8 m with a tag in sight, 5 runs
   botlab bench vision --section launch --netns --seconds 60
                                            the vision node in `botlab launch sim --camera sim`: rate, latency, CPU
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from botlab.errors import BotlabError
 from botlab.experiments.shared_data import APRILTAG_PICTURES
 from botlab.vision.detector import DetectorParams, TagDetector
 
@@ -29,11 +32,14 @@ MATCH_PX = 5.0  # a detection matches a reference tag when its mean corner dista
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--section", choices=["detect", "calibration", "pose", "table4", "launch", "all"],
+    parser.add_argument("--section", choices=["detect", "tracking", "calibration", "pose", "table4", "launch", "all"],
                         default="all", help="all = every section but launch (it runs processes: ask for it)")
     parser.add_argument("--data", default=str(DATA), help="folder of images with reference <name>.txt files")
     parser.add_argument("--repeats", type=int, default=5, help="timing repeats per image (the median is shown)")
     parser.add_argument("--runs", type=int, default=5, help="Table IV runs")
+    parser.add_argument("--trials", type=int, default=200, help="pose: random tag poses per distance")
+    parser.add_argument("--supersample", type=int, default=None,
+                        help="pose: the simulated camera's supersampling (1 = point-sampled tags, as before)")
     parser.add_argument("--seconds", type=float, default=60.0, help="launch: how long to run the stack")
     parser.add_argument("--world", default="maze", help="launch: simulator world (with tags)")
     parser.add_argument("--netns", action="store_true", help="launch: inside a private network namespace")
@@ -49,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.section in ("detect", "all"):
         detection_table(Path(args.data), max(1, args.repeats))
+    if args.section in ("tracking", "all"):
+        from botlab.bench.vision_tracking import tracking_table
+
+        tracking_table(Path(args.data))
     if args.section in ("calibration", "all"):
         from botlab.bench.vision_sim import calibration_table
 
@@ -56,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
     if args.section in ("pose", "all"):
         from botlab.bench.vision_sim import pose_table
 
-        pose_table()
+        if args.trials < 1 or (args.supersample is not None and not 1 <= args.supersample <= 8):
+            raise BotlabError("--trials must be at least 1 and --supersample 1..8")
+        pose_table(args.trials, args.supersample)
     if args.section in ("table4", "all"):
         from botlab.bench.vision_sim import table_iv
 

@@ -17,7 +17,7 @@ from botlab.geometry import Pose2D
 from botlab.msgs.mbot_lcm_msgs import twist2D_t
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
-from botlab.sim.camera import SimCamera, TagPlacement, world_from_camera
+from botlab.sim.camera import CameraRenderParams, SimCamera, TagPlacement, world_from_camera
 from botlab.sim.camera_views import render_board_views
 from botlab.sim.node import SimulatorNode
 from botlab.sim.params import SimParams
@@ -39,20 +39,28 @@ TAG_SIZE = 0.04  # m, the vision node's default tag size
 SLIP_RATE_HZ = 1.0  # Table IV: wheel-slip events per second, so that odometry drifts from the truth as on a floor
 
 
-def pose_errors(distance: float, trials: int = 12, seed: int = 0, size: float = TAG_SIZE):
-    """(position errors m, angle errors deg, detected count) for random tag poses at `distance` from the camera."""
+def pose_errors(distance: float, trials: int = 200, seed: int = 0, size: float = TAG_SIZE,
+                render: CameraRenderParams | None = None):
+    """(position errors m, angle errors deg, face turns deg, detected, in view) for random tag poses at `distance`.
+
+    A tag with a corner outside the image is not scored (its pose rests on a corner that was not seen).
+    """
     rng = np.random.default_rng(seed)
-    cam = SimCamera(seed=seed)
+    cam = SimCamera(params=render, seed=seed)
     mount = CameraMount()
     T_wc = world_from_camera(0.0, 0.0, 0.0, mount.robot_from_camera())
     detector = TagDetector()
-    pos, ang, seen = [], [], 0
+    pos, ang, turns, seen, in_view = [], [], [], 0, 0
     for _ in range(trials):
         bearing = rng.uniform(-0.35, 0.35)  # within the field of view
         x, y = distance * math.cos(bearing) + mount.x, distance * math.sin(bearing)
-        facing = math.pi + bearing + rng.uniform(-0.7, 0.7)   # the face turned up to 40 degrees from the camera
-        tag = TagPlacement.upright(int(rng.integers(0, 587)), x, y, rng.uniform(0.03, 0.12), facing, size)
+        turn = rng.uniform(-0.7, 0.7)   # the face turned up to 40 degrees from the camera
+        tag = TagPlacement.upright(int(rng.integers(0, 587)), x, y, rng.uniform(0.03, 0.12), math.pi + bearing + turn,
+                                   size)
         frame = cam.render(T_wc, [tag])
+        if not frame.truth[0].visible:
+            continue
+        in_view += 1
         found = [d for d in detector.detect(frame.image) if d.tag_id == tag.tag_id]
         if not found:
             continue
@@ -61,22 +69,29 @@ def pose_errors(distance: float, trials: int = 12, seed: int = 0, size: float = 
         truth = frame.truth[0].camera_from_tag
         pos.append(float(np.linalg.norm(est.camera_from_tag[:3, 3] - truth[:3, 3])))
         ang.append(math.degrees(rotation_angle(est.camera_from_tag[:3, :3].T @ truth[:3, :3])))
-    return np.array(pos), np.array(ang), seen
+        turns.append(math.degrees(turn))
+    return np.array(pos), np.array(ang), np.array(turns), seen, in_view
 
 
-def pose_table(trials: int = 12) -> None:
-    print(f"\ntag pose in the simulator: {TAG_SIZE * 100:.0f} cm tag36h11, report K at 1280x720, noise 2 gray levels, "
-          f"blur 0.7 px; {trials} random poses per distance (bearing +-20 deg, face turned up to 40 deg)")
-    header = f"{'distance m':>10} {'found':>7} {'pos err mean mm':>16} {'pos err max mm':>15} {'angle mean deg':>15} {'angle max deg':>14}"
+def pose_table(trials: int = 200, supersample: int | None = None) -> None:
+    render = CameraRenderParams() if supersample is None else CameraRenderParams(supersample=supersample)
+    sampling = (f"tags drawn {render.supersample}x finer and area-averaged" if render.supersample > 1
+                else "tags point-sampled (supersample 1)")
+    print(f"\ntag pose in the simulator: {TAG_SIZE * 100:.0f} cm tag36h11, report K at 1280x720, noise "
+          f"{render.noise_std:g} gray levels, blur {render.blur_sigma:g} px, {sampling}; {trials} random poses per "
+          f"distance (bearing +-20 deg, face turned up to 40 deg); found = detected / wholly in the image; worst at = the "
+          f"face turn of the worst angle")
+    header = (f"{'distance m':>10} {'found':>9} {'pos err mean mm':>16} {'pos err max mm':>15} {'angle mean deg':>15} "
+              f"{'angle max deg':>14} {'worst at deg':>13}")
     print(header)
     print("-" * len(header))
     for k, d in enumerate(POSE_DISTANCES):
-        pos, ang, seen = pose_errors(d, trials, seed=100 + k)
+        pos, ang, turns, seen, in_view = pose_errors(d, trials, seed=100 + k, render=render)
         if seen == 0:
-            print(f"{d:>10.2f} {seen:>4}/{trials:<2}")
+            print(f"{d:>10.2f} {seen:>5}/{in_view:<3}")
             continue
-        print(f"{d:>10.2f} {seen:>4}/{trials:<2} {pos.mean() * 1e3:>16.2f} {pos.max() * 1e3:>15.2f} "
-              f"{ang.mean():>15.2f} {ang.max():>14.2f}")
+        print(f"{d:>10.2f} {seen:>5}/{in_view:<3} {pos.mean() * 1e3:>16.2f} {pos.max() * 1e3:>15.2f} "
+              f"{ang.mean():>15.2f} {ang.max():>14.2f} {turns[int(np.argmax(ang))]:>+13.1f}")
 
 
 # ---- Table IV ------------------------------------------------------------------------------

@@ -87,10 +87,13 @@ class CameraRenderParams:
     tag_white: int = 225
     blur_sigma: float = 0.7          # px, Gaussian optical blur (0 = none)
     noise_std: float = 2.0           # gray levels, Gaussian sensor noise (0 = none)
+    supersample: int = 4             # tags and boards are drawn this many times finer, then area-averaged (1 = point
+                                     # samples, which shift edges by up to 0.1 px with their sub-pixel phase)
 
     def __post_init__(self) -> None:
-        if not (self.wall_height > 0 and self.blur_sigma >= 0 and self.noise_std >= 0):
-            raise BotlabError("camera render parameters: wall_height must be positive, blur and noise >= 0")
+        if not (self.wall_height > 0 and self.blur_sigma >= 0 and self.noise_std >= 0 and 1 <= self.supersample <= 8):
+            raise BotlabError("camera render parameters: wall_height must be positive, blur and noise >= 0, "
+                              "supersample 1..8")
 
 
 class _Quad(NamedTuple):
@@ -208,14 +211,21 @@ class SimCamera:
         th, tw = quad.texture.shape[:2]
         # texture pixel centres: the texture's outer edges are at -0.5 and (size - 0.5)
         src = np.array([[-0.5, -0.5], [tw - 0.5, -0.5], [tw - 0.5, th - 0.5], [-0.5, th - 0.5]], dtype=np.float32)
-        H = cv2.getPerspectiveTransform(src, (px - [x0, y0]).astype(np.float32))
+        # drawn k times finer and averaged over each k x k block: a pixel integrates the light
+        # over its area, as a sensor's does (point samples put edges up to 0.1 px off)
+        k = self.params.supersample
         size = (int(x1 - x0), int(y1 - y0))
-        tex = cv2.warpPerspective(quad.texture.astype(np.float32), H, size, flags=cv2.INTER_LINEAR,
-                                  borderMode=cv2.BORDER_REPLICATE)
-        alpha = cv2.warpPerspective(np.ones((th, tw), np.float32), H, size, flags=cv2.INTER_LINEAR,
+        H = cv2.getPerspectiveTransform(src, (k * (px - [x0, y0] + 0.5) - 0.5).astype(np.float32))
+        fine = (size[0] * k, size[1] * k)
+        alpha = cv2.warpPerspective(np.ones((th, tw), np.float32), H, fine, flags=cv2.INTER_LINEAR,
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        tex = cv2.warpPerspective(quad.texture.astype(np.float32), H, fine, flags=cv2.INTER_LINEAR,
+                                  borderMode=cv2.BORDER_REPLICATE) * alpha
+        if k > 1:
+            alpha = cv2.resize(alpha, size, interpolation=cv2.INTER_AREA)
+            tex = cv2.resize(tex, size, interpolation=cv2.INTER_AREA)
         roi = canvas[y0:y1, x0:x1]
-        roi += alpha * (tex - roi)
+        roi += tex - alpha * roi
 
     def _finish(self, ideal: np.ndarray) -> np.ndarray:
         import cv2

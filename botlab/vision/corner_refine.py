@@ -2,7 +2,7 @@
 
 Across each edge, profiles are sampled bilinearly (pixel centres at integers, OpenCV's
 convention) and the edge's offset on a profile is the centroid of the gradient's
-magnitude, which a symmetric blur does not move. The window stays inside the tag's
+magnitude (taken along the edge's polarity), which a symmetric blur does not move. The window stays inside the tag's
 one-cell black border and white quiet zone, so data bits and the background do not
 pull the fit. Two passes, the second centred on the first's lines. All edges of all
 tags are sampled in one remap per pass.
@@ -13,21 +13,27 @@ from __future__ import annotations
 import numpy as np
 
 STEP_PX = 0.25        # sample spacing across an edge
-SAMPLES = 24          # profiles along each edge
-SPAN = (0.12, 0.88)   # the part of an edge sampled (away from the corners)
+SAMPLES = 48          # profiles along each edge (24 left 0.05 px corner errors under 2 gray levels of noise)
+SPAN = (0.1, 0.9)     # the part of an edge sampled (away from the corners)
 OFFSETS = 13          # samples per profile
 
 
 def refine_quads(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> np.ndarray:
     """Refined (n, 4, 2) corners of tags' black squares (TL TR BR BL); a tag whose fit fails keeps its corners."""
+    return refine_quads_checked(gray, quads, passes)[0]
+
+
+def refine_quads_checked(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """refine_quads, and (n,) bools: which tags' fits held in every pass (the others keep their corners)."""
     import cv2
 
     src = np.ascontiguousarray(gray, dtype=np.uint8)
     start = np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2)
     quad = start.copy()
     n = len(quad)
+    held = np.ones(n, dtype=bool)
     if n == 0:
-        return quad
+        return quad, held
     ts = np.linspace(*SPAN, SAMPLES)
     for _ in range(passes):
         a = quad
@@ -44,7 +50,10 @@ def refine_quads(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> np.nda
         flat = pts.reshape(-1, OFFSETS, 2).astype(np.float32)
         prof = cv2.remap(src, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).astype(np.float64).reshape(n, 4, SAMPLES, OFFSETS)
-        grad = np.abs(np.diff(prof, axis=3))
+        # the gradient along the edge's own polarity (dark square, light quiet zone): noise of the other
+        # sign adds no weight, so it pulls the centroid less towards the window's centre than |gradient|
+        raw = np.diff(prof, axis=3)
+        grad = np.clip(raw * np.sign(raw.sum(axis=(2, 3), keepdims=True)), 0.0, None)
         mids = (s[..., 1:] + s[..., :-1]) / 2                # (n, 1, 1, m-1)
         weight = grad.sum(axis=3)                            # (n, 4, k)
         shift = (grad * mids).sum(axis=3) / np.maximum(weight, 1e-9)
@@ -59,9 +68,10 @@ def refine_quads(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> np.nda
         ok = np.all(np.isfinite(new), axis=(1, 2)) & np.all(weight.sum(axis=2) > 1e-6, axis=1)
         ok &= np.max(np.abs(new - quad), axis=(1, 2)) <= 2.0 * cell[:, 0, 0] + 2.0
         quad = np.where(ok[:, None, None], new, quad)
-        if not ok.all():
-            quad[~ok] = start[~ok]  # the fit ran off the tag: keep the decoder's corners
-    return quad
+        held &= ok
+        if not held.all():
+            quad[~held] = start[~held]  # the fit ran off the tag: keep the decoder's corners
+    return quad, held
 
 
 def _crossings(p1, d1, p2, d2) -> np.ndarray:

@@ -68,11 +68,22 @@ class DetectorParams:
             raise BotlabError(f"detector parameters out of range: {self}")
 
 
+class Region(NamedTuple):
+    """A pixel rectangle [x0, x1) x [y0, y1) to search for tags; `small`: it held a tag the second reading reads."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    small: bool = False
+
+
 class Detection(NamedTuple):
     tag_id: int
     corners: np.ndarray         # (4, 2) float64 pixels: TL, TR, BR, BL
     hamming: int
     decision_margin: float
+    start: np.ndarray | None = None  # the corners the edge fit started from (None: not refined)
 
 
 def _apriltag_module():
@@ -145,11 +156,63 @@ class TagDetector:
 
         if self.params.refine_corners and found:
             refined = refine_quads(src, np.array([d.corners for d in found]))
-            found = [d._replace(corners=c) for d, c in zip(found, refined)]
+            found = [d._replace(corners=c, start=d.corners) for d, c in zip(found, refined)]
         if self.params.second_reading and candidates:
             found += self._second_reading(src, candidates, found)
         found.sort(key=lambda d: (d.tag_id, float(d.corners[:, 1].mean()), float(d.corners[:, 0].mean())))
         return found
+
+    def detect_regions(self, image: np.ndarray, regions: list[Region]) -> list[Detection]:
+        """The tags inside pixel rectangles of `image`, decoded at full resolution on each crop.
+
+        For tracking (`tracking.py`): where a tag was in the last frame, the decoder alone on a
+        crop around it costs a fraction of a whole-frame search. Crops start on multiples of 4,
+        so the decoder's threshold tiles fall as on the whole image, and corners are refined on
+        the whole image, as `detect` does. A region marked `small` that the first decoder reads
+        nothing in gets the second reading's sharper decoder (unrefined corners, as in `detect`).
+        """
+        src = as_gray(image)
+        h, w = src.shape
+        p = self.params
+        first: list[Detection] = []
+        second: list[Detection] = []
+        for region in regions:
+            x0, y0 = max(int(region.x0), 0) // 4 * 4, max(int(region.y0), 0) // 4 * 4
+            x1, y1 = min(int(region.x1), w), min(int(region.y1), h)
+            if x1 - x0 < 8 or y1 - y0 < 8:
+                continue
+            crop = np.ascontiguousarray(src[y0:y1, x0:x1])
+            got = self._read_crop(self._decoder, p.max_hamming, crop, (x0, y0), first + second)
+            if not got and region.small and p.second_reading:
+                second += self._read_crop(self._sharp_decoder, p.second_max_hamming, crop, (x0, y0), first + second,
+                                          p.second_upsample)
+            first += got
+        if p.refine_corners and first:
+            refined = refine_quads(src, np.array([d.corners for d in first]))
+            first = [d._replace(corners=c, start=d.corners) for d, c in zip(first, refined)]
+        found = first + second
+        found.sort(key=lambda d: (d.tag_id, float(d.corners[:, 1].mean()), float(d.corners[:, 0].mean())))
+        return found
+
+    def _read_crop(self, decoder, max_hamming: int, crop: np.ndarray, origin: tuple[int, int],
+                   known: list[Detection], upsample: int = 1) -> list[Detection]:
+        """A decoder's tags in a crop, in whole-image pixels; tags already in `known` (overlapping crops) left out."""
+        import cv2
+
+        if upsample > 1:
+            crop = cv2.resize(crop, None, fx=upsample, fy=upsample, interpolation=cv2.INTER_CUBIC)
+        out: list[Detection] = []
+        for r in decoder.detect(crop):
+            if r.hamming > max_hamming or r.decision_margin < self.params.min_decision_margin:
+                continue
+            # pixel centres: x_up = k * (x + 0.5) - 0.5
+            corners = (np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)] + 0.5) / upsample - 0.5
+            corners += origin
+            c, side = corners.mean(axis=0), _side(corners)
+            if any(d.tag_id == r.tag_id and np.hypot(*(d.corners.mean(axis=0) - c)) < 0.5 * side for d in known + out):
+                continue
+            out.append(Detection(int(r.tag_id), corners, int(r.hamming), float(r.decision_margin)))
+        return out
 
     def candidates(self, gray: np.ndarray) -> list[np.ndarray]:
         """aruco's quads, accepted and rejected: (4, 2) pixel arrays."""

@@ -1,0 +1,222 @@
+"""Tag tracking between frames: follow the tags where they were, search the whole frame only now and then.
+
+Measured (`botlab bench vision --section tracking`): the whole-frame search spends most
+of its time in the AprilTag decoder, and most of that on the tags' own pixels, so a
+decoder run on a window around each tag saves little. A tag that was just seen needs no
+search: its id is known, and its corners one frame later are near the last ones. So,
+per tracked tag:
+1. its corners are followed from the last frame by pyramidal Lucas-Kanade optical flow
+   (`cv2.calcOpticalFlowPyrLK`: a turning robot moves a tag 20 px a frame, and a
+   constant-velocity guess was still 2-3 px off, beyond the edge fit's reach); the edge
+   fit (`corner_refine.py`, the same full-resolution fit as the whole-frame search)
+   starts where its last fit started, moved by that flow (so on a still image it gives
+   the whole-frame search's corners); its code read at the fitted corners
+   (`tag_verify.py`) confirms it;
+2. a tag that fails that (it moved too far, turned, blurred), or a small tag (read by the
+   second, sharper reading), is decoded on a window around it;
+3. a tag still missing means a whole-frame search on the same frame, so a lost tag costs
+   time, never a missed detection; so does every `full_every`-th frame (tags coming into
+   view are found there), and any frame with nothing tracked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from botlab.errors import BotlabError
+from botlab.vision.candidate_filter import looks_like_tag
+from botlab.vision.corner_refine import refine_quads_checked
+from botlab.vision.detector import Detection, DetectorParams, Region, TagDetector, as_gray
+from botlab.vision.tag_verify import code_errors
+
+TRACK_PASSES = 2  # edge-fit passes from a predicted start (as the whole-frame search's from the decoder's corners)
+CONVERGED_PX = 0.05  # ... after which one more pass may move no corner farther than this
+
+
+@dataclass(frozen=True)
+class TrackingParams:
+    """Tracking settings (`[vision.tracking]` in a TOML file)."""
+
+    enabled: bool = True          # off: every frame is searched whole
+    full_every: int = 10          # a whole-frame search at least this often (frames), for tags coming into view
+    margin_rate: float = 0.5      # the window around a tag: its bounding box grown by this fraction of its side
+    margin_px: int = 12           # ... plus this many pixels (motion the prediction missed)
+    newcomers: bool = True        # look for tags that came into view on every frame (off: at the whole-frame searches)
+    flow_window: int = 21         # optical flow: window side, px
+    flow_levels: int = 3          # ... pyramid levels (each doubles the motion it follows)
+
+    def __post_init__(self) -> None:
+        if not (self.full_every >= 1 and self.margin_rate >= 0 and self.margin_px >= 0 and self.flow_window >= 5
+                and 0 <= self.flow_levels <= 6):
+            raise BotlabError(f"tracking parameters out of range: full_every >= 1, margins >= 0, flow_window >= 5, "
+                              f"flow_levels 0..6 (got {self})")
+
+
+class TagTracker:
+    """A TagDetector that remembers where the tags were; `detect(image)` per frame, in order."""
+
+    def __init__(self, detector: TagDetector | None = None, params: TrackingParams | None = None):
+        self.detector = detector or TagDetector()
+        self.params = params or TrackingParams()
+        self._last: list[Detection] = []
+        self._motion: dict[int, np.ndarray] = {}   # tag id -> its corners' last move (4, 2), pixels
+        self._since_full = 0
+        self._prev: np.ndarray | None = None       # the last frame (optical flow)
+        self.full_searches = 0
+        self.window_searches = 0
+        self.followed = 0                          # frames where every tag was followed by its edges alone
+        self.lost = 0                              # frames where a tracked tag was not found (a whole-frame search)
+
+    @property
+    def detector_params(self) -> DetectorParams:
+        return self.detector.params
+
+    def reset(self) -> None:
+        """Forget the tags (a new sequence: the next frame is searched whole)."""
+        self._last, self._motion, self._since_full, self._prev = [], {}, 0, None
+
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        """The tags in this frame of the sequence."""
+        gray = as_gray(image)
+        p = self.params
+        if p.enabled and self._last and self._prev is not None and self._prev.shape == gray.shape \
+                and self._since_full < p.full_every - 1:
+            found = self._follow(gray)
+            if found is not None:
+                self._since_full += 1
+                return self._remember(found, gray)
+            self.lost += 1
+        found = self.detector.detect(gray)
+        self.full_searches += 1
+        self._since_full = 0
+        return self._remember(found, gray)
+
+    def _follow(self, gray: np.ndarray) -> list[Detection] | None:
+        """The tracked tags in this frame (steps 1 and 2), or None when one of them is not found."""
+        dp = self.detector.params
+        predicted = [self._predicted(d) for d in self._last]
+        follow = [i for i, d in enumerate(self._last) if d.start is not None]  # unrefined (second reading): decoded
+        found: list[Detection] = []
+        done: set[int] = set()
+        if follow:
+            flow, flowed = self._flow(gray, [self._last[i].corners for i in follow])
+            starts = np.array([self._last[i].start for i in follow]) + flow
+            fitted, held = refine_quads_checked(gray, starts, TRACK_PASSES)
+            held &= flowed
+            again, held_again = refine_quads_checked(gray, fitted, 1)
+            # converged: one more pass moves it no more (a fit started too far off is still moving)
+            held &= held_again & (np.abs(again - fitted).max(axis=(1, 2)) <= CONVERGED_PX)
+            h, w = gray.shape
+            for k, i in enumerate(follow):
+                last = self._last[i]
+                inside = _inside(fitted[k], w, h)
+                errors = code_errors(gray, fitted[k], last.tag_id) if held[k] and inside else dp.max_hamming + 1
+                if errors <= dp.max_hamming:
+                    found.append(last._replace(corners=fitted[k], hamming=errors, start=starts[k]))
+                    done.add(i)
+        rest = [i for i in range(len(self._last)) if i not in done]
+        if rest:
+            self.window_searches += 1
+            windows = self.detector.detect_regions(gray, self.regions(gray.shape, rest))
+            for i in rest:
+                tag_id = self._last[i].tag_id
+                match = [k for k, w in enumerate(windows) if w.tag_id == tag_id and _near(w, predicted[i])
+                         and _inside(w.corners, gray.shape[1], gray.shape[0])]
+                if not match:
+                    return None
+                found.append(windows.pop(min(match, key=lambda k: _distance(windows[k], predicted[i]))))
+        else:
+            self.followed += 1
+        if self.params.newcomers:
+            found += self._newcomers(gray, found)
+        found.sort(key=lambda d: (d.tag_id, float(d.corners[:, 1].mean()), float(d.corners[:, 0].mean())))
+        return found
+
+    def _newcomers(self, gray: np.ndarray, found: list[Detection]) -> list[Detection]:
+        """Tags that came into view: the whole-frame search's quad proposals (on the decimated image, cheap)
+        that no followed tag explains and that look like a tag, decoded on a window each."""
+        h, w = gray.shape
+        quads = [q for q in self.detector.candidates(gray) if _inside(q, w, h)
+                 and not any(_distance(d, q) < 0.75 * _side(d.corners) for d in found)]
+        quads = [q for q, ok in zip(quads, looks_like_tag(gray, quads)) if ok]
+        if not quads:
+            return []
+        p, small = self.params, self.detector.params.second_max_side_px
+        regions = []
+        for q in quads:
+            grow = p.margin_rate * _side(q) + p.margin_px
+            (x0, y0), (x1, y1) = q.min(axis=0) - grow, q.max(axis=0) + grow
+            regions.append(Region(int(x0), int(y0), int(np.ceil(x1)) + 1, int(np.ceil(y1)) + 1, _side(q) <= small))
+        self.window_searches += 1
+        new: list[Detection] = []
+        for d in self.detector.detect_regions(gray, regions):
+            if _inside(d.corners, w, h) and not any(_distance(o, d.corners) < 0.5 * _side(d.corners)
+                                                    for o in found + new):
+                new.append(d)
+        return new
+
+    def _flow(self, gray: np.ndarray, quads: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 4, 2) motion of the tags' corners from the last frame to this one, and (n,) which were followed."""
+        import cv2
+
+        p = self.params
+        pts = np.array(quads, dtype=np.float32).reshape(-1, 1, 2)
+        # both frames cropped to the tags' box grown by what the pyramid can follow: the pyramids of
+        # two whole frames cost more than the rest of a tracked frame
+        reach = p.flow_window * 2 ** p.flow_levels
+        h, w = gray.shape
+        x0, y0 = np.maximum(np.floor(pts.reshape(-1, 2).min(axis=0)).astype(int) - reach, 0)
+        x1, y1 = np.minimum(np.ceil(pts.reshape(-1, 2).max(axis=0)).astype(int) + reach + 1, [w, h])
+        assert self._prev is not None
+        origin = np.array([x0, y0], dtype=np.float32)
+        moved, status, _err = cv2.calcOpticalFlowPyrLK(self._prev[y0:y1, x0:x1], gray[y0:y1, x0:x1], pts - origin, None,
+                                                       winSize=(p.flow_window, p.flow_window), maxLevel=p.flow_levels)
+        ok = status.reshape(-1, 4).all(axis=1)
+        return (moved + origin - pts).reshape(-1, 4, 2).astype(np.float64), ok
+
+    def _predicted(self, det: Detection) -> np.ndarray:
+        return det.corners + self._motion.get(det.tag_id, 0.0)
+
+    def regions(self, shape: tuple[int, ...], which: list[int] | None = None) -> list[Region]:
+        """The windows to search: tracked tags' boxes (all, or those at `which`), moved by their last motion and
+        grown by the margins."""
+        p, small = self.params, self.detector.params.second_max_side_px
+        out = []
+        for i in range(len(self._last)) if which is None else which:
+            corners = self._predicted(self._last[i])
+            side = _side(corners)
+            grow = p.margin_rate * side + p.margin_px
+            (x0, y0), (x1, y1) = corners.min(axis=0) - grow, corners.max(axis=0) + grow
+            out.append(Region(int(np.floor(x0)), int(np.floor(y0)), int(np.ceil(x1)) + 1, int(np.ceil(y1)) + 1,
+                              side <= small))
+        h, w = shape[:2]
+        return [Region(max(r.x0, 0), max(r.y0, 0), min(r.x1, w), min(r.y1, h), r.small) for r in out]
+
+    def _remember(self, found: list[Detection], gray: np.ndarray) -> list[Detection]:
+        self._prev = gray
+        last = {d.tag_id: d.corners for d in self._last}
+        self._motion = {d.tag_id: d.corners - last[d.tag_id] for d in found if d.tag_id in last}
+        self._last = found
+        return found
+
+
+def _side(corners: np.ndarray) -> float:
+    return float(np.mean(np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)))
+
+
+def _inside(corners: np.ndarray, width: int, height: int) -> bool:
+    """Every corner a cell's width inside the image (nearer the edge the whole-frame search may not see the tag)."""
+    cell = _side(corners) / 8
+    return bool(np.all(corners >= cell) and np.all(corners[:, 0] <= width - 1 - cell)
+                and np.all(corners[:, 1] <= height - 1 - cell))
+
+
+def _distance(det: Detection, predicted: np.ndarray) -> float:
+    return float(np.linalg.norm(det.corners.mean(axis=0) - predicted.mean(axis=0)))
+
+
+def _near(det: Detection, predicted: np.ndarray) -> bool:
+    """A detection where a tracked tag was predicted: its centre within half a side of the prediction's."""
+    return _distance(det, predicted) < 0.5 * _side(predicted)
