@@ -11,6 +11,7 @@ with the process's CPU time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -78,7 +79,7 @@ def compare(frames: list[np.ndarray], params: TrackingParams) -> dict:
     return {"frames": len(frames), "full_ms": 1e3 * float(np.mean(cpu_full)), "track_ms": 1e3 * float(np.mean(cpu_track)),
             "found_full": found_full, "found_track": found_track, "missed": missed, "extra": extra,
             "max_diff_px": max(diffs) if diffs else 0.0, "full_searches": tracker.full_searches,
-            "window_searches": tracker.window_searches, "lost": tracker.lost}
+            "window_searches": tracker.window_searches, "lost": tracker.lost, "crowded": tracker.crowded}
 
 
 def _side(corners: np.ndarray) -> float:
@@ -103,9 +104,10 @@ def _match(a: list[Detection], b: list[Detection]) -> tuple[int, int, list[float
 
 def tracking_table(photos: Path, frames: int = 100) -> None:
     params = TrackingParams()
-    print(f"\ntracking (search around the last tags, whole frame every {params.full_every} frames or when a tag is lost) "
-          f"against a whole-frame search on every frame; CPU ms per frame, one thread; corner diff = the largest "
-          f"distance between the two's corners of a tag")
+    print(f"\ntracking (tags followed by their edges, small ones decoded in a window; the whole frame every "
+          f"{params.full_every} frames or when a tag is lost) against a whole-frame search on every frame; CPU ms per "
+          f"frame, one thread; missed / extra = tags one found and the other did not, over all frames; corner diff = the "
+          f"largest distance between the two's corners of a tag; newcomers on = quad proposals on every frame too")
     header = (f"{'sequence':<34} {'frames':>6} {'whole ms':>9} {'tracked ms':>11} {'ratio':>6} {'tags whole':>11} "
               f"{'tags tracked':>13} {'missed':>7} {'extra':>6} {'corner diff px':>15} {'whole searches':>15}")
     print(header)
@@ -113,15 +115,17 @@ def tracking_table(photos: Path, frames: int = 100) -> None:
     import cv2
 
     cv2.setNumThreads(1)
-    sequences = [("simulated drive, 7 tags", simulated_frames(frames))]
+    drive = simulated_frames(frames)
+    sequences = [("simulated drive, 7 tags", drive, params),
+                 ("... newcomers on", drive, dataclasses.replace(params, newcomers=True))]
     still = photo_frames(photos)
     if still:
-        sequences.append((f"shared photos, each {len(still) // max(1, len(list(photos.glob('*.jpg'))))}x (still)",
-                          still))
+        name = f"shared photos, each {len(still) // max(1, len(list(photos.glob('*.jpg'))))}x (still)"
+        sequences.append((name, still, params))
     else:
         print(f"(no photographs in {photos}: the shared data is absent, that row is skipped)")
-    for name, seq in sequences:
-        r = compare(seq, params)
+    for name, seq, how in sequences:
+        r = compare(seq, how)
         print(f"{name:<34} {r['frames']:>6} {r['full_ms']:>9.1f} {r['track_ms']:>11.1f} "
               f"{r['track_ms'] / r['full_ms']:>6.2f} {r['found_full']:>11} {r['found_track']:>13} {r['missed']:>7} "
-              f"{r['extra']:>6} {r['max_diff_px']:>15.4f} {r['full_searches']:>8} ({r['lost']} lost)")
+              f"{r['extra']:>6} {r['max_diff_px']:>15.4f} {r['full_searches']:>5} ({r['lost']} lost, {r['crowded']} crowded)")

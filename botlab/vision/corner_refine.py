@@ -23,8 +23,13 @@ def refine_quads(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> np.nda
     return refine_quads_checked(gray, quads, passes)[0]
 
 
-def refine_quads_checked(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """refine_quads, and (n,) bools: which tags' fits held in every pass (the others keep their corners)."""
+def refine_quads_checked(gray: np.ndarray, quads: np.ndarray, passes: int = 2,
+                         reach_cells: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """refine_quads, and (n,) bools: which tags' fits held in every pass (the others keep their corners).
+
+    With `reach_cells`, the first pass samples that fraction of a cell either side of each edge,
+    unclipped (for starts a few pixels off: a tracked tag's predicted corners).
+    """
     import cv2
 
     src = np.ascontiguousarray(gray, dtype=np.uint8)
@@ -35,7 +40,7 @@ def refine_quads_checked(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -
     if n == 0:
         return quad, held
     ts = np.linspace(*SPAN, SAMPLES)
-    for _ in range(passes):
+    for k in range(passes):
         a = quad
         b = np.roll(quad, -1, axis=1)                       # edge i runs from corner i to corner i+1
         d = b - a                                           # (n, 4, 2)
@@ -43,7 +48,7 @@ def refine_quads_checked(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -
         u = d / np.maximum(length, 1e-9)
         normal = np.stack([-u[..., 1], u[..., 0]], axis=-1)
         cell = length.mean(axis=1, keepdims=True) / 8.0     # (n, 1, 1)
-        half = np.clip(0.7 * cell, 0.75, 3.0)
+        half = np.maximum(reach_cells * cell, 0.75) if k == 0 and reach_cells > 0 else np.clip(0.7 * cell, 0.75, 3.0)
         s = np.linspace(-1.0, 1.0, OFFSETS)[None, None, None, :] * half[..., None]   # (n, 1, 1, m)
         base = a[:, :, None, :] + ts[None, None, :, None] * d[:, :, None, :]         # (n, 4, k, 2)
         pts = base[..., None, :] + s[..., None] * normal[:, :, None, None, :]       # (n, 4, k, m, 2)

@@ -26,6 +26,7 @@ from botlab.vision.jpeg import jpeg_frame_msg
 from botlab.vision.messages import apriltag_array_msg
 from botlab.vision.mount import CameraMount
 from botlab.vision.pose import check_tag_size, estimate_pose, world_from_tag
+from botlab.vision.tracking import TagTracker, TrackingParams
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,8 @@ class VisionParams:
     jpeg_width: int = 320                  # ... scaled to this width
     jpeg_quality: int = 60                 # ... at this JPEG quality (1..100)
     detector: DetectorParams = field(default_factory=DetectorParams)
+    tracking: TrackingParams = field(default_factory=TrackingParams)  # follow tags between frames (`enabled = false`:
+                                                                      # the whole frame searched every frame)
     calibration: CalibrationParams = field(default_factory=CalibrationParams)  # `botlab vision calibrate`'s rules
 
     def __post_init__(self) -> None:
@@ -74,6 +77,7 @@ class VisionNode(Node):
         self.params = params or VisionParams()
         self.profile = profile
         self.detector = TagDetector(self.params.detector)
+        self.tracker = TagTracker(self.detector, self.params.tracking)
         self.robot_from_camera = self.mount.robot_from_camera()
         self._poses: deque[tuple[int, float, float, float]] = deque(maxlen=self.POSE_BUFFER)
         self.frames = 0
@@ -123,7 +127,7 @@ class VisionNode(Node):
             self.dropped_frames += 1
             return []
         self.frames += 1
-        detections = self.detector.detect(image)
+        detections = self.tracker.detect(image)
         self.last_detections = detections
         poses = []
         for det in detections:

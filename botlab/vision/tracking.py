@@ -5,15 +5,14 @@ of its time in the AprilTag decoder, and most of that on the tags' own pixels, s
 decoder run on a window around each tag saves little. A tag that was just seen needs no
 search: its id is known, and its corners one frame later are near the last ones. So,
 per tracked tag:
-1. its corners are followed from the last frame by pyramidal Lucas-Kanade optical flow
-   (`cv2.calcOpticalFlowPyrLK`: a turning robot moves a tag 20 px a frame, and a
-   constant-velocity guess was still 2-3 px off, beyond the edge fit's reach); the edge
-   fit (`corner_refine.py`, the same full-resolution fit as the whole-frame search)
-   starts where its last fit started, moved by that flow (so on a still image it gives
-   the whole-frame search's corners); its code read at the fitted corners
-   (`tag_verify.py`) confirms it;
+1. the edge fit (`corner_refine.py`, the same full-resolution fit as the whole-frame
+   search) starts where its last fit started, moved by the tag's corners' last motion
+   (so on a still image it gives the whole-frame search's corners); a turning robot
+   leaves that guess 2-3 px off, so the fit's first pass reaches most of a cell across
+   each edge; the tag's code read at the fitted corners (`tag_verify.py`) confirms it;
 2. a tag that fails that (it moved too far, turned, blurred), or a small tag (read by the
-   second, sharper reading), is decoded on a window around it;
+   second, sharper reading), is decoded on a window around it (more than `max_windows`
+   of them: one whole-frame search is cheaper, measured on the shared photographs);
 3. a tag still missing means a whole-frame search on the same frame, so a lost tag costs
    time, never a missed detection; so does every `full_every`-th frame (tags coming into
    view are found there), and any frame with nothing tracked.
@@ -31,7 +30,8 @@ from botlab.vision.corner_refine import refine_quads_checked
 from botlab.vision.detector import Detection, DetectorParams, Region, TagDetector, as_gray
 from botlab.vision.tag_verify import code_errors
 
-TRACK_PASSES = 2  # edge-fit passes from a predicted start (as the whole-frame search's from the decoder's corners)
+TRACK_PASSES = 3  # edge-fit passes from a predicted start: one that reaches far, then the whole-frame search's two
+REACH_CELLS = 0.9  # ... the first reaching this much of a cell either side of an edge (the border is one cell)
 CONVERGED_PX = 0.05  # ... after which one more pass may move no corner farther than this
 
 
@@ -40,18 +40,19 @@ class TrackingParams:
     """Tracking settings (`[vision.tracking]` in a TOML file)."""
 
     enabled: bool = True          # off: every frame is searched whole
-    full_every: int = 10          # a whole-frame search at least this often (frames), for tags coming into view
+    full_every: int = 5           # a whole-frame search at least this often (frames), for tags coming into view
     margin_rate: float = 0.5      # the window around a tag: its bounding box grown by this fraction of its side
     margin_px: int = 12           # ... plus this many pixels (motion the prediction missed)
-    newcomers: bool = True        # look for tags that came into view on every frame (off: at the whole-frame searches)
-    flow_window: int = 21         # optical flow: window side, px
-    flow_levels: int = 3          # ... pyramid levels (each doubles the motion it follows)
+    follow_min_side_px: float = 40.0  # smaller tags are decoded in a window around them instead of followed
+    max_windows: int = 4          # more tags than this to decode in windows: one whole-frame search instead
+    newcomers: bool = False       # look for tags that came into view on every frame, not only at the whole-frame
+                                  # searches (the quad proposals and a decode of each unexplained one: most of the
+                                  # saving goes)
 
     def __post_init__(self) -> None:
-        if not (self.full_every >= 1 and self.margin_rate >= 0 and self.margin_px >= 0 and self.flow_window >= 5
-                and 0 <= self.flow_levels <= 6):
-            raise BotlabError(f"tracking parameters out of range: full_every >= 1, margins >= 0, flow_window >= 5, "
-                              f"flow_levels 0..6 (got {self})")
+        if not (self.full_every >= 1 and self.margin_rate >= 0 and self.margin_px >= 0 and self.max_windows >= 0):
+            raise BotlabError(f"tracking parameters out of range: full_every >= 1, margins and max_windows >= 0 "
+                              f"(got {self})")
 
 
 class TagTracker:
@@ -63,11 +64,12 @@ class TagTracker:
         self._last: list[Detection] = []
         self._motion: dict[int, np.ndarray] = {}   # tag id -> its corners' last move (4, 2), pixels
         self._since_full = 0
-        self._prev: np.ndarray | None = None       # the last frame (optical flow)
+        self._shape: tuple[int, ...] | None = None  # the last frame's (a new size: a whole-frame search)
         self.full_searches = 0
         self.window_searches = 0
         self.followed = 0                          # frames where every tag was followed by its edges alone
         self.lost = 0                              # frames where a tracked tag was not found (a whole-frame search)
+        self.crowded = 0                           # frames with more windows to decode than max_windows (the same)
 
     @property
     def detector_params(self) -> DetectorParams:
@@ -75,19 +77,19 @@ class TagTracker:
 
     def reset(self) -> None:
         """Forget the tags (a new sequence: the next frame is searched whole)."""
-        self._last, self._motion, self._since_full, self._prev = [], {}, 0, None
+        self._last, self._motion, self._since_full, self._shape = [], {}, 0, None
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         """The tags in this frame of the sequence."""
         gray = as_gray(image)
         p = self.params
-        if p.enabled and self._last and self._prev is not None and self._prev.shape == gray.shape \
-                and self._since_full < p.full_every - 1:
+        if p.enabled and self._last and self._shape == gray.shape and self._since_full < p.full_every - 1:
+            crowded = self.crowded
             found = self._follow(gray)
             if found is not None:
                 self._since_full += 1
                 return self._remember(found, gray)
-            self.lost += 1
+            self.lost += self.crowded == crowded
         found = self.detector.detect(gray)
         self.full_searches += 1
         self._since_full = 0
@@ -97,14 +99,15 @@ class TagTracker:
         """The tracked tags in this frame (steps 1 and 2), or None when one of them is not found."""
         dp = self.detector.params
         predicted = [self._predicted(d) for d in self._last]
-        follow = [i for i, d in enumerate(self._last) if d.start is not None]  # unrefined (second reading): decoded
+        # unrefined (second reading) and small tags are decoded in a window: the edge fit of a small tag
+        # is not converged after two passes, so one from another start lands up to 0.2 px elsewhere
+        follow = [i for i, d in enumerate(self._last) if d.start is not None
+                  and _side(d.corners) >= self.params.follow_min_side_px]
         found: list[Detection] = []
         done: set[int] = set()
         if follow:
-            flow, flowed = self._flow(gray, [self._last[i].corners for i in follow])
-            starts = np.array([self._last[i].start for i in follow]) + flow
-            fitted, held = refine_quads_checked(gray, starts, TRACK_PASSES)
-            held &= flowed
+            starts = np.array([self._last[i].start + self._motion.get(self._last[i].tag_id, 0.0) for i in follow])
+            fitted, held = refine_quads_checked(gray, starts, TRACK_PASSES, reach_cells=REACH_CELLS)
             again, held_again = refine_quads_checked(gray, fitted, 1)
             # converged: one more pass moves it no more (a fit started too far off is still moving)
             held &= held_again & (np.abs(again - fitted).max(axis=(1, 2)) <= CONVERGED_PX)
@@ -117,6 +120,9 @@ class TagTracker:
                     found.append(last._replace(corners=fitted[k], hamming=errors, start=starts[k]))
                     done.add(i)
         rest = [i for i in range(len(self._last)) if i not in done]
+        if len(rest) > self.params.max_windows:
+            self.crowded += 1
+            return None  # decoding that many windows costs more than one whole-frame search
         if rest:
             self.window_searches += 1
             windows = self.detector.detect_regions(gray, self.regions(gray.shape, rest))
@@ -157,25 +163,6 @@ class TagTracker:
                 new.append(d)
         return new
 
-    def _flow(self, gray: np.ndarray, quads: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """(n, 4, 2) motion of the tags' corners from the last frame to this one, and (n,) which were followed."""
-        import cv2
-
-        p = self.params
-        pts = np.array(quads, dtype=np.float32).reshape(-1, 1, 2)
-        # both frames cropped to the tags' box grown by what the pyramid can follow: the pyramids of
-        # two whole frames cost more than the rest of a tracked frame
-        reach = p.flow_window * 2 ** p.flow_levels
-        h, w = gray.shape
-        x0, y0 = np.maximum(np.floor(pts.reshape(-1, 2).min(axis=0)).astype(int) - reach, 0)
-        x1, y1 = np.minimum(np.ceil(pts.reshape(-1, 2).max(axis=0)).astype(int) + reach + 1, [w, h])
-        assert self._prev is not None
-        origin = np.array([x0, y0], dtype=np.float32)
-        moved, status, _err = cv2.calcOpticalFlowPyrLK(self._prev[y0:y1, x0:x1], gray[y0:y1, x0:x1], pts - origin, None,
-                                                       winSize=(p.flow_window, p.flow_window), maxLevel=p.flow_levels)
-        ok = status.reshape(-1, 4).all(axis=1)
-        return (moved + origin - pts).reshape(-1, 4, 2).astype(np.float64), ok
-
     def _predicted(self, det: Detection) -> np.ndarray:
         return det.corners + self._motion.get(det.tag_id, 0.0)
 
@@ -195,7 +182,7 @@ class TagTracker:
         return [Region(max(r.x0, 0), max(r.y0, 0), min(r.x1, w), min(r.y1, h), r.small) for r in out]
 
     def _remember(self, found: list[Detection], gray: np.ndarray) -> list[Detection]:
-        self._prev = gray
+        self._shape = gray.shape
         last = {d.tag_id: d.corners for d in self._last}
         self._motion = {d.tag_id: d.corners - last[d.tag_id] for d in found if d.tag_id in last}
         self._last = found
