@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from botlab.sim.camera import SimCamera, TagPlacement, world_from_camera
-from botlab.vision.detector import Detection, TagDetector
+from botlab.vision.detector import Detection, TagDetector, tag_side
 from botlab.vision.mount import CameraMount
 from botlab.vision.tracking import TagTracker, TrackingParams
 
@@ -82,17 +82,13 @@ def compare(frames: list[np.ndarray], params: TrackingParams) -> dict:
             "window_searches": tracker.window_searches, "lost": tracker.lost, "crowded": tracker.crowded}
 
 
-def _side(corners: np.ndarray) -> float:
-    return float(np.mean(np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)))
-
-
 def _match(a: list[Detection], b: list[Detection]) -> tuple[int, int, list[float]]:
     """(tags of a that b lacks, tags of b that a lacks, largest corner difference of each matched pair)."""
     left = list(b)
     missed, diffs = 0, []
     for d in a:
-        same = [o for o in left if o.tag_id == d.tag_id and _side(o.corners) > 0
-                and np.linalg.norm(o.corners.mean(axis=0) - d.corners.mean(axis=0)) < _side(d.corners)]
+        same = [o for o in left if o.tag_id == d.tag_id and tag_side(o.corners) > 0
+                and np.linalg.norm(o.corners.mean(axis=0) - d.corners.mean(axis=0)) < tag_side(d.corners)]
         if not same:
             missed += 1
             continue

@@ -208,7 +208,7 @@ class TagDetector:
             # pixel centres: x_up = k * (x + 0.5) - 0.5
             corners = (np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)] + 0.5) / upsample - 0.5
             corners += origin
-            c, side = corners.mean(axis=0), _side(corners)
+            c, side = corners.mean(axis=0), tag_side(corners)
             if any(d.tag_id == r.tag_id and np.hypot(*(d.corners.mean(axis=0) - c)) < 0.5 * side for d in known + out):
                 continue
             out.append(Detection(int(r.tag_id), corners, int(r.hamming), float(r.decision_margin)))
@@ -231,7 +231,7 @@ class TagDetector:
 
 
         p = self.params
-        taken = [(d.corners.mean(axis=0), _side(d.corners)) for d in found]
+        taken = [(d.corners.mean(axis=0), tag_side(d.corners)) for d in found]
         quads = np.asarray(candidates, dtype=np.float64)
         sides = np.linalg.norm(np.roll(quads, -1, axis=1) - quads, axis=2).mean(axis=1)
         keep = sides <= p.second_max_side_px
@@ -249,7 +249,7 @@ class TagDetector:
             centre = quad.mean(axis=0)
             if any(np.hypot(*(centre - c)) < 0.75 * s for c, s in taken):
                 continue  # inside a tag read already
-            half = int(np.ceil(_side(quad))) + 8
+            half = int(np.ceil(tag_side(quad))) + 8
             # crops start on multiples of 4: the decoder's threshold tiles then fall as on the whole image
             x0, y0 = max(int(centre[0]) - half, 0) // 4 * 4, max(int(centre[1]) - half, 0) // 4 * 4
             crop = np.ascontiguousarray(src[y0:min(int(centre[1]) + half, h), x0:min(int(centre[0]) + half, w)])
@@ -263,7 +263,7 @@ class TagDetector:
                 # pixel centres: x_up = k * (x + 0.5) - 0.5
                 corners = (np.asarray(r.corners, dtype=np.float64)[list(_APRILTAG_TO_TLTRBRBL)] + 0.5) / k - 0.5
                 corners += [x0, y0]
-                c, s = corners.mean(axis=0), _side(corners)
+                c, s = corners.mean(axis=0), tag_side(corners)
                 if any(np.hypot(*(c - tc)) < 0.75 * max(s, ts) for tc, ts in taken):
                     continue
                 taken.append((c, s))
@@ -286,7 +286,8 @@ class TagDetector:
         return cv2.copyTo(gray, mask, out)
 
 
-def _side(corners: np.ndarray) -> float:
+def tag_side(corners: np.ndarray) -> float:
+    """The mean side of a (4, 2) quad, pixels."""
     return float(np.mean(np.hypot(*(np.roll(corners, -1, axis=0) - corners).T)))
 
 

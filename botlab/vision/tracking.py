@@ -27,7 +27,7 @@ import numpy as np
 from botlab.errors import BotlabError
 from botlab.vision.candidate_filter import looks_like_tag
 from botlab.vision.corner_refine import refine_quads_checked
-from botlab.vision.detector import Detection, DetectorParams, Region, TagDetector, as_gray
+from botlab.vision.detector import Detection, Region, TagDetector, as_gray, tag_side
 from botlab.vision.tag_verify import code_errors
 
 TRACK_PASSES = 3  # edge-fit passes from a predicted start: one that reaches far, then the whole-frame search's two
@@ -71,10 +71,6 @@ class TagTracker:
         self.lost = 0                              # frames where a tracked tag was not found (a whole-frame search)
         self.crowded = 0                           # frames with more windows to decode than max_windows (the same)
 
-    @property
-    def detector_params(self) -> DetectorParams:
-        return self.detector.params
-
     def reset(self) -> None:
         """Forget the tags (a new sequence: the next frame is searched whole)."""
         self._last, self._motion, self._since_full, self._shape = [], {}, 0, None
@@ -102,11 +98,12 @@ class TagTracker:
         # unrefined (second reading) and small tags are decoded in a window: the edge fit of a small tag
         # is not converged after two passes, so one from another start lands up to 0.2 px elsewhere
         follow = [i for i, d in enumerate(self._last) if d.start is not None
-                  and _side(d.corners) >= self.params.follow_min_side_px]
+                  and tag_side(d.corners) >= self.params.follow_min_side_px]
         found: list[Detection] = []
         done: set[int] = set()
         if follow:
-            starts = np.array([self._last[i].start + self._motion.get(self._last[i].tag_id, 0.0) for i in follow])
+            starts = np.array([np.asarray(self._last[i].start) + self._motion.get(self._last[i].tag_id, 0.0)
+                               for i in follow])
             fitted, held = refine_quads_checked(gray, starts, TRACK_PASSES, reach_cells=REACH_CELLS)
             again, held_again = refine_quads_checked(gray, fitted, 1)
             # converged: one more pass moves it no more (a fit started too far off is still moving)
@@ -145,20 +142,20 @@ class TagTracker:
         that no followed tag explains and that look like a tag, decoded on a window each."""
         h, w = gray.shape
         quads = [q for q in self.detector.candidates(gray) if _inside(q, w, h)
-                 and not any(_distance(d, q) < 0.75 * _side(d.corners) for d in found)]
+                 and not any(_distance(d, q) < 0.75 * tag_side(d.corners) for d in found)]
         quads = [q for q, ok in zip(quads, looks_like_tag(gray, quads)) if ok]
         if not quads:
             return []
         p, small = self.params, self.detector.params.second_max_side_px
         regions = []
         for q in quads:
-            grow = p.margin_rate * _side(q) + p.margin_px
+            grow = p.margin_rate * tag_side(q) + p.margin_px
             (x0, y0), (x1, y1) = q.min(axis=0) - grow, q.max(axis=0) + grow
-            regions.append(Region(int(x0), int(y0), int(np.ceil(x1)) + 1, int(np.ceil(y1)) + 1, _side(q) <= small))
+            regions.append(Region(int(x0), int(y0), int(np.ceil(x1)) + 1, int(np.ceil(y1)) + 1, tag_side(q) <= small))
         self.window_searches += 1
         new: list[Detection] = []
         for d in self.detector.detect_regions(gray, regions):
-            if _inside(d.corners, w, h) and not any(_distance(o, d.corners) < 0.5 * _side(d.corners)
+            if _inside(d.corners, w, h) and not any(_distance(o, d.corners) < 0.5 * tag_side(d.corners)
                                                     for o in found + new):
                 new.append(d)
         return new
@@ -173,7 +170,7 @@ class TagTracker:
         out = []
         for i in range(len(self._last)) if which is None else which:
             corners = self._predicted(self._last[i])
-            side = _side(corners)
+            side = tag_side(corners)
             grow = p.margin_rate * side + p.margin_px
             (x0, y0), (x1, y1) = corners.min(axis=0) - grow, corners.max(axis=0) + grow
             out.append(Region(int(np.floor(x0)), int(np.floor(y0)), int(np.ceil(x1)) + 1, int(np.ceil(y1)) + 1,
@@ -189,13 +186,9 @@ class TagTracker:
         return found
 
 
-def _side(corners: np.ndarray) -> float:
-    return float(np.mean(np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)))
-
-
 def _inside(corners: np.ndarray, width: int, height: int) -> bool:
     """Every corner a cell's width inside the image (nearer the edge the whole-frame search may not see the tag)."""
-    cell = _side(corners) / 8
+    cell = tag_side(corners) / 8
     return bool(np.all(corners >= cell) and np.all(corners[:, 0] <= width - 1 - cell)
                 and np.all(corners[:, 1] <= height - 1 - cell))
 
@@ -206,4 +199,4 @@ def _distance(det: Detection, predicted: np.ndarray) -> float:
 
 def _near(det: Detection, predicted: np.ndarray) -> bool:
     """A detection where a tracked tag was predicted: its centre within half a side of the prediction's."""
-    return _distance(det, predicted) < 0.5 * _side(predicted)
+    return _distance(det, predicted) < 0.5 * tag_side(predicted)
