@@ -51,15 +51,24 @@ class EncoderTracker:
         self._candidates: list[tuple[int, int, int, int, int]] = []  # rejected frames that agree with each other
         self.rejected = 0
         self.resyncs = 0
+        self._gap_once_s: float | None = None  # the longer gap allowed once after resume_from()
 
     def reset(self) -> None:
         """A new connection: the next frame is taken as the reference (no step)."""
         self.reference = None
         self._candidates = []
 
+    def resume_from(self, reference: tuple[int, int, int], gap_s: float) -> None:
+        """Take up a saved reference (utime, left, right) of a bridge that was restarted: the board counted on
+        while no bridge listened, so the first frame's motion since then is credited, once, across up to gap_s."""
+        self.reference = (int(reference[0]), int(reference[1]), int(reference[2]))
+        self._candidates = []
+        self._gap_once_s = gap_s
+
     def _plausible(self, a: tuple, b: tuple) -> bool:
         dt_us = b[0] - a[0]
-        if not 0 < dt_us <= self.params.max_gap_s * 1e6:
+        max_gap_s = self._gap_once_s if self._gap_once_s is not None else self.params.max_gap_s
+        if not 0 < dt_us <= max_gap_s * 1e6:
             return False
         bound = self.max_ticks_per_s * dt_us * 1e-6 + self.params.slack_ticks
         return abs(b[1] - a[1]) <= bound and abs(b[2] - a[2]) <= bound
@@ -72,6 +81,13 @@ class EncoderTracker:
         frame = (int(msg.utime), int(msg.ticks[T.LEFT]), int(msg.ticks[T.RIGHT]),
                  int(msg.delta_ticks[T.LEFT]), int(msg.delta_ticks[T.RIGHT]))
         ref = self.reference
+        if self._gap_once_s is not None and ref is not None:
+            plausible = self._plausible(ref, frame)
+            self._gap_once_s = None
+            if plausible:
+                self.reference = frame[:3]
+                return EncoderStep(frame[1] - ref[1], frame[2] - ref[2], (frame[0] - ref[0]) * 1e-6, False)
+            self.reference = ref = None  # the board restarted too: start afresh from this frame
         if ref is None:
             self.reference = frame[:3]
             return None if not self._delta_plausible(frame, int(msg.delta_time)) else EncoderStep(

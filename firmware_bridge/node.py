@@ -58,6 +58,8 @@ class BridgeStats:
     stale_bytes_flushed: int = 0  # serial input waiting when the port (re)connected
 
 
+RESUME_ENCODER_GAP_S = 30.0  # a restarted bridge credits the board's counts since its saved state up to this long
+
 class BridgeNode(Node):
     name = "bridge"
     tick_us = 5_000
@@ -85,6 +87,7 @@ class BridgeNode(Node):
         self._next_timesync = 0
         self._next_reconnect = 0
         self._last_encoder_utime: int | None = None
+        self._resume_encoders: tuple[int, ...] | None = None  # the saved encoder reference of a restarted bridge
         self._imu: list[tuple[int, float, float]] = []  # (utime, gyro z, yaw) not yet used by odometry
         self._last_imu_utime: int | None = None
         self._yaw_ref: float | None = None
@@ -192,6 +195,9 @@ class BridgeNode(Node):
         self.decoder = FrameDecoder()
         self._last_encoder_utime = None
         self.encoder_check.reset()
+        if self._resume_encoders is not None:  # a restarted bridge: the motion while it was down still counts
+            self.encoder_check.resume_from(self._resume_encoders, RESUME_ENCODER_GAP_S)
+            self._resume_encoders = None
         self.imu_check.reset()
         # what the board sent while nobody listened is stale: replayed, it would run the controller
         # through seconds of old frames at once
@@ -218,14 +224,21 @@ class BridgeNode(Node):
         SLAM, the controller and the GUI see no jump (the motors stood still while it was down: the board's
         watchdog zeroes them)."""
         o = self.odometry
-        return {"utime": int(self.now), "odometry": [float(o.x), float(o.y), float(o.theta)]}
+        state = {"utime": int(self.now), "odometry": [float(o.x), float(o.y), float(o.theta)]}
+        if self.encoder_check.reference is not None:
+            state["encoders"] = [int(v) for v in self.encoder_check.reference]  # (board utime, left, right) there
+        return state
 
     def restore_state(self, state: dict) -> str:
         x, y, theta = (float(v) for v in state["odometry"])
         if not all(math.isfinite(v) for v in (x, y, theta)):
             raise ValueError("non-finite odometry pose")
         self.odometry.reset(x, y, theta)
-        return f"odometry ({x:.3f}, {y:.3f}, {theta:.3f})"
+        encoders = state.get("encoders")
+        self._resume_encoders = tuple(int(v) for v in encoders) if encoders is not None else None
+        if self._resume_encoders is not None and len(self._resume_encoders) != 3:
+            raise ValueError("encoders is not (utime, left, right)")
+        return f"odometry ({x:.3f}, {y:.3f}, {theta:.3f}) and the encoder counts there"
 
     def shutdown(self) -> None:
         """Motors to zero, then close the port if we opened it (run_node calls this on SIGINT/SIGTERM and at exit)."""

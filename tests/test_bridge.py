@@ -145,25 +145,41 @@ def test_shutdown_writes_zero():
 
 
 def test_a_restarted_bridge_carries_its_odometry_on_from_the_saved_state(tmp_path, monkeypatch):
-    """Killed and restarted by the supervisor, the bridge resumes its odometry pose: SLAM sees no jump to (0, 0, 0)."""
+    """Killed and restarted by the supervisor, the bridge resumes its odometry pose and the board's encoder counts
+    at that pose: the motion after the last save and while no bridge listened is credited, so SLAM sees no jump.
+    Compared with a twin board whose bridge only paused for as long."""
     from botlab.runtime.state import StateFile, resume
 
     monkeypatch.setenv("BOTLAB_STATE_DIR", str(tmp_path))
-    board = FakeBoard()
-    first = BridgeNode(RecordingBus(), board)
-    first.now = 0
-    t = 0
-    for _ in range(4):
-        first._on_drive(_drive(0.3, 0.5))
-        t = _run(first, board, t, t + 200_000)
-    assert math.hypot(first.odometry.x, first.odometry.y) > 0.1
-    StateFile.for_node(first.name).save(first.save_state())
-    second = BridgeNode(RecordingBus(), FakeBoard())
-    resume(second, StateFile.for_node(second.name))
-    assert (second.odometry.x, second.odometry.y, second.odometry.theta) == pytest.approx(
-        (first.odometry.x, first.odometry.y, first.odometry.theta))
+    boards = [FakeBoard(), FakeBoard()]
+    kept, killed = (BridgeNode(RecordingBus(), b) for b in boards)
+
+    def drive(nodes, vx, wz, seconds, t):
+        for node, board in zip(nodes, boards):
+            node.now = t
+            node._on_drive(_drive(vx, wz))
+            end = _run(node, board, t, t + int(seconds * 1e6))
+        return end
+
+    t = drive((kept, killed), 0.3, 0.5, 0.8, 0)
+    StateFile.for_node(killed.name).save(killed.save_state())
+    t = drive((kept, killed), 0.3, 0.0, 0.6, t)  # it drives on after its last save, then dies
+    for board in boards:
+        board.advance(1.5)  # 1.5 s without a bridge reading the board
+    t += 1_500_000
+    restarted = BridgeNode(RecordingBus(), boards[1])
+    resume(restarted, StateFile.for_node(restarted.name))
+    for node, board in ((kept, boards[0]), (restarted, boards[1])):
+        node.now = t
+        _run(node, board, t, t + 200_000)
+    assert math.hypot(kept.odometry.x - restarted.odometry.x, kept.odometry.y - restarted.odometry.y) < 0.01
+    assert abs(math.remainder(kept.odometry.theta - restarted.odometry.theta, math.tau)) < 0.01
+    # the saved pose alone (no encoder counts) would have lost the motion since the save
+    state = StateFile.for_node(killed.name).load()
+    lost = math.hypot(kept.odometry.x - state["odometry"][0], kept.odometry.y - state["odometry"][1])
+    assert lost > 0.1
     with pytest.raises(ValueError):
-        second.restore_state({"odometry": [float("nan"), 0.0, 0.0]})
+        restarted.restore_state({"odometry": [float("nan"), 0.0, 0.0]})
 
 
 def test_odometry_reset_and_published_channels_f24():

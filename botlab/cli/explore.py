@@ -34,16 +34,16 @@ def run(args: argparse.Namespace) -> int:
 
     from botlab.channels import get_profile
     from botlab.config import load_section, override
-    from botlab.planning.astar import warm_up
     from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
     from botlab.planning.params import ExplorerParams
+    from botlab.planning.warmup import warm_up
     from botlab.runtime.process import lcm_url, run_node
 
     profile = get_profile(args.profile)
     params = override(load_section(ExplorerParams, args.config, "explorer"), team_number=args.team_number)
     if args.robot_radius is not None:
         params = dataclasses.replace(params, planner=dataclasses.replace(params.planner, robot_radius=args.robot_radius))
-    seconds = warm_up()
+    seconds = warm_up(params)
     url = lcm_url(args.url)
     mode = "goals only" if args.goals_only else "exploring"
     print(f"botlab explore: {mode} on {url} ({profile.name} channels; kernels ready in {seconds * 1000:.0f} ms)",
