@@ -33,6 +33,37 @@ def test_one_cube_with_full_slam(tmp_path):
         assert r.outputs[name].stat().st_size > 0
 
 
+@pytest.mark.slow
+def test_one_cube_on_a_given_map(tmp_path):
+    """`--map`: SLAM localizes on the given map of the world from the first scan (no exploring needed to plan)."""
+    from botlab.maps.mapfile import write_map
+    from botlab.sim.world import load_world
+
+    given = tmp_path / "given.map"
+    write_map(load_world("heavy_lift").rasterize(0.05, unknown_outside=True), given)
+    params = HeavyLiftDemoParams(cubes=1, cube_positions=ONE_CUBE, cube_yaws=[0.4], max_sim_s=200.0,
+                                 particles=300, map_path=str(given))
+    r = run_heavy_lift(params, tmp_path / "out", write_outputs=False)
+    assert r.completed and r.stacked == 1, r.summary() + "\n" + "\n".join(e for _, e in r.events)
+    _no_wall_contact(r)
+
+
+def test_the_given_map_puts_slam_in_localization_on_it(tmp_path):
+    from botlab.demo.heavy_lift import build_stack
+    from botlab.maps.mapfile import write_map
+    from botlab.runtime.inprocess import InProcessRuntime
+    from botlab.sim.world import load_world
+    from botlab.slam.node import SlamMode
+
+    grid = load_world("heavy_lift").rasterize(0.05, unknown_outside=True)
+    write_map(grid, tmp_path / "given.map")
+    _, _, _, slam, _ = build_stack(InProcessRuntime(), HeavyLiftDemoParams(map_path=str(tmp_path / "given.map")))
+    assert slam.core.mode == SlamMode.LOCALIZATION_ONLY and slam.map_path.endswith("given.map")
+    assert (slam.core.grid.width, slam.core.grid.height) == (grid.width, grid.height)
+    _, _, _, mapping, _ = build_stack(InProcessRuntime(), HeavyLiftDemoParams())
+    assert mapping.core.mode == SlamMode.FULL_SLAM
+
+
 def test_a_cube_pushed_away_mid_approach_is_found_again(tmp_path):
     done = {}
 

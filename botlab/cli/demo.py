@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vision", action="store_true",
                         help="heavy-lift: tags from the vision node on the simulated camera (default: the "
                              "simulator's ground-truth tag sensor, much faster)")
+    parser.add_argument("--map", type=Path, default=None,
+                        help="heavy-lift: a given map of the world (.map, world frame, e.g. a previous run's "
+                             "heavy_lift.map): SLAM localizes on it instead of mapping")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     parser.add_argument("--gui", action="store_true",
                         help="watch and drive it in the browser (botlab gui): runs in real time, and on after "
@@ -60,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
 
     progress = None if args.quiet else print_progress
     _check_out(args.out, STEMS[args.event])
+    if args.map is not None and args.event != "heavy-lift":
+        from botlab.errors import BotlabError
+
+        raise BotlabError("--map applies to heavy-lift (the maze and speed-run events map the world themselves)")
     if args.event == "heavy-lift":
         code = _heavy_lift(args, progress)
     else:
@@ -116,7 +123,8 @@ def _heavy_lift(args: argparse.Namespace, progress) -> int:
         raise BotlabError("heavy-lift drives through the bridge and the board (the lift is motor 2): "
                           "--direct-drive and --controller do not apply")
     params = override(HeavyLiftDemoParams(), world=args.world, seed=args.seed, particles=args.particles,
-                      max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None)
+                      max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None,
+                      map_path=str(args.map) if args.map is not None else None)
     result = run_heavy_lift(params, args.out, progress)
     _end_progress(args)
     print(result.summary())

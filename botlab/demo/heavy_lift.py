@@ -40,6 +40,7 @@ class HeavyLiftDemoParams:
     cube_yaws: list[float] | None = None                      # ... and their yaws (default: random by seed)
     behaviour: dict = field(default_factory=dict)             # HeavyLiftParams fields to change
     vision: bool = False    # tags from the vision node on the simulated camera (else the ground-truth tag sensor)
+    map_path: str | None = None   # a given map (.map, in the world frame): SLAM localizes on it instead of mapping
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
     robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
@@ -140,7 +141,13 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     slam = None
     if params.pose_channel is None:
         slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
-        slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
+        given = None
+        if params.map_path is not None:
+            from botlab.maps.mapfile import read_map
+
+            given = read_map(params.map_path)
+        slam = rt.add(SlamNode(rt.bus, slam_params, F24, "localization" if given is not None else "full", given,
+                               map_path=params.map_path or "", initial_pose=(start.x, start.y, start.theta),
                                seed=params.seed))
     else:
         rt.add(_TruthMapNode(rt.bus, world))  # no SLAM (a quick check on TRUE_POSE): the world's own map
