@@ -155,3 +155,20 @@ def test_tag_pose_at_half_a_meter_within_a_centimeter_and_a_degree_over_random_p
 
 def test_bench_scene_has_tags_in_view():
     assert len(TAGS) == 7 and WALLS.shape == (3, 4)
+
+
+def test_tracking_settings_load_from_the_vision_toml_section(tmp_path):
+    from botlab.config import load_section
+    from botlab.vision.node import VisionNode, VisionParams
+
+    good = tmp_path / "good.toml"
+    good.write_text("[vision.tracking]\nfull_every = 3\nnewcomers = true\n")
+    params = load_section(VisionParams, good, "vision")
+    assert params.tracking == TrackingParams(full_every=3, newcomers=True)
+    from botlab.runtime.inprocess import InProcessRuntime
+
+    assert VisionNode(InProcessRuntime().bus, params=params).tracker.params.full_every == 3
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[vision.tracking]\nbogus = 1\n")
+    with pytest.raises(BotlabError, match="bogus"):
+        load_section(VisionParams, bad, "vision")
