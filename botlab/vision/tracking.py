@@ -15,7 +15,9 @@ per tracked tag:
    of them: one whole-frame search is cheaper, measured on the shared photographs);
 3. a tag still missing means a whole-frame search on the same frame, so a lost tag costs
    time, never a missed detection; so does every `full_every`-th frame (tags coming into
-   view are found there), and any frame with nothing tracked.
+   view are found there), and any frame with nothing tracked. With `newcomers`, the
+   whole-frame search's quad proposals (on the decimated image) also run on every
+   frame, and the tag-like quads no tracked tag explains are decoded in windows.
 """
 
 from __future__ import annotations
@@ -85,7 +87,8 @@ class TagTracker:
             if found is not None:
                 self._since_full += 1
                 return self._remember(found, gray)
-            self.lost += self.crowded == crowded
+            if self.crowded == crowded:
+                self.lost += 1
         found = self.detector.detect(gray)
         self.full_searches += 1
         self._since_full = 0
