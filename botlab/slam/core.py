@@ -1,4 +1,7 @@
-"""SlamCore: one object that turns scans + odometry into poses and a map, in any slam_mode.
+"""SlamCore: the SLAM orchestrator, turning scans + odometry into poses and a map in any slam_mode.
+
+It owns the mode, the map and its likelihood field, scan admission and geometry, and the
+per-phase timings; the localization itself is a ParticleFilter (particle_filter.py).
 
 Per scan (FULL_SLAM): the odometry at the scan's utime gives the motion since the last
 filter update (action model, only past the minimum motion thresholds); the particles are
@@ -23,6 +26,7 @@ from botlab.slam.action_model import ActionModel
 from botlab.slam.mapping import Mapper
 from botlab.slam.odometry_buffer import PoseBuffer
 from botlab.slam.params import SlamMode, SlamParams
+from botlab.slam.particle_filter import ParticleFilter
 from botlab.slam.particles import Particles
 from botlab.slam.scan import Scan, admit
 from botlab.slam.sensor_model import LikelihoodField
@@ -45,11 +49,9 @@ class SlamCore:
         self.sensor.validate()
         # rays at or beyond this are not used: the configured cap, else the scanner's SLAM range
         self.max_range = self.params.max_laser_distance or self.sensor.ray_cap
-        self.rng = np.random.default_rng(seed)
         self.field = LikelihoodField(self.params)
         self.mapper = Mapper(self.params)
-        self.action = ActionModel(self.params)
-        self._particles = Particles(self.params.num_particles)
+        self.filter = ParticleFilter(self.params, self.field, seed)
         self.stats: dict[str, int] = {k: 0 for k in _STAT_KEYS}
         self.mode = SlamMode(mode)
         self._grid = self._fresh_grid() if map_grid is None else map_grid.copy()
@@ -57,9 +59,6 @@ class SlamCore:
         self._map_has_data = map_grid is not None
         self._reset_pose(initial_pose)
         self._last_utime: int | None = None
-        self.last_scores: np.ndarray | None = None
-        self.w_slow = 0.0
-        self.w_fast = 0.0
         # seconds spent per phase (prep = moving-laser geometry), for `botlab bench slam`
         self.timings: dict[str, float] = {k: 0.0 for k in ("prep", "action", "sensor", "resample", "mapping")}
 
@@ -74,7 +73,12 @@ class SlamCore:
 
     @property
     def particles(self) -> Particles:
-        return self._particles
+        return self.filter.particles
+
+    @property
+    def action(self) -> ActionModel:
+        """The filter's action model: its odometry increment decides when the robot has moved."""
+        return self.filter.action
 
     @property
     def has_map(self) -> bool:
@@ -88,9 +92,7 @@ class SlamCore:
     def _reset_pose(self, pose) -> None:
         self._pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         self._anchor = None
-        self._particles.set_all(self._pose, self.rng, self.params.initial_spread_xy, self.params.initial_spread_theta)
-        self.action.reset()
-        self.w_slow = self.w_fast = 0.0
+        self.filter.reset(self._pose)
 
     def set_mode(self, mode: SlamMode, map_grid: OccupancyGrid | None = None, retain_pose: bool = True) -> None:
         """Switch mode at run time (MBOT_SYSTEM_RESET). A given map replaces ours; retain_pose=False
@@ -108,8 +110,7 @@ class SlamCore:
         if not retain_pose:
             self._reset_pose((0.0, 0.0, 0.0))
         else:
-            self.action.reset()  # the next odometry sample starts a new increment
-            self._particles.set_all(self._pose)
+            self.filter.hold(self._pose)  # the next odometry sample starts a new increment
 
     def global_localization(self, grid: OccupancyGrid | None = None) -> None:
         """Spread the particles uniformly over the free cells of `grid` (or ours), random headings."""
@@ -117,23 +118,8 @@ class SlamCore:
             self._grid = grid.copy()
             self._map_has_data = True
             self.field.rebuild(self._grid)
-        n = len(self._particles)
-        self._sample_free(np.arange(n))
-        self._particles.weight[:] = 1.0 / n
-        self.action.reset()
         self._anchor = None
-        self._pose = self._particles.estimate(1.0)
-
-    def _sample_free(self, idx: np.ndarray) -> None:
-        free_y, free_x = np.nonzero(self._grid.cells < 0)
-        if free_x.size == 0:
-            return
-        pick = self.rng.integers(0, free_x.size, idx.size)
-        res = self._grid.meters_per_cell
-        p = self._particles
-        p.x[idx] = self._grid.origin_x + (free_x[pick] + self.rng.random(idx.size)) * res
-        p.y[idx] = self._grid.origin_y + (free_y[pick] + self.rng.random(idx.size)) * res
-        p.theta[idx] = self.rng.uniform(-math.pi, math.pi, idx.size)
+        self._pose = self.filter.spread_over_free(self._grid)
 
     # ------------------------------------------------------------------ per scan
     def _ray_times(self, scan: Scan) -> np.ndarray:
@@ -208,49 +194,33 @@ class SlamCore:
         self.stats["rays_used_mapping"] += int(x0.size)
 
     def _filter_update(self, ex, ey, hit) -> None:
-        """Action model, sensor model, estimate, injection and resampling (the robot has moved)."""
+        """One particle filter step (the robot has moved): action model, sensor model, estimate, resampling,
+        and in localization the augmented-MCL injection; each phase timed for `botlab bench slam`."""
         p = self.params
-        parts = self._particles
+        pf = self.filter
         t0 = time.perf_counter()
-        self.action.apply(parts.x, parts.y, parts.theta, self.rng)
+        pf.predict()
         t1 = time.perf_counter()
         self.timings["action"] += t1 - t0
         self.stats["filter_updates"] += 1
         if not self._map_has_data:
-            self._pose = parts.estimate(p.estimate_top_fraction)
+            self._pose = pf.estimate()
             return
         sel = np.flatnonzero(hit)[:: p.ray_stride]
         sx = np.ascontiguousarray(ex[sel])
         sy = np.ascontiguousarray(ey[sel])
         self.stats["rays_used_sensor"] += int(sel.size)
         if sel.size == 0:
-            self._pose = parts.estimate(p.estimate_top_fraction)
+            self._pose = pf.estimate()
             return
-        scores = self.field.score(parts.x, parts.y, parts.theta, sx, sy)
-        self.last_scores = scores
-        log_w = np.log(np.maximum(parts.weight, 1e-300)) + p.beam_weight * scores
-        parts.set_log_weights(log_w)
-        self._pose = parts.estimate(p.estimate_top_fraction)
+        self._pose = pf.weigh(sx, sy)
         t2 = time.perf_counter()
         self.timings["sensor"] += t2 - t1
-        # augmented MCL: compare short- and long-term averages of the per-ray likelihood
-        w_avg = float(np.mean(np.exp(scores / sel.size)))
-        if self.w_slow == 0.0:
-            self.w_slow = self.w_fast = w_avg
-        else:
-            self.w_slow += p.alpha_slow * (w_avg - self.w_slow)
-            self.w_fast += p.alpha_fast * (w_avg - self.w_fast)
-        if parts.effective_size() < p.resample_neff_ratio * len(parts):
-            parts.resample(self.rng)
+        pf.track_likelihood(int(sel.size))
+        if pf.resample_if_degenerate():
             self.stats["resamples"] += 1
-        if self.mode == SlamMode.LOCALIZATION_ONLY and self.w_slow > 0.0:
-            frac = min(max(0.0, 1.0 - self.w_fast / self.w_slow), p.max_injection_fraction)
-            k = int(frac * len(parts))
-            if k > 0:
-                idx = self.rng.choice(len(parts), k, replace=False)
-                self._sample_free(idx)
-                parts.weight[:] = 1.0 / len(parts)
-                self.stats["particles_injected"] += k
+        if self.mode == SlamMode.LOCALIZATION_ONLY:
+            self.stats["particles_injected"] += pf.inject_random(self._grid)
         self.timings["resample"] += time.perf_counter() - t2
 
     def update(self, scan: Scan, odometry: PoseBuffer | None, reference: PoseBuffer | None = None):
@@ -287,8 +257,7 @@ class SlamCore:
         moved = have_odom and self.action.update(odom_ref)
         if mode == SlamMode.ACTION_ONLY:
             if moved:
-                parts = self._particles
-                self.action.apply(parts.x, parts.y, parts.theta, self.rng)
+                self.filter.predict()
                 self._pose = self.action.apply_mean(self._pose)
                 st["filter_updates"] += 1
             st["scans_processed"] += 1
