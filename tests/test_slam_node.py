@@ -14,7 +14,8 @@ from botlab.msgs import registry
 from botlab.msgs.mbot_lcm_msgs import lidar_t, mbot_slam_reset_t, pose2D_t
 from botlab.runtime import RecordingBus
 from botlab.runtime.inprocess import InProcessRuntime
-from botlab.slam.node import ParticleCloud, SlamNode, SlamNodeParams, thetas_clockwise
+from botlab.slam.messages import ParticleCloud
+from botlab.slam.node import SlamNode, SlamNodeParams, thetas_clockwise
 from botlab.slam.params import SlamMode, SlamParams
 
 ROOM = 2.0  # walls of a square room at x, y = +-2 m
@@ -177,7 +178,7 @@ def test_a_reset_to_the_current_pose_is_not_a_jump_and_a_stale_reset_expires():
     reset.x, reset.y, reset.theta = (9.0, 9.0, 0.0)  # never taken up
     node.on_odometry_reset(reset)
     drive_with_odometry(node, 2.0, truth, T0 + 1_020_000, next_scan)
-    assert node.stats["odometry_jumps"] == 0 and node._pending_odometry_reset is None
+    assert node.stats["odometry_jumps"] == 0 and node.odometry_input.pending_reset is None
 
 
 def test_map_about_once_a_second_of_message_time_and_it_shows_the_walls():

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import math
-import struct
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -27,15 +26,16 @@ import numpy as np
 
 from botlab.channels import F24, ChannelProfile
 from botlab.errors import BotlabError
-from botlab.geometry import compose, inverse, relative
+from botlab.geometry import compose, relative
 from botlab.maps import OccupancyGrid
-from botlab.msgs.mbot_lcm_msgs import particles_t, pose2D_t, slam_status_t
 from botlab.runtime.node import Bus, Handler, Node
 from botlab.sensors import LidarSensor
 from botlab.slam.core import SlamCore
 from botlab.slam.graph.params import GraphParams
 from botlab.slam.map_output import MapPublisher
+from botlab.slam.messages import GridMessage, particles_message, pose_message, status_message
 from botlab.slam.odometry_buffer import PoseBuffer
+from botlab.slam.odometry_input import OdometryInput
 from botlab.slam.params import SlamMode, SlamParams
 from botlab.slam.scan import Scan, ScanError
 
@@ -127,67 +127,7 @@ def thetas_clockwise(thetas) -> bool | None:
     return None
 
 
-_PARTICLE_DTYPE = np.dtype([
-    ("utime", ">i8"), ("x", ">f4"), ("y", ">f4"), ("theta", ">f4"),
-    ("parent_utime", ">i8"), ("parent_x", ">f4"), ("parent_y", ">f4"), ("parent_theta", ">f4"),
-    ("weight", ">f8"),
-])
-_PARTICLES_HEAD = struct.Struct(">qi")
-
-
-class ParticleCloud:
-    """A SLAM_PARTICLES message built from arrays: encodes to particles_t bytes without per-particle objects."""
-
-    def __init__(self, utime: int, x, y, theta, weight):
-        self.utime = int(utime)
-        self.x, self.y, self.theta, self.weight = (np.array(a, dtype=np.float64) for a in (x, y, theta, weight))
-        self.num_particles = int(self.x.size)
-
-    def encode(self) -> bytes:
-        rec = np.empty(self.num_particles, dtype=_PARTICLE_DTYPE)
-        rec["utime"] = rec["parent_utime"] = self.utime
-        rec["x"] = rec["parent_x"] = self.x
-        rec["y"] = rec["parent_y"] = self.y
-        rec["theta"] = rec["parent_theta"] = self.theta
-        rec["weight"] = self.weight
-        return particles_t._get_packed_fingerprint() + _PARTICLES_HEAD.pack(self.utime, self.num_particles) + rec.tobytes()
-
-    def to_message(self) -> particles_t:
-        return particles_t.decode(self.encode())
-
-
-class GridMessage:
-    """A SLAM_MAP message from an OccupancyGrid snapshot: occupancy_grid_t bytes sliced from the array."""
-
-    def __init__(self, grid: OccupancyGrid, utime: int):
-        self.utime = int(utime)
-        self._bytes = grid.to_bytes(self.utime)
-        self.origin_x, self.origin_y, self.meters_per_cell = grid.origin_x, grid.origin_y, grid.meters_per_cell
-        self.width, self.height = grid.width, grid.height
-        self.num_cells = grid.width * grid.height
-
-    @property
-    def cells(self) -> np.ndarray:
-        return np.frombuffer(self._bytes, dtype=np.int8, offset=len(self._bytes) - self.num_cells)
-
-    def encode(self) -> bytes:
-        return self._bytes
-
-    def grid(self) -> OccupancyGrid:
-        return OccupancyGrid.from_bytes(self._bytes)
-
-
-def _pose_msg(utime: int, pose) -> pose2D_t:
-    msg = pose2D_t()
-    msg.utime = int(utime)
-    msg.x, msg.y, msg.theta = float(pose[0]), float(pose[1]), float(pose[2])
-    return msg
-
-
 RESUME_MAX_SPEED = 1.0  # m/s: odometry since the saved state moving faster than this did not continue from it
-
-ODOMETRY_GAPS_KEPT = 25
-"""The jump check takes the median of this many recent gaps between odometry samples as the usual one."""
 
 _NODE_STATS = (
     "scans_received", "scans_malformed", "scans_out_of_order", "scans_bad_ray_times", "scans_processed", "scans_forced_without_cover",
@@ -248,13 +188,14 @@ class SlamNode(Node):
         if mode == SlamMode.LOCALIZATION_ONLY and self.node_params.global_localization:
             self.core.global_localization()
         self.map_path = map_path
-        self.odometry = PoseBuffer(self.node_params.pose_buffer_samples)  # continuous: re-based across jumps
-        self._odometry_offset = None  # pose composed onto raw odometry since the last jump (None: identity)
-        self._last_raw_odometry: tuple[int, tuple] | None = None
-        self._pending_odometry_reset: tuple[int, tuple] | None = None  # (utime seen, reset pose)
-        self._odometry_gaps: deque[int] = deque(maxlen=ODOMETRY_GAPS_KEPT)
-        self.reference = PoseBuffer(self.node_params.pose_buffer_samples)
         self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
+        np_ = self.node_params
+        self.odometry_input = OdometryInput(self.stats, jump_speed=np_.odometry_jump_speed,
+                                            jump_turn_rate=np_.odometry_jump_turn_rate,
+                                            reset_window_us=np_.odometry_reset_window_us,
+                                            buffer_samples=np_.pose_buffer_samples)
+        self.odometry = self.odometry_input.poses  # continuous: re-based across jumps
+        self.reference = PoseBuffer(self.node_params.pose_buffer_samples)
         self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
         self._pending: deque[Scan] = deque()
         self._last_scan_utime: int | None = None
@@ -340,86 +281,20 @@ class SlamNode(Node):
         self._process_ready()
 
     def on_odometry(self, msg: Any) -> None:
-        self.stats["odometry_received"] += 1
-        try:
-            utime, x, y, theta = int(msg.utime), float(msg.x), float(msg.y), float(msg.theta)
-        except (AttributeError, TypeError, ValueError):
-            self.stats["odometry_invalid"] += 1
+        sample = self.odometry_input.receive(msg)
+        if sample is None:
             return
-        last = self.odometry.last_time
-        if last is not None and utime == last:
-            self.stats["odometry_duplicates"] += 1  # the classic firmware publishes each pose twice
-            return
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
-            self.stats["odometry_invalid"] += 1
-            return
-        if last is not None and utime < last:
-            self.stats["odometry_out_of_order"] += 1
-            return
-        raw = (x, y, theta)
         if self._resume is not None:
-            self._resume_core(utime, raw)
-        if self._jumped(utime, raw):
-            # read the jump as no motion: from here on raw odometry is composed onto the last continuous pose
-            held = self.odometry.last_pose()
-            self._odometry_offset = compose(held, inverse(raw))
-            self.stats["odometry_jumps"] += 1
-            _log.warning("odometry jumped at utime %d (reset or board restart): re-based onto the last pose", utime)
-        if self._last_raw_odometry is not None:
-            self._odometry_gaps.append(utime - self._last_raw_odometry[0])
-        self._last_raw_odometry = (utime, raw)
-        if self._odometry_offset is not None:
-            x, y, theta = (float(v) for v in compose(self._odometry_offset, raw))
-        if not self.odometry.append(utime, x, y, theta):
+            self._resume_core(sample.utime, sample.raw)
+        if not sample.stored:
             return
         if self._pending:
             self._process_ready()
-        self._publish_odometry_pose(utime, (x, y, theta))
+        self._publish_odometry_pose(sample.utime, sample.pose)
 
     def on_odometry_reset(self, msg: Any) -> None:
-        """MBOT_ODOMETRY_RESET (RESET_ODOMETRY on W20): the odometry will restart from this pose; the first sample
-        that takes it up is re-based (on_odometry), so SLAM sees no motion across the reset."""
-        self.stats["odometry_resets_received"] += 1
-        try:
-            pose = (float(msg.x), float(msg.y), float(msg.theta))
-        except (AttributeError, TypeError, ValueError):
-            self.stats["odometry_resets_invalid"] += 1
-            return
-        if not all(math.isfinite(v) for v in pose):
-            self.stats["resets_invalid"] += 1
-            return
-        seen = self._last_raw_odometry[0] if self._last_raw_odometry is not None else 0
-        self._pending_odometry_reset = (seen, pose)
-
-    def _jumped(self, utime: int, raw) -> bool:
-        """True when this raw sample is not a motion from the previous one: the pending odometry reset taking
-        effect (nearer the reset pose than the previous sample), or faster than a robot can move."""
-        if self._last_raw_odometry is None or self.odometry.last_pose() is None:
-            return False
-        t0, prev = self._last_raw_odometry
-        step = math.hypot(raw[0] - prev[0], raw[1] - prev[1])
-        turn = abs(math.remainder(raw[2] - prev[2], math.tau))
-        pending = self._pending_odometry_reset
-        if pending is not None:
-            seen, pose = pending
-            if utime - seen > self.node_params.odometry_reset_window_us:
-                self._pending_odometry_reset = None
-            else:
-                to_reset = math.hypot(raw[0] - pose[0], raw[1] - pose[1])
-                turn_to_reset = abs(math.remainder(raw[2] - pose[2], math.tau))
-                if to_reset < step or (to_reset <= step and turn_to_reset < turn):
-                    self._pending_odometry_reset = None
-                    return step > 0.0 or turn > 0.0
-        # the time between samples, but never less than the usual one: a sample with a bad (too close)
-        # timestamp is not a jump (the Intel dataset has a few); a reset moves farther than any gap allows
-        dt = max(max(0, utime - t0) / 1e6, self._typical_odometry_gap_s())
-        p = self.node_params
-        return step > p.odometry_jump_speed * dt + 0.1 or turn > p.odometry_jump_turn_rate * dt + 0.3
-
-    def _typical_odometry_gap_s(self) -> float:
-        """The median time between the last raw odometry samples (s), 0 before there are a few."""
-        gaps = self._odometry_gaps
-        return float(np.median(gaps)) / 1e6 if len(gaps) >= 3 else 0.0
+        """MBOT_ODOMETRY_RESET (RESET_ODOMETRY on W20): the next odometry that takes it up is re-based."""
+        self.odometry_input.announce_reset(msg)
 
     def on_reference(self, msg: Any) -> None:
         self.stats["reference_received"] += 1
@@ -475,7 +350,7 @@ class SlamNode(Node):
         import base64
 
         utime, pose, odo = self._correction
-        raw = compose(inverse(self._odometry_offset), odo) if self._odometry_offset is not None else odo
+        raw = self.odometry_input.raw(odo)
         return {"utime": int(utime), "pose": [float(v) for v in pose], "odometry": [float(v) for v in raw],
                 "mode": int(self.core.mode), "map_path": self.map_path,
                 "map": base64.b64encode(self.core.grid.to_bytes(utime)).decode("ascii")}
@@ -556,7 +431,7 @@ class SlamNode(Node):
         odo = tuple(self.odometry.pose_at(scan.utime)) if len(self.odometry) else None
         self._correction = (scan.utime, pose, odo)
         self.scan_poses.append((scan.utime, *pose))
-        self.bus.publish(self.profile.slam_pose, _pose_msg(scan.utime, pose))
+        self.bus.publish(self.profile.slam_pose, pose_message(scan.utime, pose))
         self.stats["poses_published"] += 1
         self._publish_particles(scan.utime)
         if self._last_map_utime is None or scan.utime - self._last_map_utime >= self.node_params.map_period_us:
@@ -580,25 +455,18 @@ class SlamNode(Node):
         scan_utime, pose, odo_at_scan = self._correction
         if odo_at_scan is None or utime <= scan_utime:
             return
-        self.bus.publish(self.profile.slam_pose, _pose_msg(utime, compose(pose, relative(odo_at_scan, odom))))
+        self.bus.publish(self.profile.slam_pose, pose_message(utime, compose(pose, relative(odo_at_scan, odom))))
         self.stats["odometry_poses_published"] += 1
 
     def _publish_particles(self, utime: int) -> None:
-        k = self.node_params.particles_published
-        if k <= 0:
+        cloud = particles_message(utime, self.core.particles, self.node_params.particles_published)
+        if cloud is None:
             return
-        p = self.core.particles
-        n = len(p.x)
-        idx = np.linspace(0, n - 1, min(k, n)).astype(np.int64) if n > k else np.arange(n)
-        self.bus.publish(self.profile.slam_particles, ParticleCloud(utime, p.x[idx], p.y[idx], p.theta[idx], p.weight[idx]))
+        self.bus.publish(self.profile.slam_particles, cloud)
         self.stats["particles_published"] += 1
 
     def _publish_status(self, utime: int) -> None:
-        msg = slam_status_t()
-        msg.utime = int(utime)
-        msg.slam_mode = int(self.core.mode)
-        msg.map_path = self.map_path
-        self.bus.publish(self.profile.slam_status, msg)
+        self.bus.publish(self.profile.slam_status, status_message(utime, self.core.mode, self.map_path))
         self.stats["status_published"] += 1
         self._status_due = False
 
