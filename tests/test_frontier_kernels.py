@@ -7,7 +7,7 @@ import pytest
 
 from botlab.planning import frontier_kernels as fk
 from botlab.planning import grid_kernels as gk
-from botlab.planning.astar import padded_width
+from botlab.planning.frontier_view import padded_width
 
 
 def reference_frontier_cells(cells):

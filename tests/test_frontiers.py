@@ -341,7 +341,7 @@ def reference_find(grid, robot_cell, planner_params, params):
             xs, ys = [x for x, _ in cells], [y for _, y in cells]
             stat = [len(cells), 0, 0, min(xs), min(ys), max(xs) + 1, max(ys) + 1]
             radius = int(math.ceil(params.target_search_radius / planner.mpc))
-            found = fr._target_cell(planner, Full, labels, k, stat, (fx, fy), radius)
+            found = fr._target_cell(planner.frontier_view, Full, labels, k, stat, (fx, fy), radius)
             target = None if found is None else found[0]
         if target is None:
             lost.append(len(cells))

@@ -24,6 +24,7 @@ from botlab.planning import distance_kernels as dk
 from botlab.planning import grid_kernels as gk
 from botlab.planning.distances import DistanceGrid
 from botlab.planning.distances import DistanceGrid as _DG
+from botlab.planning.frontier_view import FrontierView, padded_width
 from botlab.planning.landmarks import active_landmarks, place_landmarks
 from botlab.planning.params import PlannerParams
 from botlab.planning.safety import counted_offset, recovered_square
@@ -71,13 +72,8 @@ class PlanResult:
         return (gen or generation("F24")).path(utime, self.poses)
 
 
-def padded_width(width: int) -> int:
-    """The row length of a safe-flag box: width rounded up to a multiple of 8 (rows read as 64-bit words)."""
-    return (width + 7) // 8 * 8
-
-
 def distances_and_costs(grid, params: PlannerParams, safe_threshold: float):
-    """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (Planner.safe_in_box) or None)
+    """(DistanceGrid, padded step costs, known box, uint8 safe flags of the box (FrontierView.safe_in_box) or None)
     of a map: one bounded pass (distance_kernels) exact up to params.distance_limit, or OpenCV's exact
     transform then cost_grid() when the limit is too wide for it."""
 
@@ -154,17 +150,9 @@ class Planner:
         self._landmarks = None  # (n, K) float64 costs from each landmark (prepare()), None until the first plan
         self.occupied_flat = None if not hasattr(grid_or_distances, "cells") else (
             np.asarray(grid_or_distances.cells) > 0).ravel()
-
-    def safe_in_box(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
-        """uint8 (y1 - y0, w8), 1 on the safe cells of [y0:y1, x0:x1], 0 beyond column x1 - x0; rows padded to
-        w8, a multiple of 8, so a row reads as 64-bit words. The bounded pass's own flags for the known box,
-        else made from the costs."""
-        if self._safe_box is not None and (x0, y0, x1, y1) == tuple(self.known_box):
-            return self._safe_box
-        h, w = self.height, self.width
-        out = np.zeros((y1 - y0, padded_width(x1 - x0)), np.uint8)
-        out[:, :x1 - x0] = np.isfinite(self.cost_padded.reshape(h + 2, w + 2)[y0 + 1:y1 + 1, x0 + 1:x1 + 1])
-        return out
+        # what frontier search reads of this map (shared arrays, no copies): botlab.planning.frontier_view
+        self.frontier_view = FrontierView(dg, cost, self.min_step, float(max(0.0, p.obstacle_cost_weight)),
+                                          self.known_box, self._safe_box, self.occupied_flat)
 
     @property
     def _work(self) -> SearchWork:
@@ -255,6 +243,18 @@ class Planner:
         out = np.full(reached.shape, np.inf)
         out[reached] = g[reached]  # unreached cells hold stale or uninitialised values
         return out
+
+    def cell_path(self, start_cell: tuple[int, int], goal_cell: tuple[int, int]) -> np.ndarray | None:
+        """(n, 2) cells of an optimal path between two cells under this planner's cost (plain A*, no landmarks,
+        no pruning), None when the goal is unreachable: e.g. the exact path to a frontier ranked on a coarse grid."""
+        sw = self._work
+        goal = self.padded_index(*goal_cell)
+        cost, _ = astar_kernels.astar(self.cost_padded, self.pw, self.padded_index(*start_cell), goal, SQRT2,
+                                      self.min_step, sw.g, sw.parent, sw.pos, sw.stamp, sw.next_gen(), sw.keys,
+                                      sw.items)
+        if not math.isfinite(cost):
+            return None
+        return astar_kernels.trace_back(sw.parent, goal, self.pw)
 
     def swept_path(self, cell: tuple[int, int]) -> np.ndarray:
         """(n, 2) cells of the optimal path from the last sweep's start to `cell` (which it must have reached)."""

@@ -213,7 +213,7 @@ def safe_run_regions(safe, width):
     """The 8-connected regions of the safe cells of a box as labelled row runs.
 
     `safe`: uint8 (h, w8), 1 on safe cells of columns [0, width), 0 elsewhere, w8 a multiple of 8
-    (Planner.safe_in_box). Returns (row_start int64 (h + 1), run_x0, run_x1, run_root: int64 per
+    (FrontierView.safe_in_box). Returns (row_start int64 (h + 1), run_x0, run_x1, run_root: int64 per
     run): the runs of row y are row_start[y] .. row_start[y + 1] - 1, in x order, covering
     [run_x0, run_x1); two runs share a root exactly when their cells are 8-connected through
     safe cells. The rows are read eight cells at a time, skipping words that are all safe or all

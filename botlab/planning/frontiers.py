@@ -17,6 +17,9 @@ start's fine component is reached) and costs 2 x their cheapest step; ~4x fewer 
 Targets and reachability stay exact; the costs are approximate (a few percent beyond a few
 cells), and path_to() plans the chosen target's exact A* path. ranking_downsample = 1 is the
 exact full-resolution sweep (costs exact, path_to() from its parent tree).
+
+What the finder reads of the planner is its FrontierView (botlab.planning.frontier_view): grid
+geometry, step costs, safe flags and occupied cells, never the Planner's internals.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from botlab.planning import frontier_kernels as fk
 from botlab.planning import grid_kernels as gk
 from botlab.planning import astar_kernels, bucket_kernels
 from botlab.planning.astar import SQRT2, Planner
+from botlab.planning.frontier_view import FrontierView
 from botlab.planning.params import FrontierParams, PlannerParams
 
 COST_RATIO_SLACK = 1.0 + 1e-6  # float32 step costs may exceed (1 + weight) x the cheapest by rounding
@@ -113,6 +117,7 @@ class FrontierResult:
     downsample: int = 1  # FrontierParams.ranking_downsample of the sweep (1: exact, full resolution)
     start_cell: tuple[int, int] | None = None
     sweep_pw: int = 0  # row length of the swept (padded) grid
+    view: FrontierView | None = None  # the planner's map as the sweep saw it
 
     @property
     def labels(self) -> np.ndarray:
@@ -157,16 +162,14 @@ class FrontierResult:
         valid until the next frontier search with the same finder). After a coarse sweep (ranking_downsample > 1)
         an exact A* on the fine grid from the sweep's start (the target is in the start's component)."""
         work = self._work()
-        tx, ty = frontier.target_cell
-        goal = planner.padded_index(tx, ty)
+        target = frontier.target_cell
         if self.downsample > 1:
-            sw = planner._work
-            cost, _ = astar_kernels.astar(planner.cost_padded, planner.pw, planner.padded_index(*self.start_cell), goal, SQRT2,
-                                 planner.min_step, sw.g, sw.parent, sw.pos, sw.stamp, sw.next_gen(), sw.keys, sw.items)
-            if not math.isfinite(cost):
+            cells = planner.cell_path(self.start_cell, target)
+            if cells is None:
                 raise RuntimeError("no fine path to a frontier target of the start's component")
-            return astar_kernels.trace_back(sw.parent, goal, planner.pw)
-        return astar_kernels.trace_back(work.parent, goal, planner.pw)
+            return cells
+        view = planner.frontier_view
+        return astar_kernels.trace_back(work.parent, view.padded_index(*target), view.pw)
 
 
 def frontier_mask(cells: np.ndarray) -> np.ndarray:
@@ -213,12 +216,13 @@ class FrontierFinder:
         t0 = time.perf_counter()
         if planner is None:
             planner = Planner(grid, planner_params or PlannerParams())
+        view = planner.frontier_view
         t1 = time.perf_counter()
         timing["distances"] = (t1 - t0) * 1e6
         cells = np.ascontiguousarray(grid.cells, dtype=np.int8)
         h, w = cells.shape
         # frontier cells are free, so inside the box of known cells
-        box = planner.known_box if planner.known_box is not None else gk.known_bbox(cells)
+        box = view.known_box if view.known_box is not None else gk.known_bbox(cells)
         kx0, ky0, kx1, ky1 = box
         fxs_cells, fys_cells, flabels, stats = fk.frontier_regions(cells, kx0, ky0, kx1, ky1, params.connectivity)
         n_labels = stats.shape[0]
@@ -231,52 +235,52 @@ class FrontierFinder:
         fxs = stats[:, 1] / count
         fys = stats[:, 2] / count
         if start_cell is None:
-            start_cell = planner.dgrid.world_to_cell(*robot_xy)
+            start_cell = view.grid.world_to_cell(*robot_xy)
         settled = 0
-        swept = planner.is_safe_cell(*start_cell)
+        swept = view.is_safe_cell(*start_cell)
         work = None
         result = FrontierResult([], [], fxs_cells, fys_cells, flabels, (h, w), planner, None, -1, 0, timing,
-                                max(1, int(params.ranking_downsample)))
+                                max(1, int(params.ranking_downsample)), view=view)
         cand = np.full(n_labels, -1, np.int64)
-        radius_cells = int(math.ceil(params.target_search_radius / planner.mpc))
+        radius_cells = int(math.ceil(params.target_search_radius / view.mpc))
         if swept and keep.any():
             # the cells a full sweep would reach: the start's 8-connected component of safe cells (all in the known box)
-            runs = fk.safe_run_regions(planner.safe_in_box(kx0, ky0, kx1, ky1), kx1 - kx0)
+            runs = fk.safe_run_regions(view.safe_in_box(kx0, ky0, kx1, ky1), kx1 - kx0)
             start_root = runs[3][fk.run_at(runs[0], runs[1], runs[2], start_cell[0] - kx0, start_cell[1] - ky0)]
             cand = fk.region_targets(fxs_cells, fys_cells, flabels, w, keep, fxs, fys, *runs, start_root, kx0, ky0,
-                                     planner.pw)
+                                     view.pw)
             missing = np.flatnonzero(keep & (cand < 0))
             if len(missing):
                 reach = fk.region_mask(*runs, start_root, kx1 - kx0)
                 reached = _ReachCosts(reach, kx0, ky0, h, w)
                 labels = result.labels
                 for label in missing:  # no reached cell in the region: the widened search
-                    found = _target_cell(planner, reached, labels, int(label), stats[label],
+                    found = _target_cell(view, reached, labels, int(label), stats[label],
                                          (float(fxs[label]), float(fys[label])), radius_cells)
                     if found is not None:
-                        cand[label] = planner.padded_index(*found[0])
+                        cand[label] = view.padded_index(*found[0])
             targets = np.ascontiguousarray(cand[keep & (cand >= 0)])
             if len(targets):
                 ds = result.downsample
-                weight = max(0.0, planner.params.obstacle_cost_weight)
+                weight = view.obstacle_cost_weight
                 if ds == 1:
-                    step, spw, start_idx, sweep_targets = planner.cost_padded, planner.pw, planner.padded_index(
+                    step, spw, start_idx, sweep_targets = view.step_costs, view.pw, view.padded_index(
                         *start_cell), targets
-                    delta = planner.min_step
+                    delta = view.min_step
                 else:
                     # a coarse cell is passable when any fine cell is safe: every fine path is a coarse path, so
                     # each target of the start's fine component is reached
                     if params.ranking_cost not in ("min", "mean"):
                         raise ValueError(f"ranking_cost must be 'min' or 'mean', not {params.ranking_cost!r}")
-                    step = gk.coarse_step_costs(planner.cost_padded, planner.pw, h, w, ds, kx0, ky0, kx1, ky1,
+                    step = gk.coarse_step_costs(view.step_costs, view.pw, h, w, ds, kx0, ky0, kx1, ky1,
                                                 params.ranking_cost == "mean")
                     spw = (w + ds - 1) // ds + 2
                     start_idx = (start_cell[1] // ds + 1) * spw + start_cell[0] // ds + 1
-                    sweep_targets = _coarse_index(targets, planner.pw, spw, ds)
-                    delta = ds * planner.min_step * (1.0 - 1e-6)  # <= the cheapest coarse step despite float32
+                    sweep_targets = _coarse_index(targets, view.pw, spw, ds)
+                    delta = ds * view.min_step * (1.0 - 1e-6)  # <= the cheapest coarse step despite float32
                 work = self.work_for(len(step))
                 work.reset()
-                dearest = ds * planner.mpc * (1.0 + weight) * SQRT2
+                dearest = ds * view.mpc * (1.0 + weight) * SQRT2
                 nbuckets = 1 << (int(dearest / delta) + 3).bit_length()
                 # dearest / cheapest step cost (cost_grid: 1 to 1 + weight per meter), a little slack for float32
                 if ds == 1:  # the parent tree is kept: path_to() traces the exact path back
@@ -302,9 +306,9 @@ class FrontierFinder:
         t3 = time.perf_counter()
         timing["sweep"] = (t3 - t2) * 1e6
         reachable, unreachable = [], []
-        ox, oy, mpc = float(grid.origin_x), float(grid.origin_y), planner.mpc
-        dg_x, dg_y = planner.dgrid.origin_x, planner.dgrid.origin_y
-        ds, pw = result.downsample, planner.pw
+        ox, oy, mpc = float(grid.origin_x), float(grid.origin_y), view.mpc
+        dg_x, dg_y = view.grid.origin_x, view.grid.origin_y
+        ds, pw = result.downsample, view.pw
         for label in np.flatnonzero(keep).tolist():
             size = int(stats[label, 0])
             centroid_world = (ox + (float(fxs[label]) + 0.5) * mpc, oy + (float(fys[label]) + 0.5) * mpc)
@@ -357,19 +361,7 @@ def find_frontiers(grid, robot_xy, planner_params: PlannerParams | None = None,
     return (finder or _default_finder).find(grid, robot_xy, planner_params, params, planner, start_cell)
 
 
-def _blocked_flat(planner: Planner) -> np.ndarray:
-    """uint8 flat, nonzero on cells that block line of sight (occupied): a view of the planner's occupied
-    flags, no pass over the map; a planner built from distances only also blocks on unknown cells (cached)."""
-    occ = planner.occupied_flat
-    if occ is not None:
-        return occ.view(np.uint8)
-    blocked = getattr(planner, "_blocked_flat", None)
-    if blocked is None:
-        blocked = planner._blocked_flat = (planner.dist_flat <= 0).view(np.uint8)
-    return blocked
-
-
-def _target_cell(planner: Planner, result: FrontierResult, labels, label, stat, centroid, radius_cells):
+def _target_cell(view: FrontierView, result, labels, label, stat, centroid, radius_cells):
     """((x, y), cost): the centroid cell if reached, else the reached region cell nearest the centroid,
     else a reached cell within radius_cells of the region nearest the centroid; None when there is none."""
     h, w = labels.shape
@@ -395,7 +387,7 @@ def _target_cell(planner: Planner, result: FrontierResult, labels, label, stat, 
         # only cells that see the region (no occupied cell in between): never a target behind a wall
         ys, xs = np.nonzero(ok)
         order = np.argsort((xs + x0 - centroid[0]) ** 2 + (ys + y0 - centroid[1]) ** 2)
-        blocked = _blocked_flat(planner)
+        blocked = view.blocked_flat
         rys, rxs = np.nonzero(region)
         order = order[:MAX_LOS_CANDIDATES]
         k = gk.first_in_sight(blocked, w, xs[order] + x0, ys[order] + y0, rxs + x0, rys + y0)
