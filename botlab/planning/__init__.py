@@ -20,6 +20,7 @@ __all__, __getattr__, __dir__ = lazy_face(__name__, {
     "FrontierFinder": "botlab.planning.frontiers",
     "FrontierResult": "botlab.planning.frontiers",
     "find_frontiers": "botlab.planning.frontiers",
+    "FrontierView": "botlab.planning.frontier_view",
     "ExplorerNode": "botlab.planning.explorer",
     "ExplorerParams": "botlab.planning.params",
     "FrontierParams": "botlab.planning.params",
@@ -30,5 +31,6 @@ if TYPE_CHECKING:
     from botlab.planning.astar import Planner, PlanResult, plan_path
     from botlab.planning.distances import DistanceGrid, obstacle_distances
     from botlab.planning.explorer import ExplorerNode
+    from botlab.planning.frontier_view import FrontierView
     from botlab.planning.frontiers import Frontier, FrontierFinder, FrontierResult, find_frontiers
     from botlab.planning.params import ExplorerParams, FrontierParams, PlannerParams

@@ -1,7 +1,8 @@
 """SLAM: occupancy-grid mapping and Monte Carlo localization with numba kernels.
 
-SlamCore (core.py) is the algorithm; SlamNode (node.py) wires it to LCM channels;
-replay (replay.py) runs a log through it. Names load on first use (botlab.faces).
+SlamCore (core.py) orchestrates the ParticleFilter (particle_filter.py) and the map; SlamNode
+(node.py) wires it to LCM channels, with OdometryInput (odometry_input.py) for its odometry and
+messages.py for what it sends; replay (replay.py) runs a log through it. Names load on first use (botlab.faces).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ __all__, __getattr__, __dir__ = lazy_face(__name__, {
     "Scan": "botlab.slam.scan",
     "ScanError": "botlab.slam.scan",
     "SlamCore": "botlab.slam.core",
+    "ParticleFilter": "botlab.slam.particle_filter",
+    "OdometryInput": "botlab.slam.odometry_input",
     "SlamNode": "botlab.slam.node",
     "SlamNodeParams": "botlab.slam.node",
     "ReplayResult": "botlab.slam.replay",
@@ -25,6 +28,8 @@ __all__, __getattr__, __dir__ = lazy_face(__name__, {
 
 if TYPE_CHECKING:
     from botlab.slam.core import SlamCore
+    from botlab.slam.odometry_input import OdometryInput
+    from botlab.slam.particle_filter import ParticleFilter
     from botlab.slam.node import SlamNode, SlamNodeParams
     from botlab.slam.odometry_buffer import PoseBuffer
     from botlab.slam.params import SlamMode, SlamParams
