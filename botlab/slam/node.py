@@ -12,6 +12,9 @@
   loads `slam_map_location`.
 - Bad input (malformed or out-of-order scans, non-finite or out-of-order odometry, an
   unknown mode, a map that does not load) is dropped and counted in `stats`, never raised.
+
+The node is the wiring: odometry intake and re-basing are OdometryInput (odometry_input.py),
+every message it sends is built in messages.py, the algorithm is SlamCore (or the pose graph).
 """
 
 from __future__ import annotations
@@ -189,11 +192,11 @@ class SlamNode(Node):
             self.core.global_localization()
         self.map_path = map_path
         self.stats: dict[str, int] = {k: 0 for k in _NODE_STATS}
-        np_ = self.node_params
-        self.odometry_input = OdometryInput(self.stats, jump_speed=np_.odometry_jump_speed,
-                                            jump_turn_rate=np_.odometry_jump_turn_rate,
-                                            reset_window_us=np_.odometry_reset_window_us,
-                                            buffer_samples=np_.pose_buffer_samples)
+        knobs = self.node_params
+        self.odometry_input = OdometryInput(self.stats, jump_speed=knobs.odometry_jump_speed,
+                                            jump_turn_rate=knobs.odometry_jump_turn_rate,
+                                            reset_window_us=knobs.odometry_reset_window_us,
+                                            buffer_samples=knobs.pose_buffer_samples)
         self.odometry = self.odometry_input.poses  # continuous: re-based across jumps
         self.reference = PoseBuffer(self.node_params.pose_buffer_samples)
         self.lidar_clockwise: bool | None = None  # the direction of the last scan, once one was seen
