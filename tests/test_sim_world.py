@@ -116,7 +116,7 @@ def test_reachable_free_area():
     assert inside.sum() == full.sum()
     # an enclosed box in the arena is not reachable
     arena = load_world("arena")
-    spec = arena.grid_spec(0.05)
+    spec = arena.grid_frame(0.05)
     reach = arena.reachable_free_cells(spec, 0.0)
     cx = int((1.4 - spec.origin_x) / 0.05)
     cy = int((1.3 - spec.origin_y) / 0.05)

@@ -97,10 +97,10 @@ def build_world(params: HeavyLiftDemoParams):
         start = world.start
         keep = [(start.x, start.y, 0.5), (params.drop_x, params.drop_y, 0.6)]
         reachable = world.reachable_free_cells(0.05, params.cube_wall_clearance)
-        spec = world.grid_spec(0.05)
+        frame = world.grid_frame(0.05)
         for _ in range(50):
             ids, xy, yaws = scatter_cubes(world, params.cubes, rng, keep, params.cube_wall_clearance)
-            cells = [(int((x - spec.origin_x) / 0.05), int((y - spec.origin_y) / 0.05)) for x, y in xy]
+            cells = [frame.world_to_cell(x, y) for x, y in xy]
             if all(reachable[cy, cx] for cx, cy in cells):
                 break
     return world, Cubes(world, ids, xy, yaws)

@@ -1,8 +1,8 @@
 """OccupancyGrid: int8 log-odds cells in a NumPy array, indexed [y, x], with its place in the world.
 
 Log-odds follow the botlab convention: -128..-1 free, 0 unknown, 1..127 occupied.
-World to cell is a truncating cast, int((x - origin_x) / meters_per_cell), exactly
-as the original C++ botlab does (so x slightly below the origin still maps to cell 0).
+World <-> cell goes through the grid's GridFrame (botlab.maps.frame): a truncating cast,
+exactly as the original C++ botlab, and a point that is not finite is never a cell.
 """
 
 from __future__ import annotations
@@ -12,31 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from botlab.maps.frame import GridFrame
 from botlab.msgs.mbot_lcm_msgs.occupancy_grid_t import occupancy_grid_t
 
 # occupancy_grid_t after the fingerprint: utime, origin_x, origin_y, meters_per_cell, width, height, num_cells
 _MSG_HEADER = struct.Struct(">qfffiii")
 _FINGERPRINT = occupancy_grid_t._get_packed_fingerprint()
 CELLS_OFFSET = 8 + _MSG_HEADER.size  # the cells of an encoded occupancy_grid_t start here
-
-
-_FAR = float(1 << 62)  # beyond any grid: cells this far (or not finite) read as (-1, -1)
-
-
-def world_to_cell_index(x, y, origin_x: float, origin_y: float, meters_per_cell: float):
-    """The one world-to-cell rule of every grid: int((x - origin_x) / meters_per_cell), truncating (COMPAT.md).
-    A coordinate that is not finite (or too far for an int64 cell) gives (-1, -1): outside, never an error.
-    Scalars give ints, arrays int64 arrays."""
-    fx = (np.asarray(x, dtype=np.float64) - origin_x) / meters_per_cell
-    fy = (np.asarray(y, dtype=np.float64) - origin_y) / meters_per_cell
-    with np.errstate(invalid="ignore"):
-        bad = ~(np.abs(fx) < _FAR) | ~(np.abs(fy) < _FAR)
-    if fx.ndim == 0 and fy.ndim == 0:
-        return (-1, -1) if bad else (int(fx), int(fy))
-    fx, fy, bad = np.broadcast_arrays(fx, fy, bad)
-    cx = np.where(bad, -1, np.trunc(np.where(bad, 0.0, fx))).astype(np.int64)
-    cy = np.where(bad, -1, np.trunc(np.where(bad, 0.0, fy))).astype(np.int64)
-    return cx, cy
 
 
 @dataclass(eq=False)
@@ -80,24 +62,23 @@ class OccupancyGrid:
         oy = -height * meters_per_cell / 2 if origin_y is None else origin_y
         return cls(np.zeros((height, width), np.int8), float(ox), float(oy), float(meters_per_cell))
 
+    @property
+    def frame(self) -> GridFrame:
+        """Where the grid lies (origin, cell size, width, height): its world <-> cell rule."""
+        return GridFrame(self.origin_x, self.origin_y, self.meters_per_cell, self.width, self.height)
+
     def world_to_cell(self, x, y):
         """Cell (cx, cy) of world point(s) (x, y): truncating cast, as COMPAT.md; arrays give int64 arrays.
-        A point that is not finite maps to (-1, -1), outside every grid (world_to_cell_index)."""
-        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
+        A point that is not finite maps to (-1, -1), outside every grid (GridFrame's NaN rule)."""
+        return self.frame.world_to_cell(x, y)
 
     def cell_to_world(self, cx, cy):
         """World point at the centre of cell(s) (cx, cy)."""
-        wx = self.origin_x + (np.asarray(cx, dtype=np.float64) + 0.5) * self.meters_per_cell
-        wy = self.origin_y + (np.asarray(cy, dtype=np.float64) + 0.5) * self.meters_per_cell
-        if wx.ndim == 0 and wy.ndim == 0:
-            return float(wx), float(wy)
-        return wx, wy
+        return self.frame.cell_to_world(cx, cy)
 
     def in_bounds(self, cx, cy):
         """Whether cell(s) (cx, cy) lie inside the grid (element-wise for arrays)."""
-        cx, cy = np.asarray(cx), np.asarray(cy)
-        inside = (cx >= 0) & (cx < self.width) & (cy >= 0) & (cy < self.height)
-        return bool(inside) if inside.ndim == 0 else inside
+        return self.frame.contains(cx, cy)
 
     def copy(self) -> OccupancyGrid:
         return OccupancyGrid(self.cells.copy(), self.origin_x, self.origin_y, self.meters_per_cell)

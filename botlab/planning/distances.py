@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from botlab.maps.grid import world_to_cell_index
+from botlab.maps.frame import GridFrame
 from botlab.planning import grid_kernels as gk
 
 
@@ -66,15 +66,17 @@ class DistanceGrid:
     def height(self) -> int:
         return int(self.distances.shape[0])
 
+    @property
+    def frame(self) -> GridFrame:
+        """Where the distances lie: the same world <-> cell rule (and NaN rule) as OccupancyGrid's."""
+        return GridFrame(self.origin_x, self.origin_y, self.meters_per_cell, self.width, self.height)
+
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
-        """Truncating cast, as COMPAT.md and the original; a point that is not finite maps outside the grid
-        (the same rule as OccupancyGrid.world_to_cell)."""
-        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
+        """Truncating cast, as COMPAT.md and the original; a point that is not finite maps to (-1, -1)."""
+        return self.frame.world_to_cell(x, y)
 
     def cell_to_world(self, cx, cy):
-        wx = self.origin_x + (np.asarray(cx, dtype=np.float64) + 0.5) * self.meters_per_cell
-        wy = self.origin_y + (np.asarray(cy, dtype=np.float64) + 0.5) * self.meters_per_cell
-        return wx, wy
+        return self.frame.cell_to_world(cx, cy)
 
     def in_bounds(self, cx: int, cy: int) -> bool:
-        return 0 <= cx < self.width and 0 <= cy < self.height
+        return self.frame.contains(cx, cy)

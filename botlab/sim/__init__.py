@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from botlab.faces import lazy_face
-from botlab.sim.world import GridSpec, World, WorldFormatError, load_world, parse_world, world_names
+from botlab.sim.world import World, WorldFormatError, load_world, parse_world, world_names
 
 _all, __getattr__, __dir__ = lazy_face(__name__, {
     "SimulatorNode": "botlab.sim.node",
@@ -17,7 +17,7 @@ _all, __getattr__, __dir__ = lazy_face(__name__, {
     "UnicycleSimNode": "botlab.sim.kinematic",
     "VirtualBoard": "botlab.sim.board",
 })
-__all__ = sorted([*_all, "GridSpec", "World", "WorldFormatError", "load_world", "parse_world", "world_names"])
+__all__ = sorted([*_all, "World", "WorldFormatError", "load_world", "parse_world", "world_names"])
 
 if TYPE_CHECKING:
     from botlab.sim.board import VirtualBoard

@@ -25,7 +25,7 @@ import numpy as np
 
 from botlab.errors import BotlabError
 from botlab.geometry import Pose2D
-from botlab.maps import OccupancyGrid
+from botlab.maps import GridFrame, OccupancyGrid
 from botlab.robot import MBOT
 from botlab.sim import raycast_kernels as kern
 
@@ -48,16 +48,6 @@ class WorldTag(NamedTuple):
     z: float
     facing: float
     size: float
-
-
-class GridSpec(NamedTuple):
-    """Where a grid lies: what an OccupancyGrid has besides its cells."""
-
-    origin_x: float
-    origin_y: float
-    meters_per_cell: float
-    width: int
-    height: int
 
 
 @dataclass(frozen=True)
@@ -118,7 +108,7 @@ class World:
         return out.reshape(xa.shape)
 
     # ---- grids --------------------------------------------------------------------------
-    def grid_spec(self, meters_per_cell: float = 0.05, margin: float = 0.5) -> GridSpec:
+    def grid_frame(self, meters_per_cell: float = 0.05, margin: float = 0.5) -> GridFrame:
         """A grid covering the walls plus `margin`, its origin on a multiple of the cell size."""
         if not meters_per_cell > 0:
             raise BotlabError(f"meters_per_cell must be positive, got {meters_per_cell}")
@@ -128,18 +118,18 @@ class World:
         oy = math.floor((ymin - margin) / meters_per_cell + eps) * meters_per_cell
         width = int(math.ceil((xmax + margin - ox) / meters_per_cell - eps))
         height = int(math.ceil((ymax + margin - oy) / meters_per_cell - eps))
-        return GridSpec(round(ox, 9), round(oy, 9), float(meters_per_cell), width, height)
+        return GridFrame(round(ox, 9), round(oy, 9), float(meters_per_cell), width, height)
 
     def rasterize(self, meters_per_cell: float = 0.05, margin: float = 0.5, spec: Any = None,
                   unknown_outside: bool = False):
         """Ground-truth occupancy grid: cells a wall passes through +127, every other cell -127.
 
-        `spec` (a GridSpec or any OccupancyGrid) fixes the grid geometry; otherwise it covers
+        `spec` (a GridFrame or any OccupancyGrid) fixes the grid geometry; otherwise it covers
         the walls plus `margin`. With `unknown_outside`, only the free area enclosed with the
         start is -127 and the rest (outside the walls, inside closed boxes) is 0, unknown:
         the map a perfect SLAM would make. Returns a botlab.maps.OccupancyGrid.
         """
-        spec = self._as_spec(spec if spec is not None else self.grid_spec(meters_per_cell, margin))
+        spec = self._as_frame(spec if spec is not None else self.grid_frame(meters_per_cell, margin))
         walls = self._wall_cells(spec)
         cells = np.where(walls, np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)
         if unknown_outside:
@@ -152,42 +142,37 @@ class World:
         A cell counts when no wall passes through it, its center is at least `robot_radius`
         from every wall, and it is 4-connected to the start cell through such cells.
         With robot_radius 0 it is the free area enclosed with the start (what a lidar can map).
-        `grid_spec` is an OccupancyGrid / GridSpec, or a cell size for the world's default grid.
+        `grid_spec` is an OccupancyGrid / GridFrame, or a cell size for the world's default grid.
         """
         import cv2
 
-        spec = self._as_spec(grid_spec if not isinstance(grid_spec, (int, float)) else self.grid_spec(grid_spec))
-        cx = spec.origin_x + (np.arange(spec.width) + 0.5) * spec.meters_per_cell
-        cy = spec.origin_y + (np.arange(spec.height) + 0.5) * spec.meters_per_cell
-        gx, gy = np.meshgrid(cx, cy)
+        spec = self._as_frame(grid_spec if not isinstance(grid_spec, (int, float)) else self.grid_frame(grid_spec))
+        gx, gy = np.meshgrid(*spec.cell_centres())
         clearance = self.distance_to_walls(gx, gy)
         ok = (~self._wall_cells(spec)) & (clearance >= robot_radius)
-        sx = int((self.start.x - spec.origin_x) / spec.meters_per_cell)
-        sy = int((self.start.y - spec.origin_y) / spec.meters_per_cell)
-        if not (0 <= sx < spec.width and 0 <= sy < spec.height) or not ok[sy, sx]:
+        sx, sy = spec.world_to_cell(self.start.x, self.start.y)
+        if not spec.contains(sx, sy) or not ok[sy, sx]:
             raise BotlabError(f"world {self.name!r}: the start cell is outside the grid or not free "
                               f"for a robot of radius {robot_radius} m")
         _, labels = cv2.connectedComponents(ok.astype(np.uint8), connectivity=4)
         return labels == labels[sy, sx]
 
-    def _wall_cells(self, spec: GridSpec) -> np.ndarray:
+    def _wall_cells(self, spec: GridFrame) -> np.ndarray:
         mask = np.zeros((spec.height, spec.width), dtype=np.uint8)
-        kern.rasterize_segments(self.segments, float(spec.origin_x), float(spec.origin_y),
-                                float(spec.meters_per_cell), int(spec.width), int(spec.height), mask, 1)
+        kern.rasterize_segments(self.segments, *spec.as_tuple(), mask, 1)
         return mask.astype(bool)
 
     @staticmethod
-    def _as_spec(grid: Any) -> GridSpec:
-        if isinstance(grid, GridSpec):
-            return grid
+    def _as_frame(grid: Any) -> GridFrame:
         try:
-            return GridSpec(float(grid.origin_x), float(grid.origin_y), float(grid.meters_per_cell),
-                            int(grid.width), int(grid.height))
+            return GridFrame.of(grid)
         except AttributeError:
             raise BotlabError("a grid spec needs origin_x, origin_y, meters_per_cell, width and height") from None
+        except ValueError as exc:
+            raise BotlabError(f"not a grid: {exc}") from None
 
 
-def _make_grid(cells: np.ndarray, spec: GridSpec):
+def _make_grid(cells: np.ndarray, spec: GridFrame):
     return OccupancyGrid(cells=cells, origin_x=spec.origin_x, origin_y=spec.origin_y,
                          meters_per_cell=spec.meters_per_cell)
 
