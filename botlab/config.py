@@ -19,9 +19,10 @@ from botlab.errors import BotlabError
 T = TypeVar("T")
 
 
-def from_dict(cls: type[T], values: dict[str, Any], where: str = "") -> T:
-    """Build dataclass `cls` (all fields defaulted) from a dict, recursing into nested dataclasses."""
-    defaults = cls()
+def from_dict(cls: type[T], values: dict[str, Any], where: str = "", base: T | None = None) -> T:
+    """Build dataclass `cls` (all fields defaulted) from a dict, recursing into nested dataclasses.
+    With `base`, the dict's values go over that instance instead of the defaults."""
+    defaults = cls() if base is None else base
     names = {f.name for f in dataclasses.fields(cls)}
     kwargs: dict[str, Any] = {}
     for key, value in values.items():
@@ -31,10 +32,11 @@ def from_dict(cls: type[T], values: dict[str, Any], where: str = "") -> T:
         if dataclasses.is_dataclass(current):
             if not isinstance(value, dict):
                 raise BotlabError(f"parameter {where}{key} must be a table ([...{key}]), not {value!r}")
-            kwargs[key] = from_dict(type(current), value, f"{where}{key}.")
+            inner = current if base is not None else None  # without a base, as before: the nested type's defaults
+            kwargs[key] = from_dict(type(current), value, f"{where}{key}.", base=inner)
         else:
             kwargs[key] = _checked(value, current, f"{where}{key}")
-    return cls(**kwargs)
+    return cls(**kwargs) if base is None else dataclasses.replace(base, **kwargs)
 
 
 # Bounds on any numeric parameter: beyond them a value is a typo or an attack, and would end as an
@@ -113,11 +115,12 @@ def table(config: dict[str, Any], section: str, path: str | Path = "") -> dict[s
     return value
 
 
-def load_section(cls: type[T], path: str | Path | None, section: str) -> T:
-    """Dataclass `cls` from table `section` of the TOML file at `path` (defaults when None)."""
+def load_section(cls: type[T], path: str | Path | None, section: str, base: T | None = None) -> T:
+    """Dataclass `cls` from table `section` of the TOML file at `path` (defaults, or `base`, when None);
+    the table's keys go over `base` when given (botlab.robot.load_for_robot: the robot's dimensions)."""
     if path is None:
-        return cls()
-    return from_dict(cls, table(load_toml(path), section, path), f"[{section}] ")
+        return cls() if base is None else base
+    return from_dict(cls, table(load_toml(path), section, path), f"[{section}] ", base=base)
 
 
 def override(params: T, **changes: Any) -> T:

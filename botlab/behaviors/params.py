@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from botlab.planning.params import PlannerParams
+from botlab.robot import MBOT
 
 
 def _planner() -> PlannerParams:
@@ -69,7 +70,8 @@ class HeavyLiftParams:
     """Search viewpoints lie on a lattice this coarse over the known free space (m)."""
     wall_margin: float = 0.02
     """Direct driving stops when the body comes within robot radius + this of a mapped obstacle (m)."""
-    robot_radius: float = 0.10
+    robot_radius: float = MBOT.radius
+    """The body's radius for the direct-driving wall check (m); the planner's band is `planner.robot_radius`."""
     max_accel: float = 0.5
     """Rate limit of the direct commands (m/s^2; the turn rate 4x this in rad/s^2)."""
     pose_lag_s: float = 0.5

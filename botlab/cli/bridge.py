@@ -46,12 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_params(args):
-    from botlab.config import load_section
+    from botlab.robot import load_for_robot
     from botlab.errors import BotlabError
     from firmware_bridge.calibration import load_calibration, validate_calibration
     from firmware_bridge.params import BridgeParams
 
-    params = load_section(BridgeParams, args.config, "bridge")
+    params = load_for_robot(BridgeParams, args.config, "bridge")
     validate_calibration(params.calibration, f"config file {args.config} [bridge.calibration]")
     cal_path = args.calibration
     if cal_path is None and os.path.exists(DEFAULT_CALIBRATION):

@@ -66,10 +66,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _params(args):
-    from botlab.config import load_section, override
+    from botlab.config import override
+    from botlab.robot import load_for_robot
     from botlab.control.params import ControllerParams
 
-    params = load_section(ControllerParams, args.config, "controller")
+    params = load_for_robot(ControllerParams, args.config, "controller")
     return override(params, controller=args.controller, pose_channel=args.pose_channel)
 
 

@@ -15,6 +15,7 @@ examples:
   botlab demo heavy-lift --seed 2 --cubes 3
   botlab demo heavy-lift --vision          (tag detection on rendered camera frames instead of ground truth)
   botlab demo speed-run --seed 1
+  botlab demo --config robot.toml          (another robot: the file's [robot] table, e.g. radius = 0.12)
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vision", action="store_true",
                         help="heavy-lift: tags from the vision node on the simulated camera (default: the "
                              "simulator's ground-truth tag sensor, much faster)")
+    parser.add_argument("--config", metavar="TOML", default=None,
+                        help="the robot description: the file's [robot] table (radius, wheels, encoders, lidar and "
+                             "camera mounts) for every node of the stack; the demo reads no other section")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     parser.add_argument("--gui", action="store_true",
                         help="watch and drive it in the browser (botlab gui): runs in real time, and on after "
@@ -82,14 +86,33 @@ def _check_out(out: Path, stem: str) -> None:
         check_output(out / f"{stem}{suffix}", (), "--out")
 
 
-def _explore(args: argparse.Namespace, progress) -> int:
+def explore_params(args: argparse.Namespace):
+    """The maze or speed-run parameters for --config's [robot], then the flags."""
     from botlab.config import override
-    from botlab.demo import DemoParams, run_demo
-    from botlab.demo.speed_run import SPEED_RUN, run_speed_run, speed_run_summary
+    from botlab.demo import DemoParams
+    from botlab.demo.speed_run import SPEED_RUN
+    from botlab.robot import load_robot
 
-    base = SPEED_RUN if args.event == "speed-run" else DemoParams()
-    params = override(base, world=args.world, seed=args.seed, particles=args.particles,
-                      max_sim_s=args.max_sim_s, controller=args.controller, use_bridge=False if args.direct_drive else None)
+    base = (SPEED_RUN if args.event == "speed-run" else DemoParams()).for_robot(load_robot(args.config))
+    return override(base, world=args.world, seed=args.seed, particles=args.particles, max_sim_s=args.max_sim_s,
+                    controller=args.controller, use_bridge=False if args.direct_drive else None)
+
+
+def heavy_lift_params(args: argparse.Namespace):
+    """The heavy-lift demo's parameters for --config's [robot], then the flags."""
+    from botlab.config import override
+    from botlab.demo.heavy_lift import HeavyLiftDemoParams
+    from botlab.robot import load_robot
+
+    return override(HeavyLiftDemoParams(robot=load_robot(args.config)), world=args.world, seed=args.seed,
+                    particles=args.particles, max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None)
+
+
+def _explore(args: argparse.Namespace, progress) -> int:
+    from botlab.demo import run_demo
+    from botlab.demo.speed_run import run_speed_run, speed_run_summary
+
+    params = explore_params(args)
     run_event = run_speed_run if args.event == "speed-run" else run_demo
     if args.gui:
         from botlab.gui.session import run_demo_with_gui
@@ -105,8 +128,7 @@ def _explore(args: argparse.Namespace, progress) -> int:
 
 
 def _heavy_lift(args: argparse.Namespace, progress) -> int:
-    from botlab.config import override
-    from botlab.demo.heavy_lift import HeavyLiftDemoParams, run_heavy_lift
+    from botlab.demo.heavy_lift import run_heavy_lift
     from botlab.errors import BotlabError
 
     if not 1 <= args.cubes <= 4:
@@ -115,8 +137,7 @@ def _heavy_lift(args: argparse.Namespace, progress) -> int:
     if args.direct_drive or args.controller:
         raise BotlabError("heavy-lift drives through the bridge and the board (the lift is motor 2): "
                           "--direct-drive and --controller do not apply")
-    params = override(HeavyLiftDemoParams(), world=args.world, seed=args.seed, particles=args.particles,
-                      max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None)
+    params = heavy_lift_params(args)
     result = run_heavy_lift(params, args.out, progress)
     _end_progress(args)
     print(result.summary())

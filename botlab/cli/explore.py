@@ -29,20 +29,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many seconds (wall clock)")
 
 
-def run(args: argparse.Namespace) -> int:
+def explorer_params(args: argparse.Namespace):
+    """[explorer] of --config over its [robot] (the planner's robot radius), then the flags."""
     import dataclasses
 
+    from botlab.config import override
+    from botlab.planning.params import ExplorerParams
+    from botlab.robot import load_for_robot
+
+    params = override(load_for_robot(ExplorerParams, args.config, "explorer"), team_number=args.team_number)
+    if args.robot_radius is not None:
+        params = dataclasses.replace(params, planner=dataclasses.replace(params.planner, robot_radius=args.robot_radius))
+    return params
+
+
+def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
-    from botlab.config import load_section, override
     from botlab.planning.astar import warm_up
     from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
-    from botlab.planning.params import ExplorerParams
     from botlab.runtime.process import lcm_url, run_node
 
     profile = get_profile(args.profile)
-    params = override(load_section(ExplorerParams, args.config, "explorer"), team_number=args.team_number)
-    if args.robot_radius is not None:
-        params = dataclasses.replace(params, planner=dataclasses.replace(params.planner, robot_radius=args.robot_radius))
+    params = explorer_params(args)
     seconds = warm_up()
     url = lcm_url(args.url)
     mode = "goals only" if args.goals_only else "exploring"

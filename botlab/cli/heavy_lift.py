@@ -27,18 +27,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exit", action="store_true", help="exit when done (0) or failed (1)")
 
 
+def heavy_lift_params(args: argparse.Namespace):
+    """[heavy_lift] of --config over its [robot] (the body's radius), then the flags."""
+    from botlab.behaviors import HeavyLiftParams
+    from botlab.config import override
+    from botlab.robot import load_for_robot
+
+    drop = args.drop or (None, None)
+    return override(load_for_robot(HeavyLiftParams, args.config, "heavy_lift"), cubes_wanted=args.cubes,
+                    drop_x=drop[0], drop_y=drop[1])
+
+
 def run(args: argparse.Namespace) -> int:
-    from botlab.behaviors import STATE_NAMES, HeavyLiftNode, HeavyLiftParams
+    from botlab.behaviors import STATE_NAMES, HeavyLiftNode
     from botlab.channels import get_profile
-    from botlab.config import load_section, override
     from botlab.errors import BotlabError
     from botlab.msgs.botlab_msgs import heavy_lift_status_t as S
     from botlab.runtime.process import lcm_url, run_node
 
     profile = get_profile(args.profile)
-    drop = args.drop or (None, None)
-    params = override(load_section(HeavyLiftParams, args.config, "heavy_lift"), cubes_wanted=args.cubes,
-                      drop_x=drop[0], drop_y=drop[1])
+    params = heavy_lift_params(args)
     if params.cubes_wanted < 1:
         raise BotlabError(f"--cubes must be at least 1, got {params.cubes_wanted}")
     url = lcm_url(args.url)

@@ -33,10 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _params(args):
-    from botlab.config import load_section, override
+    from botlab.config import override
+    from botlab.robot import load_for_robot
     from botlab.planning.params import PlannerParams
 
-    return override(load_section(PlannerParams, args.config, "planner"), robot_radius=args.robot_radius)
+    return override(load_for_robot(PlannerParams, args.config, "planner"), robot_radius=args.robot_radius)
 
 
 def run(args: argparse.Namespace) -> int:

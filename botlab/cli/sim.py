@@ -54,6 +54,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--status", type=nonnegative_float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
+def sim_params(args: argparse.Namespace):
+    """[sim] of --config over its [robot] (the simulated robot's wheels, encoders, body and lidar mount)."""
+    from botlab.robot import load_for_robot
+    from botlab.sim.params import SimParams
+
+    return load_for_robot(SimParams, args.config, "sim")
+
+
 def run(args: argparse.Namespace) -> int:
     import lcm
 
@@ -62,14 +70,13 @@ def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
     from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
     from botlab.sim.pty_board import PtyBoard, PtyGroup, run_simulator
     from botlab.sim.world import load_world
     from botlab.wire import TimeWindow, WireGuard, WireParams
 
     if args.speed < 0:
         raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
-    params = load_section(SimParams, args.config, "sim")  # checked first, also for --write-map
+    params = sim_params(args)  # checked first, also for --write-map
     world = load_world(args.world)
     if args.write_map:
         return _write_map(world, args.write_map, args.resolution)

@@ -40,6 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lcm-url", "--url", dest="url", help="LCM URL (default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)")
 
 
+def robot_lidar(args: argparse.Namespace):
+    """The lidar of --config's [robot] (the MBot's without one): live SLAM's sensor when there is no [sensor]."""
+    from botlab.robot import load_robot
+
+    return load_robot(args.config).lidar
+
+
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
     from botlab.slam.settings import backend_settings, slam_settings
@@ -54,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if node_params.scan_poses_kept == SlamNodeParams().scan_poses_kept:
         node_params = dataclasses.replace(node_params, scan_poses_kept=LIVE_SCAN_POSES_KEPT)  # nothing reads them live
     sensor, graph_params = backend_settings(args)
+    sensor = robot_lidar(args) if sensor is None else sensor
     profile = get_profile(args.profile)
     if args.save_map:  # now, not after the run: a bad path must not cost the whole run's map
         check_output(args.save_map, [args.map, args.config], "--save-map")

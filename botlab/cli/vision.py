@@ -84,13 +84,21 @@ def _config_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, help="TOML file with a [vision] table")
 
 
+def camera_mount(args):
+    """The extrinsics saved beside --camera-info, else the camera of --config's [robot] (the MBot's without one)."""
+    from botlab.robot import load_robot
+    from botlab.vision.mount import mount_for
+
+    return mount_for(args.camera_info, load_robot(args.config))
+
+
 def _vision_params(args):
     import dataclasses
 
-    from botlab.config import load_section
+    from botlab.robot import load_for_robot
     from botlab.vision.node import VisionParams
 
-    params = load_section(VisionParams, args.config, "vision")
+    params = load_for_robot(VisionParams, args.config, "vision")
     changes = {}
     if getattr(args, "tag_size", None) is not None:
         changes["tag_size"] = args.tag_size
@@ -169,7 +177,6 @@ def _node(args) -> int:
     from botlab.channels import get_profile
     from botlab.errors import BotlabError
     from botlab.vision.camera_model import load_camera_info, report_camera
-    from botlab.vision.mount import mount_for
     from botlab.vision.runner import serve
 
     if args.sim == (args.camera is not None):
@@ -177,7 +184,7 @@ def _node(args) -> int:
     profile = get_profile(args.profile)
     params = _vision_params(args)
     camera = load_camera_info(args.camera_info) if args.camera_info else report_camera()
-    mount = mount_for(args.camera_info)
+    mount = camera_mount(args)
     if args.sim:
         from botlab.sim.world import load_world
         from botlab.sim.vision_feed import SimVisionNode

@@ -19,6 +19,7 @@ import numpy as np
 
 from botlab.channels import F24
 from botlab.logs import LogWriter
+from botlab.robot import MBOT, RobotDescription, apply_robot
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
 
@@ -43,6 +44,7 @@ class HeavyLiftDemoParams:
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
     robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
+    robot: RobotDescription = MBOT     # the robot every node is built for (`botlab demo --config`'s [robot])
 
 
 @dataclass
@@ -117,20 +119,24 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     from botlab.slam.node import SlamNode
     from botlab.slam.params import SlamParams
     from firmware_bridge.node import BridgeNode
+    from firmware_bridge.params import BridgeParams
 
     world, cubes = build_world(params)
-    sp = sim_params(replace(DemoParams(), world=params.world, seed=params.seed, slip_rate_hz=params.slip_rate_hz))
+    sp = sim_params(replace(DemoParams(), world=params.world, seed=params.seed, slip_rate_hz=params.slip_rate_hz,
+                            robot=params.robot))
     if params.pose_channel is not None:
         sp = replace(sp, lidar_enabled=False)  # no SLAM to feed
     sim = rt.add(SimulatorNode(rt.bus, world, sp, seed=params.seed))
     attach(cubes, sim.board, sp.physics.robot_radius)
-    rt.add(BridgeNode(rt.bus, sim.board))
+    rt.add(BridgeNode(rt.bus, sim.board, apply_robot(BridgeParams(), params.robot)))
     if params.vision:
         from botlab.sim.cubes import camera_tags
         from botlab.vision.node import VisionParams
         from botlab.sim.vision_feed import SimVisionNode
+        from botlab.vision.mount import mount_for
 
-        rt.add(SimVisionNode(rt.bus, world, params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
+        rt.add(SimVisionNode(rt.bus, world, mount=mount_for(None, params.robot),
+                             params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
                              extra_tags=lambda: camera_tags(cubes)))
     else:
         sensor = GroundTruthTagSensor(world, cubes,
@@ -141,11 +147,11 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     if params.pose_channel is None:
         slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
         slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
-                               seed=params.seed))
+                               seed=params.seed, sensor=params.robot.lidar))
     else:
         rt.add(_TruthMapNode(rt.bus, world))  # no SLAM (a quick check on TRUE_POSE): the world's own map
-    hl_params = replace(HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x, drop_y=params.drop_y),
-                        **params.behaviour)
+    hl_params = replace(apply_robot(HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x,
+                                                    drop_y=params.drop_y), params.robot), **params.behaviour)
     hl = rt.add(HeavyLiftNode(rt.bus, hl_params, F24, pose_channel=params.pose_channel))
     rt.add(ControllerNode(rt.bus, ControllerParams(pose_channel=params.pose_channel), F24))
     return world, cubes, sim, slam, hl

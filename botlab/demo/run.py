@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from collections.abc import Callable
 
@@ -19,7 +19,7 @@ import numpy as np
 from botlab.channels import F24
 from botlab.demo.monitor import STATE_NAMES, DemoMonitor
 from botlab.logs import LogWriter
-from botlab.robot import MBOT
+from botlab.robot import MBOT, RobotDescription, apply_robot
 from botlab.runtime.inprocess import InProcessRuntime
 
 COMPLETED, FAILED = 3, 4
@@ -43,6 +43,13 @@ class DemoParams:
     true_half_wheel_base: float = 0.0790  # m (nominal 0.07786)
     slip_rate_hz: float = 0.1  # wheel-slip events per second
     slam_map_m: float | None = None  # side of SLAM's square map (m); None: SlamParams' default (10 m)
+    robot: RobotDescription = MBOT
+    """The robot every node is built for (`botlab demo --config`'s [robot]); the true wheels keep their
+    relative error from its nominal ones."""
+
+    def for_robot(self, robot: RobotDescription) -> DemoParams:
+        """These parameters for another robot: its description, and robot_radius where it was the MBot's."""
+        return replace(apply_robot(self, robot), robot=robot)
 
 
 @dataclass
@@ -84,15 +91,20 @@ class DemoResult:
 
 def sim_params(params: DemoParams):
     """The simulator's parameters with the demo's imperfect robot."""
-    from dataclasses import replace
-
     from botlab.sim.params import SimParams
 
-    base = SimParams()
-    physics = replace(base.physics, wheel_radius=params.true_wheel_radius,
-                      half_wheel_base=params.true_half_wheel_base,
+    base = apply_robot(SimParams(), params.robot)
+    physics = replace(base.physics, wheel_radius=_true(params.true_wheel_radius, params.robot.wheel_radius,
+                                                       MBOT.wheel_radius),
+                      half_wheel_base=_true(params.true_half_wheel_base, params.robot.half_wheel_base,
+                                            MBOT.half_wheel_base),
                       slip=replace(base.physics.slip, rate_hz=params.slip_rate_hz))
     return replace(base, physics=physics)
+
+
+def _true(true_mbot: float, nominal: float, nominal_mbot: float) -> float:
+    """The simulated robot's true dimension: the demo's MBot value, or for another robot the same relative error."""
+    return true_mbot if nominal == nominal_mbot else nominal * true_mbot / nominal_mbot
 
 
 def build_stack(rt: InProcessRuntime, params: DemoParams):
@@ -100,6 +112,7 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
     from botlab.control.node import ControllerNode
     from botlab.control.params import ControllerParams
     from botlab.planning.explorer import ExplorerNode
+    from botlab.planning.params import ExplorerParams
     from botlab.sim.node import SimulatorNode
     from botlab.sim.world import load_world
     from botlab.slam.node import SlamNode
@@ -110,17 +123,16 @@ def build_stack(rt: InProcessRuntime, params: DemoParams):
                                direct_drive=not params.use_bridge))
     if params.use_bridge:
         from firmware_bridge.node import BridgeNode
+        from firmware_bridge.params import BridgeParams
 
-        rt.add(BridgeNode(rt.bus, sim.board))
+        rt.add(BridgeNode(rt.bus, sim.board, apply_robot(BridgeParams(), params.robot)))
     slam_params = SlamParams() if params.particles is None else SlamParams(num_particles=params.particles)
     if params.slam_map_m is not None:
-        from dataclasses import replace
-
         slam_params = replace(slam_params, map_width_m=params.slam_map_m, map_height_m=params.slam_map_m)
     start = world.start
     slam = rt.add(SlamNode(rt.bus, slam_params, F24, "full", initial_pose=(start.x, start.y, start.theta),
-                           seed=params.seed))
-    explorer = rt.add(ExplorerNode(rt.bus, profile=F24))
+                           seed=params.seed, sensor=params.robot.lidar))
+    explorer = rt.add(ExplorerNode(rt.bus, apply_robot(ExplorerParams(), params.robot), profile=F24))
     controller = rt.add(ControllerNode(rt.bus, ControllerParams(controller=params.controller), F24))
     monitor = rt.add(DemoMonitor(rt.bus, F24))
     return world, sim, slam, explorer, controller, monitor

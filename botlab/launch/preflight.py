@@ -16,12 +16,12 @@ from botlab.errors import BotlabError
 
 
 def check_config(path: str | None) -> None:
-    """Load every section a node of the stack reads from the TOML file (each raises BotlabError)."""
+    """Load every section a node of the stack reads from the TOML file, over its [robot] (each raises BotlabError)."""
     if path is None:
         return
-    from botlab.config import load_section
     from botlab.control.params import ControllerParams
     from botlab.planning.params import ExplorerParams
+    from botlab.robot import load_for_robot
     from botlab.sim.params import SimParams
     from botlab.slam.node import SlamNodeParams
     from botlab.slam.params import SlamParams
@@ -31,7 +31,7 @@ def check_config(path: str | None) -> None:
     sections = {"bridge": BridgeParams, "slam": SlamParams, "slam_node": SlamNodeParams,
                 "controller": ControllerParams, "explorer": ExplorerParams, "sim": SimParams, "wire": WireParams}
     for section, cls in sections.items():
-        params = load_section(cls, path, section)
+        params = load_for_robot(cls, path, section)  # [robot] too: each node reads it
         validate = getattr(params, "validate", None)
         if validate is not None:
             try:

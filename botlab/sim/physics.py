@@ -135,6 +135,7 @@ class PhysicsParams:
     wheel_radius: float = WHEEL_RADIUS
     half_wheel_base: float = HALF_WHEEL_BASE
     robot_radius: float = MBOT.radius  # collision disk (m)
+    ticks_per_rev: float = MBOT.ticks_per_rev  # encoder counts per wheel turn
     left_motor: MotorParams = LEFT_MOTOR
     right_motor: MotorParams = RIGHT_MOTOR
     slip: SlipParams = field(default_factory=SlipParams)
@@ -224,8 +225,8 @@ class DiffDrivePhysics:
         return self.motor_params[0].feedforward(), self.motor_params[1].feedforward()
 
     def ticks(self) -> tuple[int, int]:
-        """Encoder counts of each wheel: quantised (floor) wheel angle, TICKS_PER_REV per turn."""
-        scale = TICKS_PER_REV / (2.0 * math.pi)
+        """Encoder counts of each wheel: quantised (floor) wheel angle, params.ticks_per_rev per turn."""
+        scale = self.params.ticks_per_rev / (2.0 * math.pi)
         return (math.floor(self.wheel_angle[0] * scale), math.floor(self.wheel_angle[1] * scale))
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from botlab.errors import BotlabError
-from botlab.robot import MBOT
+from botlab.robot import MBOT, RobotDescription
 from botlab.vision.transforms import CAMERA_AXES_IN_BODY, make_transform, matrix_rpy, rpy_matrix
 
 
@@ -88,8 +88,9 @@ def load_mount(path: str | Path) -> CameraMount:
         raise BotlabError(f"{path}: extrinsics need numbers x, y, z, roll, pitch, yaw") from None
 
 
-def mount_for(camera_info: str | Path | None) -> CameraMount:
-    """The mount saved beside a camera_info file, else the MBot default."""
+def mount_for(camera_info: str | Path | None, robot: RobotDescription = MBOT) -> CameraMount:
+    """The mount saved beside a camera_info file, else the robot description's camera (the MBot's by default)."""
     if camera_info is not None and extrinsics_path(camera_info).exists():
         return load_mount(extrinsics_path(camera_info))
-    return CameraMount()
+    c = robot.camera
+    return CameraMount(c.x, c.y, c.z, c.roll, c.pitch, c.yaw)
