@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", default=DEFAULT_PORT, help=f"serial device or pyserial URL (default {DEFAULT_PORT})")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
     parser.add_argument("--profile", default="F24", help="channel names and types: F24 (default) or W20")
-    parser.add_argument("--config", default=None, help="TOML file with a [bridge] table (see firmware_bridge.params)")
+    parser.add_argument("--config", default=None, help="TOML file with a [bridge] table (see firmware_bridge.params) and the [robot] description")
     parser.add_argument("--calibration", default=None,
                         help=f"calibration TOML from `botlab calibrate` (default ./{DEFAULT_CALIBRATION} if present)")
     parser.add_argument("--lowpass-hz", type=nonnegative_float, default=None, help="wheel-speed command low-pass cutoff (0: off)")

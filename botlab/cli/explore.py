@@ -20,7 +20,7 @@ from botlab.argtypes import nonnegative_float, positive_float
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lcm-url", "--url", dest="url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
     parser.add_argument("--profile", default="F24", help="channel profile: F24 (default) or W20")
-    parser.add_argument("--config", default=None, help="TOML file with an [explorer] table")
+    parser.add_argument("--config", default=None, help="TOML file with an [explorer] table and the [robot] description")
     parser.add_argument("--pose-channel", default=None, help="pose channel (default: the profile's SLAM_POSE)")
     parser.add_argument("--team-number", type=int, default=None, help="team number for the W20 status message")
     parser.add_argument("--robot-radius", type=nonnegative_float, default=None, help="planner robot radius (m)")

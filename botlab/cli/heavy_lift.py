@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lcm-url", "--url", dest="url", default=None,
                         help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
     parser.add_argument("--profile", default="F24", help="channel profile: F24 (default) or W20")
-    parser.add_argument("--config", default=None, help="TOML file with a [heavy_lift] table")
+    parser.add_argument("--config", default=None, help="TOML file with a [heavy_lift] table and the [robot] description")
     parser.add_argument("--cubes", type=int, default=None, help="cubes to stack (default 3)")
     parser.add_argument("--drop", type=float, nargs=2, metavar=("X", "Y"), default=None,
                         help="drop zone centre in the map frame, m (default 0 0)")

@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--png", default=None, help="image of the map and path (default: <map>_path.png here)")
     parser.add_argument("--no-png", action="store_true", help="do not write an image")
     parser.add_argument("--repeats", type=positive_int, default=10, help="with 'test': plans per case for the timing (default 10)")
-    parser.add_argument("--config", default=None, help="TOML file with a [planner] table")
+    parser.add_argument("--config", default=None, help="TOML file with a [planner] table and the [robot] description")
     parser.add_argument("--robot-radius", type=nonnegative_float, default=None, help="override the planner's robot radius (m)")
 
 

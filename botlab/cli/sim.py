@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated seconds per wall second (default 1; 0 = as fast as possible)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (noise, slip) (default 0)")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
-    parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params)")
+    parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params) and the [robot] description")
     parser.add_argument("--profile", default="F24", help="channel names: F24 (default) or W20")
     parser.add_argument("--link", default=None, help="also make this symlink to the pty (e.g. /tmp/mbot_sim)")
     parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many simulated seconds")

@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
     parser.add_argument("--particles", type=positive_int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
-    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
+    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables; the lidar of [robot] when no [sensor]")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
                         help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
     parser.add_argument("--global", dest="global_localization", action="store_true",

@@ -81,7 +81,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", default=None, help="TOML file with a [vision] table")
+    parser.add_argument("--config", default=None, help="TOML file with a [vision] table and the [robot] description (camera mount)")
 
 
 def camera_mount(args):
