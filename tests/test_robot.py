@@ -34,7 +34,7 @@ def test_every_part_takes_its_defaults_from_the_description():
     physics = PhysicsParams()
     assert (physics.wheel_radius, physics.half_wheel_base, physics.robot_radius) == (
         MBOT.wheel_radius, MBOT.half_wheel_base, MBOT.radius)
-    assert TICKS_PER_REV == MBOT.ticks_per_rev
+    assert TICKS_PER_REV == MBOT.ticks_per_rev == physics.ticks_per_rev
     assert PlannerParams().robot_radius == MBOT.radius == ROBOT_RADIUS == DemoParams().robot_radius
     assert RobotGeometry() == RobotGeometry(MBOT.ticks_per_rev, MBOT.wheel_radius, MBOT.wheel_base)
     board = FakeBoard()

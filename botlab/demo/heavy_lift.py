@@ -42,7 +42,6 @@ class HeavyLiftDemoParams:
     behaviour: dict = field(default_factory=dict)             # HeavyLiftParams fields to change
     vision: bool = False    # tags from the vision node on the simulated camera (else the ground-truth tag sensor)
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
-    robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
     robot: RobotDescription = MBOT     # the robot every node is built for (`botlab demo --config`'s [robot])
 
