@@ -179,3 +179,24 @@ def test_apply_robot_changes_only_the_mbots_values():
     assert (part.wheel_base, part.z, part.x) == (0.5, 0.4, MBOT.camera.x)
     assert part.robot_radius == pytest.approx(0.35)
     assert apply_robot(_Part(), MBOT) == _Part()
+
+
+def test_control_sim_builds_the_robot_and_checks_its_clearance(config, capsys):
+    from types import SimpleNamespace
+
+    from botlab.channels import F24
+    from botlab.experiments.control_checks import maze_verdict
+    from botlab.experiments.simrun import _robot
+    from botlab.robot import load_robot
+    from botlab.runtime.inprocess import InProcessRuntime
+
+    robot = load_robot(config)
+    rt = InProcessRuntime()
+    _robot("bridge", rt, (0.0, 0.0, 0.0), None, F24, 0, robot)
+    sim, bridge = rt.nodes
+    assert sim.physics.params.robot_radius == 0.2 and sim.physics.params.ticks_per_rev == 2000.0
+    assert bridge.params.geometry.wheel_base == 0.3
+    run = SimpleNamespace(controller="pp", completion_time=10.0, min_clearance=0.15, cross_track_rms=0.01)
+    assert maze_verdict([run]) == 0
+    assert maze_verdict([run], robot.radius) == 1
+    assert "robot radius 0.2" in capsys.readouterr().out

@@ -104,6 +104,7 @@ def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:
     from botlab.channels import get_profile
     from botlab.experiments.control_plots import plot_runs
     from botlab.experiments.simrun import run_path
+    from botlab.robot import load_robot
 
     backend = _backend(args.backend)
     if world is None and backend != "kinematic":
@@ -112,11 +113,12 @@ def _run_sim(args, ref, label: str, world, start=None, replan=None) -> list:
         world = load_world("empty")
     kinds = ("rtr", "pp") if args.sim_controller == "both" else (args.sim_controller,)
     params = _params(args)
+    robot = load_robot(args.config)
     profile = get_profile(args.profile)
     results = []
     for kind in kinds:
         print(f"driving {label} with {kind} on the {backend} robot ...", file=sys.stderr)
-        r = run_path(ref, kind, backend=backend, world=world, start=start, params=params, profile=profile,
+        r = run_path(ref, kind, backend=backend, world=world, start=start, params=params, profile=profile, robot=robot,
                      timeout=args.timeout, label=label, pose_source=args.pose_source,
                      replan=replan, replan_period=getattr(args, "replan", None) or 1.0)
         suffix = "" if args.pose_source == "true" else f"_{args.pose_source}"
@@ -212,8 +214,9 @@ def run(args: argparse.Namespace) -> int:
     label = f"maze_{args.route}" + (f"_replan{args.replan:g}s" if replan else "")
     results = _run_sim(args, ref, label, world, start=tuple(world.start), replan=replan)
     from botlab.experiments.control_checks import maze_verdict
+    from botlab.robot import load_robot
 
-    return maze_verdict(results)
+    return maze_verdict(results, load_robot(args.config).radius)
 
 
 def _run_node(args) -> int:

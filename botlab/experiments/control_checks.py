@@ -12,16 +12,16 @@ MIN_SPEEDUP = 1.5  # pure pursuit vs RTR on the maze route
 MAX_CROSS_TRACK_RMS = 0.05  # m
 
 
-def maze_verdict(results) -> int:
-    """Print each check's verdict; 0 when every run passed, else 1."""
+def maze_verdict(results, robot_radius: float = ROBOT_RADIUS) -> int:
+    """Print each check's verdict (clearance against `robot_radius`, --config's [robot]); 0 when all passed, else 1."""
     by = {r.controller: r for r in results}
     ok = True
     for r in results:
         if r.completion_time is None:
             print(f"FAIL: {r.controller} did not complete")
             ok = False
-        elif not r.min_clearance > ROBOT_RADIUS:
-            print(f"FAIL: {r.controller} came within {r.min_clearance:.3f} m of a wall (robot radius {ROBOT_RADIUS})")
+        elif not r.min_clearance > robot_radius:
+            print(f"FAIL: {r.controller} came within {r.min_clearance:.3f} m of a wall (robot radius {robot_radius})")
             ok = False
     if "pp" in by and by["pp"].completion_time is not None:
         pp = by["pp"]
@@ -34,5 +34,5 @@ def maze_verdict(results) -> int:
             print(f"{verdict}: pure pursuit is {speedup:.2f}x faster than RTR (wanted >= {MIN_SPEEDUP})")
             ok = ok and speedup >= MIN_SPEEDUP
     if ok:
-        print(f"ok: every run completed with clearance above the robot radius ({ROBOT_RADIUS} m)")
+        print(f"ok: every run completed with clearance above the robot radius ({robot_radius} m)")
     return 0 if ok else 1

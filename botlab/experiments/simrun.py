@@ -24,6 +24,7 @@ from botlab.errors import BotlabError
 from botlab.geometry import Pose2D, angle_diff
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
+from botlab.robot import MBOT, RobotDescription, apply_robot
 from botlab.sim.node import SimulatorNode
 from botlab.sim.params import SimParams
 
@@ -112,8 +113,9 @@ class RunResult:
         }
 
 
-def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelProfile, seed: int):
-    """Add the simulated robot (and bridge) to the runtime."""
+def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelProfile, seed: int,
+           robot: RobotDescription = MBOT):
+    """Add the simulated robot (and bridge), built for `robot`, to the runtime."""
     if backend == "kinematic":
         from botlab.sim.kinematic import UnicycleSimNode
 
@@ -125,20 +127,21 @@ def _robot(backend: str, rt: InProcessRuntime, start, world, profile: ChannelPro
 
         world = load_world("empty")
     world = dataclasses.replace(world, start=Pose2D(*(float(v) for v in start)))
-    sim_params = dataclasses.replace(SimParams(), lidar_enabled=False)  # the pose is TRUE_POSE: no scans needed
+    sim_params = dataclasses.replace(apply_robot(SimParams(), robot), lidar_enabled=False)  # TRUE_POSE: no scans
     node = SimulatorNode(rt.bus, world, sim_params, seed, profile=profile, direct_drive=backend == "direct")
     rt.add(node)
     if backend == "bridge":
         from firmware_bridge.node import BridgeNode
+        from firmware_bridge.params import BridgeParams
 
-        rt.add(BridgeNode(rt.bus, node.board, None, profile))
+        rt.add(BridgeNode(rt.bus, node.board, apply_robot(BridgeParams(), robot), profile))
 
 
 def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None, start=None,
              params: ControllerParams | None = None, profile: ChannelProfile = F24,
              timeout: float = 300.0, lead_in: float = 0.3, settle: float = 0.5, seed: int = 0,
              label: str = "path", pose_source: str = "true", replan=None, replan_period: float = 1.0,
-             replan_stop: float = 0.3) -> RunResult:
+             replan_stop: float = 0.3, robot: RobotDescription = MBOT) -> RunResult:
     """Drive the path `ref` ((n, 3) x, y, theta) with `controller` and return the recorded run.
 
     The robot starts at `start` (default: the path's first pose); the path is published
@@ -149,7 +152,7 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     Errors are always measured on TRUE_POSE. `replan(pose) -> (n, 3) path or None` (None: keep the current path), when given, is called every
     `replan_period` s with the robot's pose and its path replaces the current one (as
     the explorer does), until the robot is within `replan_stop` of the goal; cross-track
-    error is then measured against the first path.
+    error is then measured against the first path. The simulator and the bridge are built for `robot`.
     """
     if backend not in BACKENDS:
         raise BotlabError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
@@ -165,7 +168,7 @@ def run_path(ref, controller: str = "pp", backend: str = "kinematic", world=None
     else:
         raise BotlabError(f"unknown pose source {pose_source!r}; choose true or odometry")
     rt = InProcessRuntime()
-    _robot(backend, rt, start, world, profile, seed)
+    _robot(backend, rt, start, world, profile, seed, robot)
     ctrl = rt.add(ControllerNode(rt.bus, params, profile))
     if pose_source == "odometry":  # odometry starts at zero at the start pose: put that in the path's frame
         from botlab.geometry import Pose2D
