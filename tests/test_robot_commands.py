@@ -200,3 +200,12 @@ def test_control_sim_builds_the_robot_and_checks_its_clearance(config, capsys):
     assert maze_verdict([run]) == 0
     assert maze_verdict([run], robot.radius) == 1
     assert "robot radius 0.2" in capsys.readouterr().out
+
+
+def test_calibrate_takes_the_encoder_resolution(config):
+    from botlab.cli.calibrate import calibrate_params
+
+    port = ("calibrate", "--port", "loop://")
+    assert calibrate_params(_args(*port, "--config", config)).ticks_per_rev == 2000.0
+    assert calibrate_params(_args(*port, "--config", config, "--ticks-per-rev", "1000")).ticks_per_rev == 1000.0
+    assert calibrate_params(_args(*port)).ticks_per_rev == MBOT.ticks_per_rev

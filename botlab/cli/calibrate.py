@@ -35,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", default=DEFAULT_OUTPUT, help=f"calibration file to write (default {DEFAULT_OUTPUT})")
     parser.add_argument("--no-save", action="store_true", help="print the result, write nothing")
     parser.add_argument("--config", default=None,
-                        help="TOML: [calibrate] (CalibrateParams) for --port, [calibrate_log] (LogFitParams) for --from-log")
+                        help="TOML: [calibrate] (CalibrateParams) for --port, [calibrate_log] (LogFitParams) for --from-log, "
+                             "over the [robot] description")
     parser.add_argument("--trials", type=positive_int, default=None, help="repeated ramps (default 5, as Table II)")
     parser.add_argument("--pattern", choices=("spin", "straight"), default=None,
                         help="spin: wheels opposite, the robot turns in place (default); straight: the firmware's "
@@ -76,7 +77,6 @@ def _from_port(args) -> int:
 
     from botlab.errors import BotlabError
     from firmware_bridge.calibration_routine import (
-        CalibrateParams,
         CalibrationRoutine,
         check_consistency,
         run_routine,
@@ -90,10 +90,7 @@ def _from_port(args) -> int:
         port = open_port(args.port, args.baudrate)
     except PortError as exc:
         raise BotlabError(f"{exc}; is the board plugged in (or `botlab sim` running) and the path right?") from None
-    from botlab.config import load_section, override
-
-    params = override(load_section(CalibrateParams, args.config, "calibrate"), trials=args.trials,
-                      pattern=args.pattern, ticks_per_rev=args.ticks_per_rev)
+    params = calibrate_params(args)
     if params.trials < 1 or params.steps < 2 or params.step_s <= 0:
         raise BotlabError("calibration needs trials >= 1, steps >= 2 and step_s > 0")
     try:
@@ -141,8 +138,18 @@ def _report(args, trials, motor_pol, enc_pol, params, stats_table, summarize, ch
     return 0
 
 
+def calibrate_params(args):
+    """[calibrate] of --config over its [robot] (the encoder resolution), then the flags."""
+    from botlab.config import override
+    from botlab.robot import load_for_robot
+    from firmware_bridge.calibration_routine import CalibrateParams
+
+    return override(load_for_robot(CalibrateParams, args.config, "calibrate"), trials=args.trials,
+                    pattern=args.pattern, ticks_per_rev=args.ticks_per_rev)
+
+
 def _from_log(args) -> int:
-    from botlab.config import load_section
+    from botlab.robot import load_for_robot
     from botlab.errors import BotlabError
     from firmware_bridge.calibration import (
         Calibration,
@@ -153,7 +160,7 @@ def _from_log(args) -> int:
     )
     from firmware_bridge.log_calibration import LogFitParams, fit_from_logs
 
-    params = load_section(LogFitParams, args.config, "calibrate_log")  # [calibrate_log]: LogFitParams
+    params = load_for_robot(LogFitParams, args.config, "calibrate_log")  # [calibrate_log]: LogFitParams
     if args.wheel_radius is not None:
         if args.wheel_radius <= 0:
             raise BotlabError("--wheel-radius must be positive")
