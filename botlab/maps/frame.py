@@ -25,12 +25,18 @@ import numpy as np
 _FAR = float(1 << 62)  # beyond any grid: a cell this far (or not finite) reads as (-1, -1)
 OUTSIDE = (-1, -1)
 """The cell of a point that is not finite: outside every frame."""
+_SCALARS = (int, float, np.floating, np.integer)  # bool is an int: a point, as numpy would read it
+_INTS = (int, np.integer)
 
 
 def world_to_cell_index(x: Any, y: Any, origin_x: float, origin_y: float, meters_per_cell: float) -> Any:
     """The one world-to-cell rule on plain numbers (GridFrame.world_to_cell without a frame object).
 
     Scalars give a tuple of ints, arrays a tuple of int64 arrays; a non-finite coordinate gives -1, -1."""
+    if isinstance(x, _SCALARS) and isinstance(y, _SCALARS):  # one point: plain float arithmetic, the same IEEE result
+        sx = (float(x) - origin_x) / meters_per_cell
+        sy = (float(y) - origin_y) / meters_per_cell
+        return (int(sx), int(sy)) if abs(sx) < _FAR and abs(sy) < _FAR else OUTSIDE
     fx = (np.asarray(x, dtype=np.float64) - origin_x) / meters_per_cell
     fy = (np.asarray(y, dtype=np.float64) - origin_y) / meters_per_cell
     with np.errstate(invalid="ignore"):
@@ -54,6 +60,8 @@ def cell_to_world_point(cx: Any, cy: Any, origin_x: float, origin_y: float, mete
 
 def cells_inside(cx: Any, cy: Any, width: int, height: int) -> Any:
     """Whether cell(s) (cx, cy) lie in a width x height grid: a bool for scalars, a bool array for arrays."""
+    if isinstance(cx, _INTS) and isinstance(cy, _INTS):
+        return bool(0 <= cx < width and 0 <= cy < height)
     cx, cy = np.asarray(cx), np.asarray(cy)
     inside = (cx >= 0) & (cx < width) & (cy >= 0) & (cy < height)
     return bool(inside) if inside.ndim == 0 else inside

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from botlab.maps.frame import GridFrame
+from botlab.maps.frame import GridFrame, cell_to_world_point, cells_inside, world_to_cell_index
 from botlab.msgs.mbot_lcm_msgs.occupancy_grid_t import occupancy_grid_t
 
 # occupancy_grid_t after the fingerprint: utime, origin_x, origin_y, meters_per_cell, width, height, num_cells
@@ -69,16 +69,17 @@ class OccupancyGrid:
 
     def world_to_cell(self, x, y):
         """Cell (cx, cy) of world point(s) (x, y): truncating cast, as COMPAT.md; arrays give int64 arrays.
-        A point that is not finite maps to (-1, -1), outside every grid (GridFrame's NaN rule)."""
-        return self.frame.world_to_cell(x, y)
+        A point that is not finite maps to (-1, -1), outside every grid (GridFrame's NaN rule; its functions are
+        called on the grid's numbers, so a query in a loop builds no frame)."""
+        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def cell_to_world(self, cx, cy):
         """World point at the centre of cell(s) (cx, cy)."""
-        return self.frame.cell_to_world(cx, cy)
+        return cell_to_world_point(cx, cy, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def in_bounds(self, cx, cy):
         """Whether cell(s) (cx, cy) lie inside the grid (element-wise for arrays)."""
-        return self.frame.contains(cx, cy)
+        return cells_inside(cx, cy, self.width, self.height)
 
     def copy(self) -> OccupancyGrid:
         return OccupancyGrid(self.cells.copy(), self.origin_x, self.origin_y, self.meters_per_cell)

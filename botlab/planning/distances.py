@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from botlab.maps.frame import GridFrame
+from botlab.maps.frame import GridFrame, cell_to_world_point, cells_inside, world_to_cell_index
 from botlab.planning import grid_kernels as gk
 
 
@@ -72,11 +72,12 @@ class DistanceGrid:
         return GridFrame(self.origin_x, self.origin_y, self.meters_per_cell, self.width, self.height)
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
-        """Truncating cast, as COMPAT.md and the original; a point that is not finite maps to (-1, -1)."""
-        return self.frame.world_to_cell(x, y)
+        """Truncating cast, as COMPAT.md and the original; a point that is not finite maps to (-1, -1).
+        (GridFrame's rule on the grid's numbers: the planner asks in loops, so no frame is built per query.)"""
+        return world_to_cell_index(x, y, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def cell_to_world(self, cx, cy):
-        return self.frame.cell_to_world(cx, cy)
+        return cell_to_world_point(cx, cy, self.origin_x, self.origin_y, self.meters_per_cell)
 
     def in_bounds(self, cx: int, cy: int) -> bool:
-        return self.frame.contains(cx, cy)
+        return cells_inside(cx, cy, self.width, self.height)
