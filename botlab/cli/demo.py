@@ -50,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="TOML", default=None,
                         help="the robot description: the file's [robot] table (radius, wheels, encoders, lidar and "
                              "camera mounts) for every node of the stack; the demo reads no other section")
+    parser.add_argument("--map", type=Path, default=None,
+                        help="heavy-lift: a given map of the world (.map, world frame, e.g. a previous run's "
+                             "heavy_lift.map): SLAM localizes on it instead of mapping")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     parser.add_argument("--gui", action="store_true",
                         help="watch and drive it in the browser (botlab gui): runs in real time, and on after "
@@ -64,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
 
     progress = None if args.quiet else print_progress
     _check_out(args.out, STEMS[args.event])
+    if args.map is not None and args.event != "heavy-lift":
+        from botlab.errors import BotlabError
+
+        raise BotlabError("--map applies to heavy-lift (the maze and speed-run events map the world themselves)")
     if args.event == "heavy-lift":
         code = _heavy_lift(args, progress)
     else:
@@ -105,7 +112,8 @@ def heavy_lift_params(args: argparse.Namespace):
     from botlab.robot import load_robot
 
     return override(HeavyLiftDemoParams(robot=load_robot(args.config)), world=args.world, seed=args.seed,
-                    particles=args.particles, max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None)
+                    particles=args.particles, max_sim_s=args.max_sim_s, cubes=args.cubes, vision=args.vision or None,
+                    map_path=str(args.map) if args.map is not None else None)
 
 
 def _explore(args: argparse.Namespace, progress) -> int:

@@ -45,13 +45,13 @@ def explorer_params(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     from botlab.channels import get_profile
-    from botlab.planning.astar import warm_up
     from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
+    from botlab.planning.warmup import warm_up
     from botlab.runtime.process import lcm_url, run_node
 
     profile = get_profile(args.profile)
     params = explorer_params(args)
-    seconds = warm_up()
+    seconds = warm_up(params)
     url = lcm_url(args.url)
     mode = "goals only" if args.goals_only else "exploring"
     print(f"botlab explore: {mode} on {url} ({profile.name} channels; kernels ready in {seconds * 1000:.0f} ms)",
