@@ -20,7 +20,7 @@ from botlab.argtypes import nonnegative_float, positive_float
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lcm-url", "--url", dest="url", default=None, help="LCM URL (default: $LCM_DEFAULT_URL or the robot's multicast URL)")
     parser.add_argument("--profile", default="F24", help="channel profile: F24 (default) or W20")
-    parser.add_argument("--config", default=None, help="TOML file with an [explorer] table")
+    parser.add_argument("--config", default=None, help="TOML file with an [explorer] table and the [robot] description")
     parser.add_argument("--pose-channel", default=None, help="pose channel (default: the profile's SLAM_POSE)")
     parser.add_argument("--team-number", type=int, default=None, help="team number for the W20 status message")
     parser.add_argument("--robot-radius", type=nonnegative_float, default=None, help="planner robot radius (m)")
@@ -29,20 +29,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many seconds (wall clock)")
 
 
-def run(args: argparse.Namespace) -> int:
+def explorer_params(args: argparse.Namespace):
+    """[explorer] of --config over its [robot] (the planner's robot radius), then the flags."""
     import dataclasses
 
-    from botlab.channels import get_profile
-    from botlab.config import load_section, override
-    from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
+    from botlab.config import override
     from botlab.planning.params import ExplorerParams
+    from botlab.robot import load_for_robot
+
+    params = override(load_for_robot(ExplorerParams, args.config, "explorer"), team_number=args.team_number)
+    if args.robot_radius is not None:
+        params = dataclasses.replace(params, planner=dataclasses.replace(params.planner, robot_radius=args.robot_radius))
+    return params
+
+
+def run(args: argparse.Namespace) -> int:
+    from botlab.channels import get_profile
+    from botlab.planning.explorer import COMPLETED, FAILED, ExplorerNode
     from botlab.planning.warmup import warm_up
     from botlab.runtime.process import lcm_url, run_node
 
     profile = get_profile(args.profile)
-    params = override(load_section(ExplorerParams, args.config, "explorer"), team_number=args.team_number)
-    if args.robot_radius is not None:
-        params = dataclasses.replace(params, planner=dataclasses.replace(params.planner, robot_radius=args.robot_radius))
+    params = explorer_params(args)
     seconds = warm_up(params)
     url = lcm_url(args.url)
     mode = "goals only" if args.goals_only else "exploring"

@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated seconds per wall second (default 1; 0 = as fast as possible)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (noise, slip) (default 0)")
     parser.add_argument("--lcm-url", default=None, help="LCM URL (default $LCM_DEFAULT_URL or the one-host multicast URL)")
-    parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params)")
+    parser.add_argument("--config", default=None, help="TOML file with a [sim] table (see botlab.sim.params) and the [robot] description")
     parser.add_argument("--profile", default="F24", help="channel names: F24 (default) or W20")
     parser.add_argument("--link", default=None, help="also make this symlink to the pty (e.g. /tmp/mbot_sim)")
     parser.add_argument("--duration", type=positive_float, default=None, help="stop after this many simulated seconds")
@@ -54,6 +54,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--status", type=nonnegative_float, default=5.0, help="status line on stderr every N wall seconds (0: never)")
 
 
+def sim_params(args: argparse.Namespace):
+    """[sim] of --config over its [robot] (the simulated robot's wheels, encoders, body and lidar mount)."""
+    from botlab.robot import load_for_robot
+    from botlab.sim.params import SimParams
+
+    return load_for_robot(SimParams, args.config, "sim")
+
+
 def run(args: argparse.Namespace) -> int:
     import lcm
 
@@ -62,14 +70,13 @@ def run(args: argparse.Namespace) -> int:
     from botlab.errors import BotlabError
     from botlab.runtime.process import LcmBus, lcm_url, wall_utime
     from botlab.sim.node import SimulatorNode
-    from botlab.sim.params import SimParams
     from botlab.sim.pty_board import PtyBoard, PtyGroup, run_simulator
     from botlab.sim.world import load_world
     from botlab.wire import TimeWindow, WireGuard, WireParams
 
     if args.speed < 0:
         raise BotlabError("--speed must be positive (or 0 for as fast as possible)")
-    params = load_section(SimParams, args.config, "sim")  # checked first, also for --write-map
+    params = sim_params(args)  # checked first, also for --write-map
     world = load_world(args.world)
     if args.write_map:
         return _write_map(world, args.write_map, args.resolution)
