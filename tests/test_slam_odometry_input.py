@@ -92,5 +92,6 @@ def test_a_stale_announced_reset_expires_and_bad_resets_are_counted():
     assert odo.pending_reset is None and stats["odometry_jumps"] == 0
     odo.announce_reset(SimpleNamespace(x=1.0))
     odo.announce_reset(msg(0, math.inf, 0.0, 0.0))
-    assert stats["odometry_resets_invalid"] == 1 and stats["resets_invalid"] == 1
+    # both bad odometry resets count as bad odometry resets (a non-finite pose once went to the system resets' count)
+    assert stats["odometry_resets_invalid"] == 2 and stats["resets_invalid"] == 0
     assert stats["odometry_resets_received"] == 3

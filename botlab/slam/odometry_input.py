@@ -108,7 +108,7 @@ class OdometryInput:
             self.stats["odometry_resets_invalid"] += 1
             return
         if not all(math.isfinite(v) for v in pose):
-            self.stats["resets_invalid"] += 1
+            self.stats["odometry_resets_invalid"] += 1
             return
         seen = self.last_raw[0] if self.last_raw is not None else 0
         self.pending_reset = (seen, pose)
