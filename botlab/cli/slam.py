@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pf: the particle filter (default); graph: the pose graph with loop closure (full SLAM)")
     parser.add_argument("--particles", type=positive_int, help="number of particles (default 1000)")
     parser.add_argument("--profile", choices=["F24", "W20"], default="F24", help="channel names (default F24)")
-    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables")
+    parser.add_argument("--config", metavar="TOML", help="parameters: [slam] (SlamParams) and [slam_node] tables; the lidar of [robot] when no [sensor]")
     parser.add_argument("--lidar-direction", choices=["auto", "cw", "ccw"],
                         help="auto (default): the profile's (W20 clockwise, F24 counter-clockwise); cw or ccw override it")
     parser.add_argument("--global", dest="global_localization", action="store_true",
@@ -38,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--save-map", metavar="FILE.map", help="write the final map here on exit")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--lcm-url", "--url", dest="url", help="LCM URL (default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)")
+
+
+def robot_lidar(args: argparse.Namespace):
+    """The lidar of --config's [robot] (the MBot's without one): live SLAM's sensor when there is no [sensor]."""
+    from botlab.robot import load_robot
+
+    return load_robot(args.config).lidar
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if node_params.scan_poses_kept == SlamNodeParams().scan_poses_kept:
         node_params = dataclasses.replace(node_params, scan_poses_kept=LIVE_SCAN_POSES_KEPT)  # nothing reads them live
     sensor, graph_params = backend_settings(args)
+    sensor = robot_lidar(args) if sensor is None else sensor
     profile = get_profile(args.profile)
     if args.save_map:  # now, not after the run: a bad path must not cost the whole run's map
         check_output(args.save_map, [args.map, args.config], "--save-map")

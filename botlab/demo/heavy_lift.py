@@ -19,6 +19,7 @@ import numpy as np
 
 from botlab.channels import F24
 from botlab.logs import LogWriter
+from botlab.robot import MBOT, RobotDescription, apply_robot
 from botlab.runtime.inprocess import InProcessRuntime
 from botlab.runtime.node import Node
 
@@ -42,8 +43,8 @@ class HeavyLiftDemoParams:
     vision: bool = False    # tags from the vision node on the simulated camera (else the ground-truth tag sensor)
     map_path: str | None = None   # a given map (.map, in the world frame): SLAM localizes on it instead of mapping
     stack_tolerance: float = 0.05       # m: a cube counts as on the stack within this of the zone centre
-    robot_radius: float = 0.1
     slip_rate_hz: float = 0.1
+    robot: RobotDescription = MBOT     # the robot every node is built for (`botlab demo --config`'s [robot])
 
 
 @dataclass
@@ -98,10 +99,10 @@ def build_world(params: HeavyLiftDemoParams):
         start = world.start
         keep = [(start.x, start.y, 0.5), (params.drop_x, params.drop_y, 0.6)]
         reachable = world.reachable_free_cells(0.05, params.cube_wall_clearance)
-        spec = world.grid_spec(0.05)
+        frame = world.grid_frame(0.05)
         for _ in range(50):
             ids, xy, yaws = scatter_cubes(world, params.cubes, rng, keep, params.cube_wall_clearance)
-            cells = [(int((x - spec.origin_x) / 0.05), int((y - spec.origin_y) / 0.05)) for x, y in xy]
+            cells = [frame.world_to_cell(x, y) for x, y in xy]
             if all(reachable[cy, cx] for cx, cy in cells):
                 break
     return world, Cubes(world, ids, xy, yaws)
@@ -118,20 +119,24 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
     from botlab.slam.node import SlamNode
     from botlab.slam.params import SlamParams
     from firmware_bridge.node import BridgeNode
+    from firmware_bridge.params import BridgeParams
 
     world, cubes = build_world(params)
-    sp = sim_params(replace(DemoParams(), world=params.world, seed=params.seed, slip_rate_hz=params.slip_rate_hz))
+    sp = sim_params(replace(DemoParams(), world=params.world, seed=params.seed, slip_rate_hz=params.slip_rate_hz,
+                            robot=params.robot))
     if params.pose_channel is not None:
         sp = replace(sp, lidar_enabled=False)  # no SLAM to feed
     sim = rt.add(SimulatorNode(rt.bus, world, sp, seed=params.seed))
     attach(cubes, sim.board, sp.physics.robot_radius)
-    rt.add(BridgeNode(rt.bus, sim.board))
+    rt.add(BridgeNode(rt.bus, sim.board, apply_robot(BridgeParams(), params.robot)))
     if params.vision:
         from botlab.sim.cubes import camera_tags
         from botlab.vision.node import VisionParams
         from botlab.sim.vision_feed import SimVisionNode
+        from botlab.vision.mount import mount_for
 
-        rt.add(SimVisionNode(rt.bus, world, params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
+        rt.add(SimVisionNode(rt.bus, world, mount=mount_for(None, params.robot),
+                             params=VisionParams(tag_size=cubes.params.tag_size), seed=params.seed,
                              extra_tags=lambda: camera_tags(cubes)))
     else:
         sensor = GroundTruthTagSensor(world, cubes,
@@ -148,11 +153,11 @@ def build_stack(rt: InProcessRuntime, params: HeavyLiftDemoParams):
             given = read_map(params.map_path)
         slam = rt.add(SlamNode(rt.bus, slam_params, F24, "localization" if given is not None else "full", given,
                                map_path=params.map_path or "", initial_pose=(start.x, start.y, start.theta),
-                               seed=params.seed))
+                               seed=params.seed, sensor=params.robot.lidar))
     else:
         rt.add(_TruthMapNode(rt.bus, world))  # no SLAM (a quick check on TRUE_POSE): the world's own map
-    hl_params = replace(HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x, drop_y=params.drop_y),
-                        **params.behaviour)
+    hl_params = replace(apply_robot(HeavyLiftParams(cubes_wanted=params.cubes, drop_x=params.drop_x,
+                                                    drop_y=params.drop_y), params.robot), **params.behaviour)
     hl = rt.add(HeavyLiftNode(rt.bus, hl_params, F24, pose_channel=params.pose_channel))
     rt.add(ControllerNode(rt.bus, ControllerParams(pose_channel=params.pose_channel), F24))
     return world, cubes, sim, slam, hl
