@@ -42,6 +42,10 @@ class ChannelProfile:
     # timestamp_t to home against the bottom stop, botlab_msgs.lift_state_t out of the bridge.
     lift_command: str = "MBOT_LIFT_CMD"
     lift_home: str = "MBOT_LIFT_HOME"
+    # Exploration paused and resumed (botlab's own, timestamp_t each): the explorer stops the robot and its
+    # clocks (no goal times out while paused), then plans afresh.
+    exploration_pause: str = "EXPLORATION_PAUSE"
+    exploration_resume: str = "EXPLORATION_RESUME"
     lift_state: str = "MBOT_LIFT_STATE"
     heavy_lift_status: str = "HEAVY_LIFT_STATUS"  # botlab_msgs.heavy_lift_status_t
     lidar_clockwise: bool = False

@@ -94,7 +94,8 @@ def _poison(rnd: random.Random, msg, special: float) -> bool:
 # valid one by design (keeping strangers off the bus is ttl=0's and the GUI token's job), so they get every
 # hostile kind but "valid".
 COMMAND_ROLES = frozenset({"system_reset", "odometry_reset", "path_request", "controller_path", "drive_command",
-                           "motor_pwm_cmd", "motor_vel_cmd", "lift_command", "lift_home"})
+                           "motor_pwm_cmd", "motor_vel_cmd", "lift_command", "lift_home",
+                           "exploration_pause", "exploration_resume"})
 
 
 def hostile_event(rnd: random.Random, channels: list[str], now_us: int, kind: str | None = None):

@@ -216,6 +216,31 @@ def test_exploration_drives_on_after_an_unreachable_request_replaced_its_path():
     assert h.paths()[-1].path_length > 1  # exploring again, on the next update
 
 
+def test_a_pause_stops_the_robot_and_the_explorer_s_clocks_and_resume_plans_afresh():
+    """EXPLORATION_PAUSE: a stop path, no new path and no stuck timeout however long it lasts (the frontier is
+    not blacklisted); EXPLORATION_RESUME: a new path from where the robot stands."""
+    from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
+
+    h = Harness(ExplorerParams(initial_wait_us=0))
+    grid = room(60)
+    for _ in range(3):
+        h.step(grid, (0.5, 1.0))
+    assert h.node.state == EXPLORING_MAP and h.paths()[-1].path_length > 1
+    stamp = timestamp_t()
+    stamp.utime = h.t
+    h.node.subscriptions()[F24.exploration_pause](stamp)
+    assert h.node.paused and h.paths()[-1].path_length == 1  # the controller stops
+    sent = len(h.paths())
+    for _ in range(45):  # 45 s, past the 30 s stuck timeout
+        h.step(grid, (0.5, 1.0), dt=1.0)
+    assert len(h.paths()) == sent and h.node.blacklist == [] and h.node.state == EXPLORING_MAP
+    assert h.statuses()[-1] == (EXPLORING_MAP, IN_PROGRESS)
+    stamp.utime = h.t
+    h.node.subscriptions()[F24.exploration_resume](stamp)
+    assert not h.node.paused and h.paths()[-1].path_length > 1
+    assert h.node.save_state()["paused"] is False
+
+
 def test_w20_profile_sends_classic_types_with_team_number():
     params = dataclasses.replace(ExplorerParams(initial_wait_us=0), team_number=11)
     h = Harness(params, W20)

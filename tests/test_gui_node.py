@@ -299,6 +299,9 @@ def test_pause_holds_the_robot_and_resume_resends_the_explorers_path():
     h.tick()
     sent = [m for ch, m in h.bus.messages if ch == F24.controller_path]
     assert sent[-1].path_length == 3 and not h.node.hold
+    # the explorer itself is told: it stops its clocks while paused and plans afresh on resume
+    told = [ch for ch, _ in h.bus.messages if ch in (F24.exploration_pause, F24.exploration_resume)]
+    assert told == [F24.exploration_pause, F24.exploration_resume]
 
 
 def test_goals_are_checked_against_the_map_then_sent_to_the_planner():

@@ -332,15 +332,22 @@ class GuiNode(Node):
         self.hub.publish("gui", self.state_frame())
 
     def _explore(self, run: bool) -> None:
+        """Pause or resume the explorer (EXPLORATION_PAUSE / _RESUME); the page also holds the drive at zero while
+        paused, for a stack whose explorer does not listen (goals only, another planner)."""
+        from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
+
+        if run and self.estop:
+            self.hub.event("the emergency stop is engaged: release it first", "error")
+            return
+        stamp = timestamp_t()
+        stamp.utime = int(self.now)
+        self.bus.publish(self.profile.exploration_resume if run else self.profile.exploration_pause, stamp)
         if not run:
             self.hold = True
             self._publish_drive(0.0, 0.0)
             self._stop_path()
             self.hub.event("exploration paused: the robot holds still", "warn")
         else:
-            if self.estop:
-                self.hub.event("the emergency stop is engaged: release it first", "error")
-                return
             self.hold = False
             if self.last_path is not None:
                 self._publish_path(self.last_path)

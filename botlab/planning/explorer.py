@@ -107,6 +107,7 @@ class ExplorerNode(Node):
         self._no_frontier_maps = 0
         self._last_update = -1
         self._last_path = None  # (goal, message, utime sent) of the path being followed
+        self.paused = False  # EXPLORATION_PAUSE heard: the robot stands, no goal times out, until EXPLORATION_RESUME
         if explore:
             self._publish_status(INITIALIZING, IN_PROGRESS)
 
@@ -116,7 +117,7 @@ class ExplorerNode(Node):
         if self.home is None:
             return None
         return {"home": [float(v) for v in self.home], "state": int(self.state),
-                "blacklist": [[float(x), float(y)] for x, y in self.blacklist]}
+                "blacklist": [[float(x), float(y)] for x, y in self.blacklist], "paused": bool(self.paused)}
 
     def restore_state(self, state: dict) -> str:
         home = tuple(float(v) for v in state["home"])
@@ -127,13 +128,34 @@ class ExplorerNode(Node):
         saved = int(state.get("state", INITIALIZING))
         if saved in (EXPLORING_MAP, RETURNING_HOME, COMPLETED):
             self.state = saved  # no second initial wait
+        self.paused = bool(state.get("paused", False))  # a restart does not set a paused robot going
         return f"home ({home[0]:.3f}, {home[1]:.3f}, {home[2]:.3f}), state {saved}, {len(self.blacklist)} blacklisted"
 
     # ---- wiring -------------------------------------------------------------------------------
     def subscriptions(self):
         subs = {self.profile.slam_map: self.on_map, self.pose_channel: self.on_pose,
-                self.profile.path_request: self.on_request}
+                self.profile.path_request: self.on_request, self.profile.exploration_pause: self.on_pause,
+                self.profile.exploration_resume: self.on_resume}
         return subs
+
+    def on_pause(self, msg) -> None:
+        """Stop the robot where it is and hold exploration: no new goal, and no goal's stuck timeout runs."""
+        self._touch(getattr(msg, "utime", 0))
+        if self.paused:
+            return
+        self.paused = True
+        self._event("exploration paused")
+        self._send_stop()
+
+    def on_resume(self, msg) -> None:
+        """Go on exploring: the goal is planned afresh from where the robot now is (it may have been moved)."""
+        self._touch(getattr(msg, "utime", 0))
+        if not self.paused:
+            return
+        self.paused = False
+        self.goal = None
+        self._event("exploration resumed")
+        self._update()
 
     def on_map(self, msg) -> None:
         try:
@@ -189,6 +211,11 @@ class ExplorerNode(Node):
             self._follow_request()
             self._new_map = False
             self._resend_path()
+            return
+        if self.paused:
+            self._new_map = False
+            if self.explore and self.state in (EXPLORING_MAP, RETURNING_HOME):
+                self._publish_status(self.state, IN_PROGRESS)
             return
         if not self.explore:
             self._new_map = False

@@ -40,6 +40,8 @@ ROLE_TYPES: dict[str, tuple[str, ...]] = {
     "camera_jpeg": ("botlab_msgs.camera_jpeg_t",),
     "lift_command": ("mbot_lcm_msgs.point3D_t",),
     "lift_home": ("mbot_lcm_msgs.timestamp_t",),
+    "exploration_pause": ("mbot_lcm_msgs.timestamp_t",),
+    "exploration_resume": ("mbot_lcm_msgs.timestamp_t",),
     "lift_state": ("botlab_msgs.lift_state_t",),
     "heavy_lift_status": ("botlab_msgs.heavy_lift_status_t",),
 }
