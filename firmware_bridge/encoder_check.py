@@ -31,6 +31,8 @@ class EncoderCheckParams:
     max_gap_s: float = 2.0
     """Two accepted frames this far apart in board time (or running backwards) do not make a step."""
     resync_frames: int = 3
+    resume_max_gap_s: float = 30.0
+    """A restarted bridge credits the board's counts since its saved state (resume_from) across at most this long."""
     """Consecutive mutually consistent frames that disagree with the reference: the board jumped, follow it."""
 
 
@@ -58,12 +60,13 @@ class EncoderTracker:
         self.reference = None
         self._candidates = []
 
-    def resume_from(self, reference: tuple[int, int, int], gap_s: float) -> None:
+    def resume_from(self, reference: tuple[int, int, int]) -> None:
         """Take up a saved reference (utime, left, right) of a bridge that was restarted: the board counted on
-        while no bridge listened, so the first frame's motion since then is credited, once, across up to gap_s."""
+        while no bridge listened, so the first frame's motion since then is credited, once, across up to
+        resume_max_gap_s (and within the speed bound)."""
         self.reference = (int(reference[0]), int(reference[1]), int(reference[2]))
         self._candidates = []
-        self._gap_once_s = gap_s
+        self._gap_once_s = self.params.resume_max_gap_s
 
     def _plausible(self, a: tuple, b: tuple) -> bool:
         dt_us = b[0] - a[0]

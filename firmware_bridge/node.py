@@ -58,8 +58,6 @@ class BridgeStats:
     stale_bytes_flushed: int = 0  # serial input waiting when the port (re)connected
 
 
-RESUME_ENCODER_GAP_S = 30.0  # a restarted bridge credits the board's counts since its saved state up to this long
-
 class BridgeNode(Node):
     name = "bridge"
     tick_us = 5_000
@@ -196,7 +194,7 @@ class BridgeNode(Node):
         self._last_encoder_utime = None
         self.encoder_check.reset()
         if self._resume_encoders is not None:  # a restarted bridge: the motion while it was down still counts
-            self.encoder_check.resume_from(self._resume_encoders, RESUME_ENCODER_GAP_S)
+            self.encoder_check.resume_from(self._resume_encoders)
             self._resume_encoders = None
         self.imu_check.reset()
         # what the board sent while nobody listened is stale: replayed, it would run the controller

@@ -198,14 +198,20 @@ def test_path_request_is_planned_and_followed_first():
     assert h.paths()[-1].path_length == 1
 
 
-def test_exploration_drives_on_after_an_unreachable_request_replaced_its_path():
-    """A request during exploration replaces the explorer's path at the controller; once the request is over
-    (here: no path), exploration sends a path of its own again instead of waiting out its stuck timeout."""
+def exploring_the_room():
+    """A harness whose explorer is exploring room(60) from (0.5, 1.0) with a path sent, and that room."""
     h = Harness(ExplorerParams(initial_wait_us=0))
     grid = room(60)
     for _ in range(3):
         h.step(grid, (0.5, 1.0))
     assert h.node.state == EXPLORING_MAP and h.paths()[-1].path_length > 1
+    return h, grid
+
+
+def test_exploration_drives_on_after_an_unreachable_request_replaced_its_path():
+    """A request during exploration replaces the explorer's path at the controller; once the request is over
+    (here: no path), exploration sends a path of its own again instead of waiting out its stuck timeout."""
+    h, grid = exploring_the_room()
     req = planner_request_t()
     req.utime = h.t
     req.goal.x, req.goal.y, req.goal.theta = 9.0, 9.0, 0.0
@@ -221,11 +227,7 @@ def test_a_pause_stops_the_robot_and_the_explorer_s_clocks_and_resume_plans_afre
     not blacklisted); EXPLORATION_RESUME: a new path from where the robot stands."""
     from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
 
-    h = Harness(ExplorerParams(initial_wait_us=0))
-    grid = room(60)
-    for _ in range(3):
-        h.step(grid, (0.5, 1.0))
-    assert h.node.state == EXPLORING_MAP and h.paths()[-1].path_length > 1
+    h, grid = exploring_the_room()
     stamp = timestamp_t()
     stamp.utime = h.t
     h.node.subscriptions()[F24.exploration_pause](stamp)

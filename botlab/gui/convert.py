@@ -17,6 +17,7 @@ import struct
 import numpy as np
 
 from botlab.channels import ChannelProfile
+from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
 from botlab.wire.generations import generation
 
 _HEADER_LEN = struct.Struct("<I")
@@ -191,6 +192,13 @@ def camera_frame(msg) -> Frame | None:
 def drive_message(profile: ChannelProfile, utime: int, vx: float, wz: float):
     """The drive command in the profile's own type (twist2D_t for F24, mbot_motor_command_t for W20)."""
     return generation(profile).drive_command(utime, vx, wz)
+
+
+def stamp_message(utime: int):
+    """A bare timestamp_t: what EXPLORATION_PAUSE and EXPLORATION_RESUME carry."""
+    msg = timestamp_t()
+    msg.utime = int(utime)
+    return msg
 
 
 def goal_message(profile: ChannelProfile, utime: int, x: float, y: float, theta: float | None):

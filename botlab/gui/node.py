@@ -334,14 +334,11 @@ class GuiNode(Node):
     def _explore(self, run: bool) -> None:
         """Pause or resume the explorer (EXPLORATION_PAUSE / _RESUME); the page also holds the drive at zero while
         paused, for a stack whose explorer does not listen (goals only, another planner)."""
-        from botlab.msgs.mbot_lcm_msgs.timestamp_t import timestamp_t
-
         if run and self.estop:
             self.hub.event("the emergency stop is engaged: release it first", "error")
             return
-        stamp = timestamp_t()
-        stamp.utime = int(self.now)
-        self.bus.publish(self.profile.exploration_resume if run else self.profile.exploration_pause, stamp)
+        channel = self.profile.exploration_resume if run else self.profile.exploration_pause
+        self.bus.publish(channel, convert.stamp_message(self.now))
         if not run:
             self.hold = True
             self._publish_drive(0.0, 0.0)

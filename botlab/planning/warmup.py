@@ -10,11 +10,14 @@ A*, an escape from a wall, a requested goal) while the start-up timeout still ap
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from botlab.channels import F24
 from botlab.maps.grid import OccupancyGrid
+from botlab.msgs.mbot_lcm_msgs.planner_request_t import planner_request_t
+from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
 from botlab.planning.astar import warm_up as warm_up_search
 from botlab.planning.explorer import ExplorerNode
 from botlab.planning.params import ExplorerParams
@@ -43,11 +46,6 @@ def _unknown_start() -> OccupancyGrid:
 
 def warm_up(params: ExplorerParams | None = None) -> float:
     """The explorer's kernels, ready; returns the seconds it took."""
-    from dataclasses import replace
-
-    from botlab.msgs.mbot_lcm_msgs.planner_request_t import planner_request_t
-    from botlab.msgs.mbot_lcm_msgs.pose2D_t import pose2D_t
-
     t0 = time.perf_counter()
     warm_up_search()
     params = replace(params or ExplorerParams(), initial_wait_us=0)
