@@ -33,6 +33,9 @@ class EncoderCheckParams:
     resync_frames: int = 3
     resume_max_gap_s: float = 30.0
     """A restarted bridge credits the board's counts since its saved state (resume_from) across at most this long."""
+    resume_max_turns: float = 4.0
+    """... and at most this many wheel turns (about 1 m): with no bridge the board's watchdog has stopped the
+    motors, so more is a board that restarted (its counts from zero, its clock set again by the timesync)."""
     """Consecutive mutually consistent frames that disagree with the reference: the board jumped, follow it."""
 
 
@@ -49,6 +52,7 @@ class EncoderTracker:
     def __init__(self, params: EncoderCheckParams, ticks_per_rev: float):
         self.params = params
         self.max_ticks_per_s = params.max_wheel_speed_rad_s * ticks_per_rev / (2.0 * math.pi)
+        self.max_resume_ticks = params.resume_max_turns * ticks_per_rev
         self.reference: tuple[int, int, int] | None = None  # (utime, left ticks, right ticks) last accepted
         self._candidates: list[tuple[int, int, int, int, int]] = []  # rejected frames that agree with each other
         self.rejected = 0
@@ -85,7 +89,8 @@ class EncoderTracker:
                  int(msg.delta_ticks[T.LEFT]), int(msg.delta_ticks[T.RIGHT]))
         ref = self.reference
         if self._gap_once_s is not None and ref is not None:
-            plausible = self._plausible(ref, frame)
+            plausible = self._plausible(ref, frame) and max(abs(frame[1] - ref[1]),
+                                                             abs(frame[2] - ref[2])) <= self.max_resume_ticks
             self._gap_once_s = None
             if plausible:
                 self.reference = frame[:3]

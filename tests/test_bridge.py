@@ -182,6 +182,27 @@ def test_a_restarted_bridge_carries_its_odometry_on_from_the_saved_state(tmp_pat
         restarted.restore_state({"odometry": [float("nan"), 0.0, 0.0]})
 
 
+def test_a_resumed_encoder_reference_from_a_board_that_restarted_too_is_not_credited():
+    """The board restarted while the bridge was down (its counts from zero, its clock set again by the timesync):
+    the saved reference is far from the new counts, so no motion is credited and tracking starts afresh."""
+    from types import SimpleNamespace
+
+    from firmware_bridge.encoder_check import EncoderCheckParams, EncoderTracker
+
+    def frame(utime, left, right):
+        return SimpleNamespace(utime=utime, ticks=[left, right, 0], delta_ticks=[0, 0, 0], delta_time=20_000)
+
+    tracker = EncoderTracker(EncoderCheckParams(), 3744.0)
+    tracker.resume_from((1_000_000, 80_000, 81_000))  # 21 turns driven before the restart
+    step = tracker.accept(frame(21_000_000, 40, 38))  # 20 s later by the synced clock, counts near zero
+    assert step is None or (step.dticks_left, step.dticks_right) == (0, 0)  # within the speed bound, yet no motion
+    assert tracker.reference == (21_000_000, 40, 38)
+    again = EncoderTracker(EncoderCheckParams(), 3744.0)
+    again.resume_from((1_000_000, 80_000, 81_000))
+    moved = again.accept(frame(3_000_000, 83_000, 84_100))  # under a turn each: credited
+    assert (moved.dticks_left, moved.dticks_right) == (3_000, 3_100)
+
+
 def test_odometry_reset_and_published_channels_f24():
     rt = InProcessRuntime()
     board = FakeBoard()
